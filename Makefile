@@ -1,0 +1,29 @@
+# Quick start: `make demo` (install + the paper's experiments) and `make test` (install + tests).
+PY ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+OUT ?= out/demo
+
+.PHONY: install demo test lint clean
+
+$(BIN)/larkit: pyproject.toml
+	$(PY) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/python -m pip install -q -e '.[test]'
+	touch $(BIN)/larkit
+
+install: $(BIN)/larkit
+
+demo: install
+	$(BIN)/larkit demo --out $(OUT)
+
+test: install
+	$(BIN)/python -m pytest -q
+
+lint: install
+	$(BIN)/ruff check src tests benchmarks examples
+	$(BIN)/ruff format --check src tests benchmarks examples
+	$(BIN)/mypy
+
+clean:
+	rm -rf $(VENV) out
