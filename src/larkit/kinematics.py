@@ -50,9 +50,7 @@ def edge_laplacian(n_vertices: int, edge: tuple[int, int] | np.ndarray) -> sp.cs
 def rigidity_matrix(positions: np.ndarray, edges: np.ndarray, *, dense: Literal[False] = ...) -> sp.csr_matrix: ...
 @overload
 def rigidity_matrix(positions: np.ndarray, edges: np.ndarray, *, dense: Literal[True]) -> np.ndarray: ...
-def rigidity_matrix(
-    positions: np.ndarray, edges: np.ndarray, *, dense: bool = False
-) -> sp.csr_matrix | np.ndarray:
+def rigidity_matrix(positions: np.ndarray, edges: np.ndarray, *, dense: bool = False) -> sp.csr_matrix | np.ndarray:
     """The scaled rigidity matrix R(x) of eq. 5: ``L_dot = R x_dot``.
 
     Row ``k`` for the actuator ``(i, j)`` holds ``(p_i - p_j) / L_k`` in the columns of
@@ -156,7 +154,9 @@ def forward_kinematics(
 ) -> ForwardSolution:
     """Vertex velocities from commanded actuator rates (eq. 7, and eq. 9-10 when over-constrained)."""
     H = H_matrix(R, C).toarray()
-    rhs = np.concatenate([np.asarray(L_dot, float), np.zeros(C.shape[0]) if F_dot is None else np.asarray(F_dot, float)])
+    rhs = np.concatenate(
+        [np.asarray(L_dot, float), np.zeros(C.shape[0]) if F_dot is None else np.asarray(F_dot, float)]
+    )
     if rhs.shape[0] != H.shape[0]:
         raise InputError(f"forward_kinematics: expected {H.shape[0]} rates, got {rhs.shape[0]}")
     U, s, Vt = scipy.linalg.svd(H, full_matrices=False)

@@ -50,9 +50,7 @@ class ActuatorLimits:
         if self.min_length < 0:
             raise InputError(f"actuator.min_length: must be >= 0, got {self.min_length}")
         if self.min_length >= self.max_length:
-            raise InputError(
-                f"actuator: min_length ({self.min_length}) must be < max_length ({self.max_length})"
-            )
+            raise InputError(f"actuator: min_length ({self.min_length}) must be < max_length ({self.max_length})")
         if self.diameter < 0:
             raise InputError(f"actuator.diameter: must be >= 0, got {self.diameter}")
         if not 0 <= self.min_angle < np.pi:
@@ -95,7 +93,11 @@ def check_edges(edges: object, n_vertices: int, where: str = "edges") -> np.ndar
             raw = raw.astype(np.int64)
         else:
             bad = next(
-                (k for k, e in enumerate(raw.tolist()) if not all(isinstance(v, int) and not isinstance(v, bool) for v in e)),
+                (
+                    k
+                    for k, e in enumerate(raw.tolist())
+                    if not all(isinstance(v, int) and not isinstance(v, bool) for v in e)
+                ),
                 0,
             )
             raise InputError(f"{where}[{bad}]: vertex indices must be integers, got {raw.tolist()[bad]!r}")
