@@ -7,11 +7,11 @@ print one line and exit with status 2 instead of a traceback.
 from __future__ import annotations
 
 __all__ = [
-    "LarkitError",
-    "RobotFileError",
-    "InputError",
     "InfeasibleStartError",
+    "InputError",
+    "LarkitError",
     "NotRigidError",
+    "RobotFileError",
     "SolverError",
 ]
 

@@ -19,13 +19,13 @@ from .tolerances import TOL
 
 __all__ = [
     "ForwardSolution",
+    "H_matrix",
     "MasterSlaveSplit",
     "centre_of_mass",
     "com_matrix",
     "contact_matrix",
     "edge_laplacian",
     "forward_kinematics",
-    "H_matrix",
     "lengths",
     "master_slave_split",
     "paper_order",
@@ -212,7 +212,7 @@ def master_slave_split(H: sp.spmatrix | np.ndarray) -> MasterSlaveSplit:
     conditioning; the others are slaves. Which rows are masters is partly a choice (the
     paper says so); pivoting makes it a well-conditioned one.
     """
-    Hd = H.toarray() if sp.issparse(H) else np.asarray(H, dtype=float)
+    Hd = sp.csr_matrix(H).toarray()
     U, s, _ = scipy.linalg.svd(Hd, full_matrices=True)
     tol = TOL.rank_rtol * max(Hd.shape) * (s[0] if s.size else 0.0)
     r = int(np.sum(s > tol))

@@ -8,13 +8,14 @@ the state vector is vertex-major ``x = positions.reshape(-1)``.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
 from .errors import InputError
 from .tolerances import TOL
 
-__all__ = ["ActuatorLimits", "Robot", "check_positions", "check_edges"]
+__all__ = ["ActuatorLimits", "Robot", "check_edges", "check_positions"]
 
 
 @dataclass(frozen=True)
@@ -149,7 +150,7 @@ class Robot:
     positions: np.ndarray
     edges: np.ndarray
     limits: ActuatorLimits
-    masses: np.ndarray = field(default=None)  # type: ignore[assignment]
+    masses: np.ndarray = field(default=None)  # type: ignore[arg-type]  # None means equal masses
 
     def __post_init__(self) -> None:
         pos = check_positions(self.positions)
@@ -184,6 +185,6 @@ class Robot:
         """The same robot in another configuration."""
         return replace(self, positions=np.array(positions, dtype=np.float64))
 
-    def with_limits(self, **changes: float | None) -> Robot:
+    def with_limits(self, **changes: Any) -> Robot:
         """The same robot with some actuator limits changed."""
         return replace(self, limits=replace(self.limits, **changes))

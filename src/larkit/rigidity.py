@@ -22,8 +22,8 @@ from .model import Robot
 from .tolerances import TOL
 
 __all__ = [
-    "ControllabilityReport",
     "DENSE_LIMIT",
+    "ControllabilityReport",
     "RigidityReport",
     "analyse",
     "controllability",

@@ -13,7 +13,7 @@ import numpy as np
 from .errors import InfeasibleStartError, InputError, RobotFileError
 from .model import ActuatorLimits, Robot
 
-__all__ = ["load_robot", "robot_from_dict", "robot_to_dict", "save_robot", "resolve_robot", "check_length_limits"]
+__all__ = ["check_length_limits", "load_robot", "resolve_robot", "robot_from_dict", "robot_to_dict", "save_robot"]
 
 _REQUIRED = ("vertices", "edges", "actuator")
 _KNOWN = {"name", "vertices", "edges", "actuator", "masses", "description", "units"}
@@ -85,7 +85,7 @@ def robot_from_dict(data: Any, default_name: str = "robot") -> Robot:
         masses = [_number(v, f"masses[{i}]") for i, v in enumerate(masses)]
     positions = np.array(vertices, dtype=np.float64).reshape(-1, 3)
     edge_arr = np.array(edges, dtype=np.int64).reshape(-1, 2)
-    return Robot(name, positions, edge_arr, limits, None if masses is None else np.asarray(masses))
+    return Robot(name, positions, edge_arr, limits, None if masses is None else np.asarray(masses))  # type: ignore[arg-type]
 
 
 def load_robot(path: str | Path) -> Robot:

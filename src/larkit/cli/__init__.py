@@ -15,7 +15,7 @@ from collections.abc import Sequence
 
 from ..errors import LarkitError
 
-__all__ = ["main", "build_parser"]
+__all__ = ["build_parser", "main"]
 
 
 class _Parser(argparse.ArgumentParser):

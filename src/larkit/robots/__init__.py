@@ -59,7 +59,7 @@ def octet_lattice(
 
 def _tetrahedron() -> Robot:
     p = [[0, 0, 0], [1, 0, 0], [0.5, np.sqrt(3) / 2, 0], [0.5, np.sqrt(3) / 6, np.sqrt(2 / 3)]]
-    return Robot("tetrahedron", p, [[0, 1], [0, 2], [0, 3], [1, 2], [1, 3], [2, 3]], DEFAULT_LIMITS)
+    return Robot("tetrahedron", np.array(p), np.array([[0, 1], [0, 2], [0, 3], [1, 2], [1, 3], [2, 3]]), DEFAULT_LIMITS)
 
 
 def _octahedron() -> Robot:
@@ -108,7 +108,7 @@ def _fig2(kind: str) -> Robot:
         p, e = _bipyramid(apex_low_in_plane=True)
     else:
         p, e = _bipyramid(brace=True)
-    return Robot(f"fig2-{kind}", p, e, DEFAULT_LIMITS)
+    return Robot(f"fig2-{kind}", p, np.array(e), DEFAULT_LIMITS)
 
 
 _BUILTINS: dict[str, tuple[str, Callable[[], Robot]]] = {
