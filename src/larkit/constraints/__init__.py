@@ -1,0 +1,21 @@
+"""Feasibility constraints ``g(x) >= 0`` with gradients (Definition 1, eq. 1, 2, 12).
+
+See ``docs/feasibility.md`` for the constraints as implemented and their conventions.
+"""
+
+from __future__ import annotations
+
+from ._core import ConstraintKind, ConstraintOptions, ConstraintSet, evaluate_constraints
+from .broadphase import all_pairs, candidate_pairs
+from .segments import SegmentDistance, segment_distance
+
+__all__ = [
+    "ConstraintKind",
+    "ConstraintOptions",
+    "ConstraintSet",
+    "SegmentDistance",
+    "all_pairs",
+    "candidate_pairs",
+    "evaluate_constraints",
+    "segment_distance",
+]

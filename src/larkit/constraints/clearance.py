@@ -1,0 +1,63 @@
+"""Actuator clearance (eq. 2): ``g = d_ab - diameter >= 0`` for actuators sharing no joint."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._block import Block, vertex_cols
+from .broadphase import candidate_pairs, iter_all_pairs
+from .segments import segment_distance
+
+__all__ = ["clearance_block", "pair_block"]
+
+
+def pair_block(positions: np.ndarray, edges: np.ndarray, pairs: np.ndarray, diameter: float) -> Block:
+    """Clearance constraints for the given actuator pairs ``(k, 2)``.
+
+    Returns
+    -------
+    Block
+        values ``d - diameter`` (m); members ``(a, b, -1)``; gradient of the segment
+        distance w.r.t. the 4 endpoints (see :mod:`.segments`).
+    """
+    ea = edges[pairs[:, 0]]
+    eb = edges[pairs[:, 1]]
+    sd = segment_distance(positions[ea[:, 0]], positions[ea[:, 1]], positions[eb[:, 0]], positions[eb[:, 1]])
+    members = np.full((pairs.shape[0], 3), -1, dtype=np.int64)
+    members[:, :2] = pairs
+    cols = vertex_cols(np.concatenate([ea, eb], axis=1))
+    return Block(sd.distance - diameter, members, cols, sd.gradient())
+
+
+def clearance_block(
+    positions: np.ndarray, edges: np.ndarray, diameter: float, within: float = np.inf, *, broadphase: bool = True
+) -> Block:
+    """Clearance constraints with ``g < within`` (all pairs when ``within`` is inf).
+
+    Parameters
+    ----------
+    positions : ndarray (n, 3), metres
+    edges : ndarray (m, 2) int
+    diameter : float, metres
+    within : float
+        Keep constraints with ``d - diameter < within``.
+    broadphase : bool
+        ``False`` computes every pair exactly and filters (the reference the broad phase
+        is tested and benchmarked against).
+    """
+    if broadphase and np.isfinite(within):
+        pairs = candidate_pairs(positions, edges, diameter + within)
+        block = pair_block(positions, edges, pairs, diameter)
+        return block.take(np.flatnonzero(block.values < within))
+    parts = []  # all pairs, in chunks to bound memory
+    for pairs in iter_all_pairs(edges, chunk=200_000):
+        b = pair_block(positions, edges, pairs, diameter)
+        parts.append(b.take(np.flatnonzero(b.values < within)))
+    if not parts:
+        return pair_block(positions, edges, np.zeros((0, 2), dtype=np.int64), diameter)
+    return Block(
+        np.concatenate([b.values for b in parts]),
+        np.concatenate([b.members for b in parts]),
+        np.concatenate([b.cols for b in parts]),
+        np.concatenate([b.vals for b in parts]),
+    )
