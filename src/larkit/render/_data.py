@@ -1,0 +1,310 @@
+"""Read what the outputs need from a trajectory, deriving what it does not carry.
+
+Every output (figures, animations, the viewer, the command export) takes *any* object
+holding the keys of the trajectory format (``docs/trajectory-format.md``) as attributes
+(a :class:`larkit.trajectory.Trajectory`) or as items (a ``dict``, an ``np.load`` result).
+The helpers here check shapes once, so a malformed trajectory gives one clear
+:class:`~larkit.errors.InputError` instead of a traceback from inside matplotlib.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError
+
+__all__ = [
+    "TrajectoryView",
+    "min_clearance_history",
+    "nonadjacent_pairs",
+    "segment_distances",
+    "view",
+]
+
+
+def _get(traj: Any, name: str) -> Any:
+    if isinstance(traj, Mapping):
+        value = traj.get(name)
+    elif hasattr(traj, "files") and hasattr(traj, "__getitem__"):  # np.lib.npyio.NpzFile
+        value = traj[name] if name in traj.files else None
+    else:
+        value = getattr(traj, name, None)
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value.item()
+    return value
+
+
+def _scalar(traj: Any, name: str, *, required: bool) -> float | None:
+    value = _get(traj, name)
+    if value is None:
+        if required:
+            raise InputError(f"trajectory: missing required field '{name}'")
+        return None
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"trajectory field '{name}': expected a number, got {value!r}") from None
+    if not np.isfinite(out):
+        raise InputError(f"trajectory field '{name}': must be finite, got {out}")
+    return out
+
+
+def _array(traj: Any, name: str, shape: tuple[int | None, ...], *, required: bool, dtype: Any = np.float64) -> Any:
+    value = _get(traj, name)
+    if value is None:
+        if required:
+            raise InputError(f"trajectory: missing required field '{name}'")
+        return None
+    try:
+        arr = np.asarray(value, dtype=dtype)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"trajectory field '{name}': not a numeric array ({exc})") from None
+    want = tuple("*" if s is None else s for s in shape)
+    if arr.ndim != len(shape) or any(s is not None and s != a for s, a in zip(shape, arr.shape, strict=True)):
+        raise InputError(f"trajectory field '{name}': expected shape {want}, got {arr.shape}")
+    if arr.dtype.kind == "f":
+        bad = np.argwhere(~np.isfinite(arr))
+        if bad.size:
+            raise InputError(f"trajectory field '{name}'{list(bad[0])}: value is not finite")
+    return arr
+
+
+@dataclass(frozen=True)
+class TrajectoryView:
+    """A checked, read-only view of a trajectory with every derived quantity filled in.
+
+    Attributes
+    ----------
+    positions : ndarray, shape (T, n, 3)
+        Vertex positions (m).
+    edges : ndarray, shape (m, 2), int64
+    time : ndarray, shape (T,)
+        Time of each frame (s).
+    lengths : ndarray, shape (T, m)
+        Actuator lengths (m): recorded, or computed from ``positions``.
+    length_rates : ndarray, shape (T, m)
+        Actuator rates (m/s): recorded, or the forward difference of ``lengths`` (row k
+        is the rate applied from ``time[k]`` to ``time[k+1]``; the last row is zero).
+    com : ndarray, shape (T, 3)
+        Centre of mass (m): recorded, or the mass-weighted mean of the vertices.
+    min_length, max_length, diameter : float
+        Actuator limits (m).
+    rate_limit : float or None
+        Largest ``|L_dot|`` (m/s), ``None`` when unlimited.
+    min_clearance : ndarray, shape (T,), or None
+        Recorded smallest distance between actuators sharing no joint (m); see
+        :func:`min_clearance_history` to compute it when absent.
+    target_points, faces, waypoints : ndarray or None
+        Morph target cloud ``(k, 3)``, outer mesh ``(f, 3)``, locomotion waypoints ``(w, 2)``.
+    task, robot_name : str or None
+    """
+
+    positions: np.ndarray
+    edges: np.ndarray
+    time: np.ndarray
+    lengths: np.ndarray
+    length_rates: np.ndarray
+    com: np.ndarray
+    min_length: float
+    max_length: float
+    diameter: float
+    rate_limit: float | None
+    min_clearance: np.ndarray | None
+    target_points: np.ndarray | None
+    faces: np.ndarray | None
+    waypoints: np.ndarray | None
+    contacts: np.ndarray | None
+    task: str | None
+    robot_name: str | None
+
+    @property
+    def n_frames(self) -> int:
+        return int(self.positions.shape[0])
+
+    @property
+    def n_edges(self) -> int:
+        return int(self.edges.shape[0])
+
+
+def view(traj: Any) -> TrajectoryView:
+    """Check ``traj`` and return a :class:`TrajectoryView` of it (cheap when already one)."""
+    if isinstance(traj, TrajectoryView):
+        return traj
+    if traj is None:
+        raise InputError("trajectory: got None")
+    positions = _array(traj, "positions", (None, None, 3), required=True)
+    T, n = positions.shape[:2]
+    if T < 1 or n < 2:
+        raise InputError(
+            f"trajectory field 'positions': needs at least 1 frame of 2 vertices, got shape {positions.shape}"
+        )
+    edges = _array(traj, "edges", (None, 2), required=True, dtype=np.int64)
+    out = np.argwhere((edges < 0) | (edges >= n))
+    if out.size:
+        k, s = out[0]
+        raise InputError(f"trajectory field 'edges'[{k}]: vertex {edges[k, s]} does not exist (n = {n})")
+    m = edges.shape[0]
+    time = _array(traj, "time", (T,), required=True)
+    if T > 1 and np.any(np.diff(time) <= 0):
+        k = int(np.flatnonzero(np.diff(time) <= 0)[0])
+        raise InputError(f"trajectory field 'time'[{k + 1}]: times must increase ({time[k]} then {time[k + 1]})")
+    min_length = _scalar(traj, "min_length", required=True)
+    max_length = _scalar(traj, "max_length", required=True)
+    diameter = _scalar(traj, "diameter", required=True)
+    rate_limit = _scalar(traj, "rate_limit", required=False)
+    if rate_limit is not None and not (rate_limit > 0 and np.isfinite(rate_limit)):
+        rate_limit = None  # a stored inf or 0 means "unlimited"
+
+    lengths = _array(traj, "lengths", (T, m), required=False)
+    if lengths is None:
+        lengths = np.linalg.norm(positions[:, edges[:, 0]] - positions[:, edges[:, 1]], axis=2)
+    rates = _array(traj, "length_rates", (T, m), required=False)
+    if rates is None:
+        rates = np.zeros((T, m))
+        if T > 1:
+            rates[:-1] = np.diff(lengths, axis=0) / np.diff(time)[:, None]
+    com = _array(traj, "com", (T, 3), required=False)
+    if com is None:
+        masses = _array(traj, "masses", (n,), required=False)
+        w = np.ones(n) if masses is None else masses
+        com = np.einsum("tnk,n->tk", positions, w / w.sum())
+    target = _array(traj, "target_points", (None, 3), required=False)
+    faces = _array(traj, "faces", (None, 3), required=False, dtype=np.int64)
+    waypoints = _array(traj, "waypoints", (None, 2), required=False)
+    contacts = _array(traj, "contacts", (T, n), required=False, dtype=bool)
+    clearance = _array(traj, "min_clearance", (T,), required=False)
+    task = _get(traj, "task")
+    name = _get(traj, "robot_name")
+    return TrajectoryView(
+        positions=positions,
+        edges=edges,
+        time=time,
+        lengths=lengths,
+        length_rates=rates,
+        com=com,
+        min_length=float(min_length),  # type: ignore[arg-type]
+        max_length=float(max_length),  # type: ignore[arg-type]
+        diameter=float(diameter),  # type: ignore[arg-type]
+        rate_limit=rate_limit,
+        min_clearance=clearance,
+        target_points=target,
+        faces=faces,
+        waypoints=waypoints,
+        contacts=contacts,
+        task=None if task is None else str(task),
+        robot_name=None if name is None else str(name),
+    )
+
+
+def segment_distances(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarray) -> np.ndarray:
+    """Smallest distance between segments ``p1 q1`` and ``p2 q2``, eq. 2 with closed ranges.
+
+    Parameters
+    ----------
+    p1, q1, p2, q2 : ndarray, shape (..., 3)
+        Segment end points (m); broadcast together.
+
+    Returns
+    -------
+    ndarray, shape (...)
+        ``min ||p1 + a (q1 - p1) - p2 - c (q2 - p2)||`` over ``a, c`` in ``[0, 1]`` (m).
+
+    Notes
+    -----
+    The clamped closed form of Ericson, *Real-Time Collision Detection* §5.1.9:
+    minimise over ``a`` with ``c`` free, clamp, then re-solve the other parameter.
+    Degenerate (zero-length) segments are handled as points.
+    """
+    d1 = q1 - p1
+    d2 = q2 - p2
+    r = p1 - p2
+    a = np.einsum("...k,...k->...", d1, d1)
+    e = np.einsum("...k,...k->...", d2, d2)
+    f = np.einsum("...k,...k->...", d2, r)
+    c = np.einsum("...k,...k->...", d1, r)
+    b = np.einsum("...k,...k->...", d1, d2)
+    tiny = 1e-300
+    denom = a * e - b * b
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # Parallel (denom ~ 0) segments: any s works; 0 is then fixed by the clamps below.
+        s = np.where(denom > 1e-12 * a * e + tiny, np.clip((b * f - c * e) / np.maximum(denom, tiny), 0, 1), 0.0)
+        t = np.where(e > tiny, (b * s + f) / np.maximum(e, tiny), 0.0)
+        s = np.where(t < 0, np.where(a > tiny, np.clip(-c / np.maximum(a, tiny), 0, 1), 0.0), s)
+        s = np.where(t > 1, np.where(a > tiny, np.clip((b - c) / np.maximum(a, tiny), 0, 1), 0.0), s)
+        t = np.clip(t, 0, 1)
+        # A segment of zero length is a point: project it onto the other segment.
+        point1, point2 = a <= tiny, e <= tiny
+        s = np.where(point2, np.where(point1, 0.0, np.clip(-c / np.maximum(a, tiny), 0, 1)), s)
+        t = np.where(point2, 0.0, np.where(point1, np.clip(f / np.maximum(e, tiny), 0, 1), t))
+        s = np.where(point1, 0.0, s)
+    diff = r + s[..., None] * d1 - t[..., None] * d2
+    return np.sqrt(np.einsum("...k,...k->...", diff, diff))
+
+
+def nonadjacent_pairs(edges: np.ndarray) -> np.ndarray:
+    """Index pairs ``(a, b)``, ``a < b``, of actuators sharing no joint: shape (p, 2)."""
+    m = len(edges)
+    ia, ib = np.triu_indices(m, k=1)
+    ea, eb = edges[ia], edges[ib]
+    share = (ea[:, :1] == eb).any(axis=1) | (ea[:, 1:] == eb).any(axis=1)
+    return np.stack([ia[~share], ib[~share]], axis=1)
+
+
+#: Above this many actuators the per-frame search uses a k-d tree of midpoints instead of
+#: all pairs (m^2/2 distances per frame stop being cheap around 10^5 pairs).
+_ALL_PAIRS_MAX_EDGES = 400
+
+
+def min_clearance_history(tv: TrajectoryView) -> np.ndarray:
+    """Smallest distance between actuators sharing no joint, per frame (m), shape (T,).
+
+    Uses the trajectory's recorded ``min_clearance`` when present; otherwise computes it:
+    all pairs for small robots, else candidate pairs from a k-d tree of actuator
+    midpoints whose radius grows until it provably contains the closest pair. Frames of
+    a robot with no non-adjacent pair give ``inf``.
+    """
+    if tv.min_clearance is not None:
+        return tv.min_clearance
+    pairs = nonadjacent_pairs(tv.edges)
+    T = tv.n_frames
+    if len(pairs) == 0:
+        return np.full(T, np.inf)
+    P, Q = tv.positions[:, tv.edges[:, 0]], tv.positions[:, tv.edges[:, 1]]
+    out = np.empty(T)
+    if tv.n_edges <= _ALL_PAIRS_MAX_EDGES:
+        chunk = max(1, 2_000_000 // len(pairs))  # bounds the temporaries to ~100 MB
+        a, b = pairs[:, 0], pairs[:, 1]
+        for t0 in range(0, T, chunk):
+            sl = slice(t0, t0 + chunk)
+            out[sl] = segment_distances(P[sl, a], Q[sl, a], P[sl, b], Q[sl, b]).min(axis=1)
+        return out
+    from scipy.spatial import cKDTree
+
+    edges = tv.edges
+    for t in range(T):
+        p, q = P[t], Q[t]
+        mid = 0.5 * (p + q)
+        half = 0.5 * float(np.max(tv.lengths[t]))
+        # Two segments whose midpoints are r apart are at least r - (La + Lb)/2 >= r - 2*half
+        # apart, so every pair left out of a query of radius 2*half + c is farther than c.
+        c = max(tv.diameter, 1e-3 * half, 1e-9)
+        while True:
+            cand = cKDTree(mid).query_pairs(2 * half + c, output_type="ndarray")
+            if len(cand):
+                ea, eb = edges[cand[:, 0]], edges[cand[:, 1]]
+                keep = ~((ea[:, :1] == eb).any(axis=1) | (ea[:, 1:] == eb).any(axis=1))
+                cand = cand[keep]
+            best = (
+                segment_distances(p[cand[:, 0]], q[cand[:, 0]], p[cand[:, 1]], q[cand[:, 1]]).min()
+                if len(cand)
+                else np.inf
+            )
+            if best <= c:
+                out[t] = best
+                break
+            c *= 4.0
+    return out
