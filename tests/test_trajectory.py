@@ -1,0 +1,262 @@
+"""Trajectory files: round trip, the writer's records and crash safety, bad files."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from larkit.errors import InputError
+from larkit.model import ActuatorLimits, Robot
+from larkit.terrain import Step
+from larkit.trajectory import Trajectory, TrajectoryError, TrajectoryWriter, load_trajectory, save_trajectory
+
+POS = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1.0]])
+EDGES = np.array([[0, 1], [0, 2], [0, 3], [1, 2], [1, 3], [2, 3]])
+
+
+def robot() -> Robot:
+    return Robot("tet", POS, EDGES, ActuatorLimits(0.5, 2.0, 0.05, rate_limit=0.8), masses=[1, 2, 3, 4])
+
+
+def frames(T: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    pos = POS[None] + 0.01 * np.cumsum(rng.normal(size=(T, 4, 3)), axis=0)
+    rates = rng.normal(size=(T, 6))
+    return 0.1 * np.arange(T), pos, rates
+
+
+def write_run(path: Path, T: int, **kw) -> Trajectory:
+    t, pos, rates = frames(T)
+    with TrajectoryWriter(path, robot(), task="locomotion", static={"terrain": Step(0.1, 2.0)}, **kw) as w:
+        for k in range(T):
+            w.append(
+                t[k],
+                pos[k],
+                length_rates=None if k == 0 else rates[k],
+                contacts=pos[k, :, 2] < 0.005,
+                rolled=k == 3,
+                min_clearance=np.float64(k),
+            )
+    return w.close()
+
+
+def test_writer_records(tmp_path: Path) -> None:
+    T = 7
+    traj = write_run(tmp_path / "run.npz", T)
+    t, pos, rates = frames(T)
+    back = load_trajectory(tmp_path / "run.npz")
+    assert back.complete and back.n_frames == T and back.task == "locomotion" and back.robot_name == "tet"
+    np.testing.assert_array_equal(back.positions, pos)
+    np.testing.assert_array_equal(back.time, t)
+    diff = pos[:, EDGES[:, 0]] - pos[:, EDGES[:, 1]]
+    np.testing.assert_allclose(back.lengths, np.linalg.norm(diff, axis=2), rtol=1e-15)
+    np.testing.assert_allclose(back.com, np.einsum("v,tvk->tk", [0.1, 0.2, 0.3, 0.4], pos), rtol=1e-14)
+    # row k is the command applied from time[k] to time[k+1]: the one given with frame k+1
+    np.testing.assert_array_equal(back.length_rates[:-1], rates[1:])
+    np.testing.assert_array_equal(back.length_rates[-1], 0)
+    np.testing.assert_array_equal(back.rolled, np.arange(T) == 3)
+    np.testing.assert_array_equal(back.contacts, pos[:, :, 2] < 0.005)
+    np.testing.assert_array_equal(back.extra["min_clearance"], np.arange(T))
+    assert back.terrain_model() == Step(0.1, 2.0)
+    assert back.rate_limit == 0.8 and back.min_angle == 0.0
+    np.testing.assert_array_equal(back.masses, [1, 2, 3, 4])
+    assert back.robot(2).positions.tolist() == pos[2].tolist()
+    np.testing.assert_array_equal(traj.positions, back.positions)
+    assert not list(tmp_path.glob("*.tmp")), "temporary files left behind"
+
+
+def test_save_load_round_trip(tmp_path: Path) -> None:
+    traj = write_run(tmp_path / "a.npz", 4)
+    traj.target_points = np.random.default_rng(1).normal(size=(10, 3))
+    traj.faces = np.array([[0, 1, 2]])
+    traj.waypoints = np.array([[0.0, 0.0], [1.0, 2.0]])
+    save_trajectory(traj, tmp_path / "b.npz")
+    back = load_trajectory(tmp_path / "b.npz")
+    for key in (
+        "positions",
+        "edges",
+        "time",
+        "com",
+        "lengths",
+        "length_rates",
+        "contacts",
+        "rolled",
+        "masses",
+        "target_points",
+        "faces",
+        "waypoints",
+    ):
+        np.testing.assert_array_equal(getattr(back, key), getattr(traj, key), err_msg=key)
+    assert back.terrain == traj.terrain and back.diameter == traj.diameter
+
+
+def test_every_flush_is_readable(tmp_path: Path) -> None:
+    path = tmp_path / "run.npz"
+    t, pos, _ = frames(5)
+    w = TrajectoryWriter(path, robot(), task="morph", flush_every_s=0.0)
+    for k in range(5):
+        w.append(t[k], pos[k])
+        on_disk = load_trajectory(path)
+        assert on_disk.n_frames == k + 1 and not on_disk.complete
+        assert on_disk.length_rates is None
+    assert w.close().complete and load_trajectory(path).complete
+
+
+def test_exception_inside_context_keeps_frames(tmp_path: Path) -> None:
+    path = tmp_path / "run.npz"
+    t, pos, _ = frames(5)
+    with pytest.raises(KeyboardInterrupt), TrajectoryWriter(path, robot(), task="morph", flush_every_s=3600) as w:
+        for k in range(5):
+            w.append(t[k], pos[k])
+            if k == 2:
+                raise KeyboardInterrupt
+    back = load_trajectory(path)
+    assert back.n_frames == 3 and not back.complete
+
+
+def test_killed_process_leaves_readable_file(tmp_path: Path) -> None:
+    # SIGKILL: no Python cleanup at all; the file holds the frames of the last flush
+    path = tmp_path / "run.npz"
+    script = textwrap.dedent(f"""
+        import os, signal, numpy as np
+        from larkit.model import ActuatorLimits, Robot
+        from larkit.trajectory import TrajectoryWriter
+        pos = np.array({POS.tolist()}); edges = np.array({EDGES.tolist()})
+        r = Robot("tet", pos, edges, ActuatorLimits(0.5, 2.0, 0.05))
+        w = TrajectoryWriter({str(path)!r}, r, task="morph", flush_every_s=0.0)
+        for k in range(40):
+            w.append(0.1 * k, pos + 0.001 * k)
+            if k == 24:
+                os.kill(os.getpid(), signal.SIGKILL)
+    """)
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, timeout=120)
+    assert proc.returncode != 0
+    back = load_trajectory(path)
+    assert back.n_frames == 25 and not back.complete
+    np.testing.assert_allclose(back.positions[-1], POS + 0.024)
+
+
+def test_resume_gives_the_uninterrupted_trajectory(tmp_path: Path) -> None:
+    T = 9
+    full = write_run(tmp_path / "full.npz", T)
+    t, pos, rates = frames(T)
+    path = tmp_path / "part.npz"
+    with (
+        pytest.raises(RuntimeError),
+        TrajectoryWriter(path, robot(), task="locomotion", static={"terrain": Step(0.1, 2.0)}, flush_every_s=0) as w,
+    ):
+        for k in range(T):
+            w.append(
+                t[k],
+                pos[k],
+                length_rates=None if k == 0 else rates[k],
+                contacts=pos[k, :, 2] < 0.005,
+                rolled=k == 3,
+                min_clearance=np.float64(k),
+            )
+            if k == 4:
+                raise RuntimeError("crash")
+    w2 = TrajectoryWriter.resume(path, flush_every_s=0)
+    assert w2.n_frames == 5
+    for k in range(5, T):
+        w2.append(
+            t[k],
+            pos[k],
+            length_rates=rates[k],
+            contacts=pos[k, :, 2] < 0.005,
+            rolled=k == 3,
+            min_clearance=np.float64(k),
+        )
+    resumed = w2.close()
+    for key in ("positions", "time", "com", "lengths", "length_rates", "contacts", "rolled", "masses"):
+        np.testing.assert_array_equal(getattr(resumed, key), getattr(full, key), err_msg=key)
+    np.testing.assert_array_equal(resumed.extra["min_clearance"], full.extra["min_clearance"])
+    assert resumed.terrain == full.terrain and resumed.complete
+
+
+def test_writer_rejects_bad_frames(tmp_path: Path) -> None:
+    w = TrajectoryWriter(tmp_path / "x.npz", robot(), task="morph")
+    with pytest.raises(InputError, match="first frame"):
+        w.append(0.0, POS, length_rates=np.zeros(6))
+    w.append(0.0, POS)
+    with pytest.raises(InputError, match="positions"):
+        w.append(0.1, POS[:3])
+    with pytest.raises(InputError, match="before the previous"):
+        w.append(-1.0, POS)
+    with pytest.raises(InputError, match="length_rates"):
+        w.append(0.1, POS, length_rates=np.zeros(5))
+    with pytest.raises(InputError, match="same records"):
+        w.append(0.1, POS, extra_thing=1.0)
+    with pytest.raises(InputError, match="standard key"):
+        w.append(0.1, POS, lengths=3.0)
+    assert w.n_frames == 1
+    w2 = TrajectoryWriter(tmp_path / "y.npz", robot(), task="morph")
+    w2.append(0.0, POS, score=np.zeros(2))
+    with pytest.raises(InputError, match="'score' has shape"):
+        w2.append(0.1, POS, score=np.zeros(3))
+    w2.append(0.1, POS, score=np.ones(2))  # a rejected frame leaves no partial record
+    back = w2.close()
+    assert back.n_frames == 2 and back.extra["score"].shape == (2, 2)
+    with pytest.raises(InputError, match="after close"):
+        w2.append(0.2, POS, score=np.ones(2))
+
+
+def _save_raw(path: Path, **arrays) -> Path:
+    with open(path, "wb") as fh:
+        np.savez(fh, **arrays)
+    return path
+
+
+GOOD = dict(positions=POS[None], edges=EDGES, time=np.zeros(1), min_length=0.5, max_length=2.0, diameter=0.05)
+
+
+@pytest.mark.parametrize(
+    ("change", "match"),
+    [
+        ({"positions": None}, "key 'positions': missing"),
+        ({"positions": np.zeros((1, 4, 2))}, "key 'positions': expected shape"),
+        ({"positions": np.full((1, 4, 3), np.nan)}, "key 'positions': non-finite"),
+        ({"edges": EDGES.astype(float)}, "key 'edges': expected integer"),
+        ({"edges": np.array([[0, 9]])}, "key 'edges': row 0"),
+        ({"time": np.zeros(2)}, "key 'time': expected shape"),
+        ({"positions": np.zeros((2, 4, 3)), "time": np.array([1.0, 0.0])}, "key 'time': decreases"),
+        ({"diameter": np.array([1.0, 2.0])}, "key 'diameter'"),
+        ({"max_length": 0.1}, "key 'max_length'"),
+        ({"com": np.zeros((2, 3))}, "key 'com'"),
+        ({"contacts": np.zeros((1, 4))}, "key 'contacts': expected booleans"),
+        ({"terrain": np.array('{"type": "moon"}')}, "key 'terrain'"),
+        ({"task": np.array(3)}, "key 'task'"),
+        ({"format_version": np.array(99)}, "format version"),
+        ({"masses": -np.ones(4)}, "key 'masses'"),
+    ],
+)
+def test_bad_keys(tmp_path: Path, change: dict, match: str) -> None:
+    arrays = {**GOOD, **change}
+    path = _save_raw(tmp_path / "bad.npz", **{k: v for k, v in arrays.items() if v is not None})
+    with pytest.raises(TrajectoryError, match=match) as info:
+        load_trajectory(path)
+    assert str(path) in str(info.value)
+
+
+def test_bad_files(tmp_path: Path) -> None:
+    with pytest.raises(TrajectoryError, match="no such file"):
+        load_trajectory(tmp_path / "missing.npz")
+    junk = tmp_path / "junk.npz"
+    junk.write_bytes(b"PK\x03\x04 definitely not a zip")
+    with pytest.raises(TrajectoryError, match="not a readable"):
+        load_trajectory(junk)
+    text = tmp_path / "text.npz"
+    text.write_text("hello")
+    with pytest.raises(TrajectoryError, match="not a readable"):
+        load_trajectory(text)
+    pickled = _save_raw(tmp_path / "pickle.npz", **GOOD, robot_name=np.array([{"a": 1}], dtype=object))
+    with pytest.raises(TrajectoryError, match="robot_name"):
+        load_trajectory(pickled)
+    # a valid file loads, and TrajectoryError is an InputError (exit status 2 in the CLI)
+    assert load_trajectory(_save_raw(tmp_path / "ok.npz", **GOOD)).n_frames == 1
+    assert issubclass(TrajectoryError, InputError)
