@@ -29,6 +29,7 @@ __all__ = [
     "lengths",
     "master_slave_split",
     "paper_order",
+    "rigid_motion_contacts",
     "rigidity_matrix",
 ]
 
@@ -111,6 +112,27 @@ def contact_matrix(n_vertices: int, vertices: np.ndarray, coords: str | list[str
             cols.append(3 * int(v) + "xyz".index(c))
     r = len(cols)
     return sp.csr_matrix((np.ones(r), (np.arange(r), np.asarray(cols, dtype=np.int64))), shape=(r, 3 * n_vertices))
+
+
+def rigid_motion_contacts(positions: np.ndarray, candidates: np.ndarray | None = None) -> tuple[np.ndarray, list[str]]:
+    """Six contact rows that remove exactly the rigid-body motion (the minimal set of Prop. 1).
+
+    Picks, by QR with column pivoting, the six coordinates among the ``candidates``
+    vertices (all by default) along which the rigid motions are best conditioned, so
+    that ``C`` is independent of R. Returns ``(vertices, coords)`` for
+    :func:`contact_matrix`.
+    """
+    from .rigidity import trivial_motions
+
+    n = len(positions)
+    cand = np.arange(n) if candidates is None else np.asarray(candidates, dtype=np.int64)
+    T = trivial_motions(positions)
+    cols = (3 * cand[:, None] + np.arange(3)).reshape(-1)
+    _, _, piv = scipy.linalg.qr(T[cols].T, mode="economic", pivoting=True)
+    chosen = np.sort(cols[piv[: T.shape[1]]])
+    verts = np.unique(chosen // 3)
+    coords = ["".join("xyz"[c % 3] for c in chosen if c // 3 == v) for v in verts]
+    return verts, coords
 
 
 def H_matrix(R: sp.spmatrix | np.ndarray, C: sp.spmatrix | np.ndarray) -> sp.csr_matrix:
