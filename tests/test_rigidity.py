@@ -138,6 +138,7 @@ def test_sparse_path_agrees_with_dense(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(rig, "DENSE_LIMIT", 10)
     sparse = rig.analyse(robot, generic=False)
     assert (sparse.rank, sparse.n_flexes, sparse.n_self_stresses) == (dense.rank, dense.n_flexes, dense.n_self_stresses)
+    assert sparse.sigma_min == pytest.approx(dense.sigma_min, rel=1e-6)
     # A flexible one: drop every actuator at one corner vertex but two.
     corner = 0
     incident = np.flatnonzero((robot.edges == corner).any(axis=1))

@@ -36,7 +36,7 @@ __all__ = [
 ]
 
 #: Above this many columns (3n) the analysis switches to sparse eigensolvers.
-DENSE_LIMIT = 1500
+DENSE_LIMIT = 600
 
 
 def required_rank(n_vertices: int) -> int:
@@ -71,9 +71,9 @@ def _sigma_max(A: sp.spmatrix) -> float:
     return float(np.sqrt(a.sum(axis=0).max() * a.sum(axis=1).max()))
 
 
-def _small_null_space(G: sp.spmatrix, tol_eig: float, k_start: int) -> np.ndarray:
+def _small_null_space(G: sp.spmatrix, tol_eig: float, k_start: int) -> tuple[np.ndarray, float]:
     """Null space of a PSD sparse matrix G by shift-invert Lanczos, growing k until a
-    non-zero eigenvalue is found."""
+    non-zero eigenvalue is found; also returns that smallest non-zero eigenvalue."""
     N = G.shape[0]
     k = min(k_start, N - 1)
     shift = -1e-3 * max(tol_eig, 1e-12) ** 0.5 - 1e-8
@@ -86,22 +86,29 @@ def _small_null_space(G: sp.spmatrix, tol_eig: float, k_start: int) -> np.ndarra
         w, V = w[order], V[:, order]
         zero = w <= tol_eig
         if not zero.all() or k >= N - 1 or N <= 400:
-            return V[:, zero]
+            first_nonzero = float(w[~zero][0]) if (~zero).any() else 0.0
+            return V[:, zero], first_nonzero
         k = min(2 * k, N - 1)
 
 
-def _null_space(A: sp.spmatrix, k_start: int) -> np.ndarray:
-    """Orthonormal null-space basis of A (columns), dense or sparse by size."""
+def _null_space_and_sigma(A: sp.spmatrix, k_start: int) -> tuple[np.ndarray, float]:
+    """Orthonormal null-space basis of A (columns) and A's smallest non-zero singular
+    value, dense or sparse by size."""
     if A.shape[1] <= DENSE_LIMIT:
         dense = A.toarray()
         if dense.shape[0] == 0:
-            return np.eye(dense.shape[1])
+            return np.eye(dense.shape[1]), 0.0
         _, s, Vt = scipy.linalg.svd(dense, full_matrices=True)
         r = int(np.sum(s > _tol(s[0], dense.shape)))
-        return Vt[r:].T
+        return Vt[r:].T, float(s[r - 1]) if r else 0.0
     smax = _sigma_max(A)
     tol = _tol(smax, A.shape)
-    return _small_null_space((A.T @ A).tocsc(), tol**2, k_start)
+    N, eig = _small_null_space((A.T @ A).tocsc(), tol**2, k_start)
+    return N, float(np.sqrt(max(eig, 0.0)))
+
+
+def _null_space(A: sp.spmatrix, k_start: int) -> np.ndarray:
+    return _null_space_and_sigma(A, k_start)[0]
 
 
 def rank(R: sp.spmatrix | np.ndarray) -> int:
@@ -159,7 +166,7 @@ class RigidityReport:
     n_redundant_actuators: int
     generically_rigid: bool
     controllable: bool
-    sigma_min: float | None
+    sigma_min: float
 
     def to_dict(self) -> dict[str, object]:
         return asdict(self)
@@ -168,20 +175,14 @@ class RigidityReport:
 def analyse(robot: Robot, positions: np.ndarray | None = None, *, generic: bool = True) -> RigidityReport:
     """Rigidity of ``robot`` at ``positions`` (its nominal configuration by default).
 
-    ``sigma_min`` is the smallest singular value of R that is not zero by rigid motion
-    (dense path only: ``None`` above :data:`DENSE_LIMIT`): how far the framework is from
-    losing infinitesimal rigidity.
+    ``sigma_min`` is the smallest non-zero singular value of R: how far the framework is
+    from losing infinitesimal rigidity.
     """
     pos = robot.positions if positions is None else np.asarray(positions, dtype=float)
     R = rigidity_matrix(pos, robot.edges)
     n, m = robot.n_vertices, robot.n_edges
-    sigma_min = None
-    if R.shape[1] <= DENSE_LIMIT:
-        s = scipy.linalg.svdvals(R.toarray())
-        r = int(np.sum(s > _tol(s[0], R.shape)))
-        sigma_min = float(s[r - 1]) if r else 0.0
-    else:
-        r = rank(R)
+    null, sigma_min = _null_space_and_sigma(R, 12)
+    r = R.shape[1] - null.shape[1]
     need = required_rank(n)
     inf_rigid = r == need
     n_flex = 3 * n - r - trivial_motions(pos).shape[1] if n >= 2 else 0
