@@ -1,0 +1,166 @@
+"""``larkit demo``: the paper's experiments on ``pyramid34``, end to end, with a report.
+
+Each sub-experiment runs as its own ``larkit`` process (two at a time on a 2-core
+machine), writing its own folder; a failure or crash of one is recorded in the report
+and does not end the demo. The sub-experiments save as they go, so a demo ended early
+leaves every finished result readable, and the report is rewritten after each one.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .errors import InputError
+
+__all__ = ["DemoSettings", "Experiment", "plan_experiments", "run_demo"]
+
+ROBOT = "pyramid34"
+COSTS = ("min-rate", "sparse", "formation")
+TARGETS = ("cube", "l-shape")
+
+#: What the paper reports for each experiment (§IV-D and §V), quoted for the report.
+PAPER = {
+    ("locomotion", "min-rate"): "did not complete: reached a configuration with no feasible step (Fig. 4)",
+    ("locomotion", "formation"): "completed the S (Fig. 4)",
+    ("locomotion", "sparse"): "proposed (L1 norm of R x_dot), not run",
+    ("morph", "cube"): "morphed (Fig. 7); no distances reported; 'susceptible to local minima'",
+    ("morph", "l-shape"): "morphed (Fig. 7); no distances reported; 'susceptible to local minima'",
+}
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """One sub-experiment: a ``larkit`` command line and the folder it writes."""
+
+    key: str
+    kind: str  # "locomotion" | "morph"
+    variant: str  # cost or target
+    method: str  # "paper" | "recovery" | "aligned"
+    args: tuple[str, ...]
+    out: Path
+
+
+@dataclass
+class DemoSettings:
+    out: Path
+    quick: bool = False  # a reduced demo for tests: few steps and iterations
+    jobs: int = 2
+    render: bool = True
+    robot: str = ROBOT
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+def plan_experiments(settings: DemoSettings) -> list[Experiment]:
+    """The paper's experiments and larkit's improvements on them, as command lines."""
+    out = settings.out
+    loco_limit = ["--max-steps", "40"] if settings.quick else []
+    morph_limit = ["--iterations", "8"] if settings.quick else []
+    plan: list[Experiment] = []
+    for cost in COSTS:
+        for method in ("paper", "recovery"):
+            d = out / "locomotion" / f"{cost}-{method}"
+            args = ["locomote", settings.robot, "--path", "s-curve", "--cost", cost, "--out", str(d), "--quiet"]
+            if method == "paper":
+                args.append("--no-recovery")
+            plan.append(Experiment(f"locomotion/{cost}-{method}", "locomotion", cost, method, (*args, *loco_limit), d))
+    for target in TARGETS:
+        for method in ("paper", "aligned"):
+            d = out / "morph" / f"{target}-{method}"
+            args = ["morph", settings.robot, "--target", target, "--placement", method, "--out", str(d), "--quiet"]
+            plan.append(Experiment(f"morph/{target}-{method}", "morph", target, method, (*args, *morph_limit), d))
+    return plan
+
+
+def _larkit(args: list[str] | tuple[str, ...], log: Path) -> tuple[int, float]:
+    t0 = time.perf_counter()
+    log.parent.mkdir(parents=True, exist_ok=True)
+    with log.open("w") as fh:
+        proc = subprocess.run(
+            [sys.executable, "-m", "larkit", *args],
+            stdout=fh,
+            stderr=subprocess.STDOUT,
+            env={**os.environ, "MPLBACKEND": "Agg"},
+        )
+    return proc.returncode, time.perf_counter() - t0
+
+
+def _run_one(exp: Experiment, settings: DemoSettings) -> dict[str, Any]:
+    rc, wall = _larkit(exp.args, exp.out / "run.log")
+    result: dict[str, Any] = {"key": exp.key, "kind": exp.kind, "variant": exp.variant, "method": exp.method}
+    result.update(returncode=rc, wall_s=wall, out=str(exp.out))
+    summary_path = exp.out / "summary.json"
+    try:
+        result["summary"] = json.loads(summary_path.read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        result["summary"] = None
+        result["error"] = f"no summary ({exc.__class__.__name__}); see {exp.out / 'run.log'}"
+    if rc not in (0, 1) and "error" not in result:
+        tail = (exp.out / "run.log").read_text(errors="replace").strip().splitlines()[-1:] or [""]
+        result["error"] = f"exit status {rc}: {tail[0]}"
+    traj = exp.out / "trajectory.npz"
+    result["renders"] = {}
+    if settings.render and traj.exists():
+        for suffix in (".html", ".gif"):
+            target = exp.out / f"animation{suffix}"
+            extra = ["--max-frames", "60"] if suffix == ".gif" else ["--max-frames", "400"]
+            rc_r, _ = _larkit(["render", str(traj), "--to", str(target), *extra], exp.out / f"render{suffix}.log")
+            if rc_r == 0 and target.exists():
+                result["renders"][suffix] = str(target)
+    return result
+
+
+def run_demo(settings: DemoSettings, progress: Callable[[str], None] = print) -> dict[str, Any]:
+    """Run every experiment, write ``report.md``, ``report.html`` and ``results.json``."""
+    from .info import robot_summary
+    from .report import write_report
+
+    out = settings.out
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"--out {out}: cannot create the folder ({exc.strerror})") from None
+    t0 = time.perf_counter()
+    progress(f"larkit demo: analysing {settings.robot}")
+    results: dict[str, Any] = {"robot": robot_summary(settings.robot), "experiments": [], "quick": settings.quick}
+    plan = plan_experiments(settings)
+    progress(f"larkit demo: {len(plan)} experiments, {settings.jobs} at a time, writing {out}")
+    write_report(out, results, PAPER, complete=False)
+    with ThreadPoolExecutor(max_workers=max(1, settings.jobs)) as pool:
+        futures = {pool.submit(_run_one, exp, settings): exp for exp in plan}
+        for done, fut in enumerate(as_completed(futures), start=1):
+            exp = futures[fut]
+            try:
+                res = fut.result()
+            except Exception as exc:  # a broken sub-experiment is reported, never ends the demo
+                res = {
+                    "key": exp.key,
+                    "kind": exp.kind,
+                    "variant": exp.variant,
+                    "method": exp.method,
+                    "error": repr(exc),
+                }
+            results["experiments"].append(res)
+            status = res.get("error") or _status_word(res)
+            progress(f"[{done}/{len(plan)}] {exp.key}: {status} ({res.get('wall_s', 0):.1f} s)")
+            write_report(out, results, PAPER, complete=False)
+    results["experiments"].sort(key=lambda r: [e.key for e in plan].index(r["key"]))
+    results["wall_time_s"] = time.perf_counter() - t0
+    paths = write_report(out, results, PAPER, complete=True)
+    progress(f"larkit demo: done in {results['wall_time_s']:.0f} s; report: {paths[0]}")
+    return results
+
+
+def _status_word(res: dict[str, Any]) -> str:
+    s = res.get("summary") or {}
+    if res["kind"] == "locomotion":
+        return "completed" if s.get("completed") else f"stopped ({s.get('stop_reason', 'unknown')})"
+    return f"chamfer {s.get('chamfer_distance', float('nan')):.3f} m"
