@@ -5,8 +5,8 @@ Each actuator ``k`` lies in the ball of centre ``c_k`` (its midpoint) and radius
 ``|c_a - c_b| - h_a - h_b`` apart, so a pair whose segment distance is below ``thr`` has
 ``|c_a - c_b| < h_a + h_b + thr``. We ask a k-d tree (scipy's ``cKDTree``) for all
 midpoint pairs within ``2 max(h) + thr`` and keep those passing the per-pair test. No pair
-closer than ``thr`` is dropped (the test is a proven lower bound, with a round-off slack
-added); on a lattice of bounded density the number of candidates and the cost grow
+closer than ``thr`` is dropped (the test, and a second one on axis-aligned bounding boxes,
+are proven lower bounds of the distance, with a round-off slack added); on a lattice of bounded density the number of candidates and the cost grow
 linearly with the number of actuators.
 """
 
@@ -22,10 +22,11 @@ __all__ = ["all_pairs", "candidate_pairs", "disjoint_mask", "iter_all_pairs"]
 
 def disjoint_mask(edges: np.ndarray, pairs: np.ndarray) -> np.ndarray:
     """``(k,)`` bool: the two actuators of each pair share no joint (eq. 2 applies)."""
-    ea = edges[pairs[:, 0]]
-    eb = edges[pairs[:, 1]]
-    share = (ea[:, :1] == eb).any(axis=1) | (ea[:, 1:] == eb).any(axis=1)
-    return ~share
+    e0 = np.ascontiguousarray(edges[:, 0])
+    e1 = np.ascontiguousarray(edges[:, 1])
+    a0, a1 = e0.take(pairs[:, 0]), e1.take(pairs[:, 0])
+    b0, b1 = e0.take(pairs[:, 1]), e1.take(pairs[:, 1])
+    return (a0 != b0) & (a0 != b1) & (a1 != b0) & (a1 != b1)
 
 
 def iter_all_pairs(edges: np.ndarray, chunk: int = 500_000) -> Iterator[np.ndarray]:
@@ -83,9 +84,23 @@ def candidate_pairs(positions: np.ndarray, edges: np.ndarray, threshold: float) 
     pairs = tree.query_pairs(radius, output_type="ndarray").astype(np.int64)
     if pairs.shape[0] == 0:
         return pairs.reshape(0, 2)
-    pairs.sort(axis=1)
-    gap = np.linalg.norm(centre[pairs[:, 0]] - centre[pairs[:, 1]], axis=1)
-    keep = (gap <= half[pairs[:, 0]] + half[pairs[:, 1]] + threshold + slack) & disjoint_mask(edges, pairs)
-    pairs = pairs[keep]
-    order = np.lexsort((pairs[:, 1], pairs[:, 0]))
-    return pairs[order]
+    a, b = np.minimum(pairs[:, 0], pairs[:, 1]), np.maximum(pairs[:, 0], pairs[:, 1])
+    # Two more lower bounds of the segment distance, cheaper than the exact one: the
+    # bounding spheres' gap, then the axis-aligned bounding boxes' gap. Per-coordinate
+    # 1-D gathers (a struct of arrays) are several times faster than gathering rows.
+    lim = threshold + slack
+    sq = np.zeros(a.shape[0])
+    for k in range(3):
+        ck = np.ascontiguousarray(centre[:, k])
+        sq += (ck.take(a) - ck.take(b)) ** 2
+    keep = np.sqrt(sq) - half.take(a) - half.take(b) <= lim
+    a, b = a[keep], b[keep]
+    sq = np.zeros(a.shape[0])
+    for k in range(3):
+        lo = np.minimum(pa[:, k], pb[:, k])
+        hi = np.maximum(pa[:, k], pb[:, k])
+        sq += np.maximum(np.maximum(lo.take(b) - hi.take(a), lo.take(a) - hi.take(b)), 0.0) ** 2
+    keep = sq <= lim * lim
+    pairs = np.stack([a[keep], b[keep]], axis=1)
+    pairs = pairs[disjoint_mask(edges, pairs)]
+    return pairs[np.argsort(pairs[:, 0] * edges.shape[0] + pairs[:, 1])]

@@ -20,9 +20,9 @@ def pair_block(positions: np.ndarray, edges: np.ndarray, pairs: np.ndarray, diam
         values ``d - diameter`` (m); members ``(a, b, -1)``; gradient of the segment
         distance w.r.t. the 4 endpoints (see :mod:`.segments`).
     """
-    ea = edges[pairs[:, 0]]
-    eb = edges[pairs[:, 1]]
-    sd = segment_distance(positions[ea[:, 0]], positions[ea[:, 1]], positions[eb[:, 0]], positions[eb[:, 1]])
+    ea = np.take(edges, pairs[:, 0], axis=0)
+    eb = np.take(edges, pairs[:, 1], axis=0)
+    sd = segment_distance(*(np.take(positions, v, axis=0) for v in (ea[:, 0], ea[:, 1], eb[:, 0], eb[:, 1])))
     members = np.full((pairs.shape[0], 3), -1, dtype=np.int64)
     members[:, :2] = pairs
     cols = vertex_cols(np.concatenate([ea, eb], axis=1))
