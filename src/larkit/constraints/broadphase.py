@@ -6,8 +6,9 @@ Each actuator ``k`` lies in the ball of centre ``c_k`` (its midpoint) and radius
 ``|c_a - c_b| < h_a + h_b + thr``. We ask a k-d tree (scipy's ``cKDTree``) for all
 midpoint pairs within ``2 max(h) + thr`` and keep those passing the per-pair test. No pair
 closer than ``thr`` is dropped (the test, and a second one on axis-aligned bounding boxes,
-are proven lower bounds of the distance, with a round-off slack added); on a lattice of bounded density the number of candidates and the cost grow
-linearly with the number of actuators.
+are proven lower bounds of the distance, with a round-off slack added). On a lattice of
+bounded density the number of candidates and the cost grow linearly with the number of
+actuators.
 """
 
 from __future__ import annotations
