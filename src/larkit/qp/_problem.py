@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TypeAlias
 
 import numpy as np
 import scipy.sparse as sp
@@ -11,7 +12,7 @@ from ..errors import InputError
 
 __all__ = ["QPProblem", "QPResult"]
 
-Matrix = sp.spmatrix | sp.sparray | np.ndarray
+Matrix: TypeAlias = sp.spmatrix | sp.sparray | np.ndarray
 
 
 def _as_csr(M: Matrix | None, cols: int, name: str) -> sp.csr_matrix:

@@ -1,0 +1,527 @@
+r"""Algorithm 1 (NextConfig) of the paper: one constraint-respecting motion step.
+
+Solves the DesiredMotion QP (eq. 13) with the task's equalities ``A_eq x_dot = b_eq``,
+actuator rate limits ``|R x_dot| <= v_max`` and linearised constraints (eq. 12) in the
+margin form ``g(y) + grad g(y) . (x + t dt x_dot - y) >= margin``, takes the step, checks
+every constraint at the new configuration, adds the violated ones, and repeats; then
+certifies the straight-line motion between the two configurations. See
+``docs/algorithm1.md`` for the algorithm as implemented and where it departs from the
+paper.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+from .constraints import ConstraintKind, ConstraintOptions, ConstraintSet, evaluate_constraints
+from .errors import InputError, SolverError
+from .kinematics import rigidity_matrix
+from .model import Robot, check_positions
+from .objectives import Objective
+from .qp import QPProblem, solve_qp
+from .qp.schur import SchurQP
+from .step_certify import certify_segment, motion_bounds
+from .step_local import evaluate_subset
+from .step_sigma import held_rows, sigma_min, sigma_min_gradient
+from .tolerances import TOL
+
+__all__ = ["StepOptions", "StepResult", "next_config"]
+
+#: A constraint value below ``-_VIOLATION`` at a trial point counts as violated (m or rad):
+#: round-off only, so a contact vertex at z = 0 moving by 1e-17 m is not a violation.
+_VIOLATION = 1e-12
+
+
+@dataclass(frozen=True)
+class StepOptions:
+    """Options of :func:`next_config`.
+
+    Attributes
+    ----------
+    backend : str
+        ``"fast"``: the factorised dual active-set solver (:mod:`larkit.qp.schur`) when the
+        objective allows it, with ``fallback_backend`` whenever it cannot certify an
+        optimum; or any :func:`larkit.qp.solve_qp` backend name for every solve.
+    fallback_backend : str
+        General backend behind the fast path, and the one that decides infeasibility.
+    rate_limit : float or None
+        Largest ``|L_dot|`` (m/s); ``None`` takes ``robot.limits.rate_limit`` (which may
+        itself be ``None``, no limit); ``math.inf`` disables the limit.
+    margin : float or None
+        The margin of linearised constraints (m or rad); ``None``: ``TOL.step_margin``.
+    activation : float or None
+        Constraints with ``g(x) < activation`` at the start are linearised from the first
+        round; ``None``: ``10 * margin``.
+    max_rounds : int
+        QP solves per attempt before the step is shortened.
+    max_halvings : int
+        How often ``dt`` may be halved when rounds or certification do not converge.
+    certify : str
+        ``"auto"`` (``larkit.constraints.sweep.certify_motion`` when installed, else the
+        step's own certifier), ``"own"`` (:mod:`larkit.step_certify`), ``"off"``.
+    exhaustive : bool
+        Re-evaluate every constraint with ``evaluate_constraints`` at each trial point
+        (the paper's loop, slower) instead of the start's candidate set plus a motion bound.
+    min_singular_value : float or None
+        Report (in ``StepResult.message`` and ``sigma_min``) when the smallest singular
+        value of ``H = [R; held rows of A_eq]`` is below this; ``None``: not computed.
+    keep_singular_value : bool
+        Also keep ``sigma_min`` at or above ``min_singular_value`` after the step, via the
+        linearised constraint ``sigma + dt (u^T dH v) >= min_singular_value``.
+    tol : float
+        QP tolerance.
+    """
+
+    backend: str = "fast"
+    fallback_backend: str = "auto"
+    rate_limit: float | None = None
+    margin: float | None = None
+    activation: float | None = None
+    max_rounds: int = 25
+    max_halvings: int = 4
+    certify: str = "auto"
+    exhaustive: bool = False
+    min_singular_value: float | None = None
+    keep_singular_value: bool = False
+    tol: float = 1e-9
+
+
+@dataclass(frozen=True)
+class StepResult:
+    """Outcome of one motion step.
+
+    Attributes
+    ----------
+    status : str
+        ``"ok"`` or ``"infeasible"``.
+    x_dot : ndarray (3n,)
+        Vertex velocities (m/s); zeros when infeasible.
+    L_dot : ndarray (m,)
+        Actuator commands ``R(x) x_dot`` (m/s), eq. 5.
+    positions : ndarray (n, 3)
+        ``x + dt x_dot``; the start unchanged when infeasible.
+    dt : float
+        The step actually taken (s); shorter than asked when it had to be shortened.
+    rounds : int
+        QP solves.
+    active : list of str
+        Linearised constraints and rate limits active at the solution.
+    solve_time_s : float
+        Wall time of the whole step.
+    message : str
+    min_clearance : float
+        Certified lower bound of the smallest distance between actuators sharing no joint
+        along the step (m); ``nan`` when clearance is off or the step is infeasible.
+    reason : str
+        Why the step is infeasible (empty when ok).
+    involved : list of str
+        Constraints involved in an infeasibility.
+    sigma_min : float or None
+        Smallest singular value of H at the start, when asked for.
+    timings : dict
+        Seconds spent in ``"constraints"``, ``"qp"``, ``"certify"``, ``"setup"``.
+    """
+
+    status: str
+    x_dot: np.ndarray
+    L_dot: np.ndarray
+    positions: np.ndarray
+    dt: float
+    rounds: int
+    active: list[str]
+    solve_time_s: float
+    message: str = ""
+    min_clearance: float = float("nan")
+    reason: str = ""
+    involved: list[str] = field(default_factory=list)
+    sigma_min: float | None = None
+    timings: dict = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+
+class _Cuts:
+    """Linearised constraints ``J (x + tfac dt x_dot) >= c + margin_i`` in position space."""
+
+    def __init__(self, N: int) -> None:
+        self.N = N
+        self.J: list[sp.csr_matrix] = []
+        self.c: list[np.ndarray] = []
+        self.marg: list[np.ndarray] = []
+        self.tfac: list[np.ndarray] = []
+        self.labels: list[str] = []
+        self.count = 0
+
+    def add(
+        self, J: sp.csr_matrix, c: np.ndarray, marg: np.ndarray | float, tfac: np.ndarray | float, labels: list[str]
+    ) -> None:
+        k = J.shape[0]
+        if k == 0:
+            return
+        self.J.append(sp.csr_matrix(J))
+        self.c.append(np.asarray(c, float))
+        self.marg.append(np.broadcast_to(np.asarray(marg, float), (k,)).copy())
+        self.tfac.append(np.broadcast_to(np.asarray(tfac, float), (k,)).copy())
+        self.labels += labels
+        self.count += k
+
+    def rows(self, x: np.ndarray, dt: float, relaxed: bool, n_extra: int) -> tuple[sp.csr_matrix, np.ndarray]:
+        """``G x_dot <= h`` form: ``-(tfac dt) J x_dot <= J x - c - margin``."""
+        if not self.count:
+            return sp.csr_matrix((0, self.N + n_extra)), np.zeros(0)
+        J = sp.vstack(self.J, format="csr")
+        tf = np.concatenate(self.tfac)
+        c = np.concatenate(self.c) + (0.0 if relaxed else np.concatenate(self.marg))
+        G = sp.diags(-tf * dt) @ J
+        if n_extra:
+            G = sp.hstack([G, sp.csr_matrix((G.shape[0], n_extra))], format="csr")
+        return sp.csr_matrix(G), J @ x - c
+
+
+def _sub(cs: ConstraintSet, idx: np.ndarray) -> ConstraintSet:
+    return ConstraintSet(cs.values[idx], cs.jacobian[idx], cs.kind[idx], cs.members[idx], cs.edges)
+
+
+def _key(cs: ConstraintSet, i: int) -> tuple:
+    return (int(cs.kind[i]), *(int(v) for v in cs.members[i]))
+
+
+def _check_args(robot, positions, objective, dt, A_eq, b_eq, options):
+    if not isinstance(robot, Robot):
+        raise InputError(f"next_config: robot must be a larkit.model.Robot, got {type(robot).__name__}")
+    pos = check_positions(positions, "positions")
+    if pos.shape[0] != robot.n_vertices:
+        raise InputError(f"positions: expected {robot.n_vertices} vertices, got {pos.shape[0]}")
+    if not isinstance(objective, Objective):
+        raise InputError(f"next_config: objective {objective!r} has no qp_data method (see larkit.objectives)")
+    if isinstance(dt, bool) or not isinstance(dt, int | float | np.floating) or not (math.isfinite(dt) and dt > 0):
+        raise InputError(f"next_config: dt must be a positive number of seconds, got {dt!r}")
+    N = 3 * robot.n_vertices
+    if A_eq is None:
+        if b_eq is not None:
+            raise InputError("next_config: b_eq given without A_eq")
+        A, b = sp.csr_matrix((0, N)), np.zeros(0)
+    else:
+        try:
+            A = sp.csr_matrix(A_eq, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"A_eq: expected a (p, {N}) matrix ({exc})") from None
+        if A.shape[1] != N:
+            raise InputError(f"A_eq: expected {N} columns (3 per vertex), got shape {A.shape}")
+        b = np.zeros(A.shape[0]) if b_eq is None else np.asarray(b_eq, dtype=np.float64).reshape(-1)
+        if b.shape != (A.shape[0],):
+            raise InputError(f"b_eq: expected {A.shape[0]} values, got shape {np.shape(b_eq)}")
+        if not (np.all(np.isfinite(A.data)) and np.all(np.isfinite(b))):
+            raise InputError("A_eq, b_eq: hold a non-finite value")
+    if not isinstance(options, StepOptions):
+        raise InputError(f"next_config: options must be StepOptions, got {type(options).__name__}")
+    if options.certify not in ("auto", "own", "off"):
+        raise InputError(f"StepOptions.certify: expected 'auto', 'own' or 'off', got {options.certify!r}")
+    return pos, A, b
+
+
+def _sweep_certifier():
+    try:
+        from .constraints.sweep import certify_motion  # type: ignore[import-not-found]
+    except ImportError:
+        return None
+    return certify_motion
+
+
+def next_config(
+    robot: Robot,
+    positions: np.ndarray,
+    objective: Objective,
+    dt: float,
+    *,
+    A_eq: sp.spmatrix | np.ndarray | None = None,
+    b_eq: np.ndarray | None = None,
+    constraints: ConstraintOptions = ConstraintOptions(),  # noqa: B008 (frozen: safe default)
+    options: StepOptions = StepOptions(),
+) -> StepResult:
+    """One constraint-respecting motion step (Algorithm 1, eq. 12-13).
+
+    Parameters
+    ----------
+    robot : Robot
+    positions : ndarray (n, 3)
+        Current configuration (m).
+    objective : Objective
+        ``MinRate()``, ``SparseRate()``, ``Formation(l_n)``, ``Tracking(x_dot_star)``.
+    dt : float
+        Time step (s).
+    A_eq, b_eq : (p, 3n), (p,), optional
+        Task equalities ``A_eq x_dot = b_eq`` (contact rows C with 0, CoM rows M with v_cm).
+    constraints : ConstraintOptions
+    options : StepOptions
+
+    Returns
+    -------
+    StepResult
+        ``status == "ok"`` only when every constraint holds at the new configuration and
+        (unless ``options.certify == "off"``) along the straight motion to it.
+
+    Raises
+    ------
+    InputError
+        Bad arguments. A QP backend's failure never raises: it is reported as an
+        infeasible step with the reason.
+    """
+    t_start = time.perf_counter()
+    pos, A, b = _check_args(robot, positions, objective, dt, A_eq, b_eq, options)
+    timings = {"setup": 0.0, "constraints": 0.0, "qp": 0.0, "certify": 0.0}
+    n, m = robot.n_vertices, robot.n_edges
+    N = 3 * n
+    x = pos.reshape(-1)
+    R = rigidity_matrix(pos, robot.edges)
+    data = objective.qp_data(robot, pos, R)
+    ne = data.n_extra
+    margin = TOL.step_margin if options.margin is None else float(options.margin)
+    activation = 10.0 * margin if options.activation is None else float(options.activation)
+    vmax = robot.limits.rate_limit if options.rate_limit is None else float(options.rate_limit)
+    has_rate = vmax is not None and math.isfinite(vmax)
+    terrain = constraints.terrain
+    min_angle = robot.limits.min_angle if constraints.min_angle is None else float(constraints.min_angle)
+    exhaustive = options.exhaustive or min_angle > 0
+    A_full = sp.hstack([A, sp.csr_matrix((A.shape[0], ne))], format="csr") if ne else A
+    Rp = sp.hstack([R, sp.csr_matrix((m, ne))], format="csr") if ne else R
+    G_rate = sp.vstack([Rp, -Rp], format="csr") if has_rate else sp.csr_matrix((0, N + ne))
+    h_rate = np.full(G_rate.shape[0], vmax if has_rate else 0.0)
+    G_extra = data.G_extra if data.G_extra is not None else sp.csr_matrix((0, N + ne))
+    h_extra = data.h_extra if data.h_extra is not None else np.zeros(0)
+    cuts = _Cuts(N)
+    messages: list[str] = []
+    # Coordinates held fixed by single-entry equality rows (contacts): a constraint that depends
+    # only on them cannot change in this step, so it is never linearised (its margin could not
+    # be restored, e.g. the ground under a contact vertex).
+    free = np.ones(N)
+    single = np.flatnonzero(np.diff(A.indptr) == 1)
+    held = single[b[single] == 0]
+    free[A.indices[A.indptr[held]]] = 0.0
+
+    def movable(J: sp.csr_matrix) -> np.ndarray:
+        return np.flatnonzero(abs(J) @ free > 0)
+
+    sig = None
+    if options.min_singular_value is not None:
+        H = sp.vstack([R, held_rows(A, N)], format="csr")
+        sig, u, v = sigma_min(H)
+        if sig < options.min_singular_value:
+            messages.append(
+                f"sigma_min(H) = {sig:.3g} is below {options.min_singular_value:g}: the framework is close to "
+                "losing infinitesimal rigidity"
+            )
+        if options.keep_singular_value:
+            g = sigma_min_gradient(pos, robot.edges, u, v)
+            cuts.add(
+                sp.csr_matrix(g[None, :]),
+                np.array([options.min_singular_value - sig + g @ x]),
+                0.0,
+                1.0,
+                ["smallest singular value of H"],
+            )
+
+    fast = None
+    if options.backend == "fast" and data.simple:
+        try:
+            fast = SchurQP(data.P, data.q, A_full, b)
+        except np.linalg.LinAlgError:
+            messages.append("KKT matrix singular (dependent equalities?): general backend used")
+    general = options.fallback_backend if options.backend == "fast" else options.backend
+    timings["setup"] = time.perf_counter() - t_start
+
+    def infeasible(reason: str, involved: list[str], rounds: int) -> StepResult:
+        return StepResult(
+            "infeasible",
+            np.zeros(N),
+            np.zeros(m),
+            pos.copy(),
+            float(dt),
+            rounds,
+            [],
+            time.perf_counter() - t_start,
+            "; ".join([reason, *messages]),
+            float("nan"),
+            reason,
+            involved,
+            sig,
+            timings,
+        )
+
+    warm: dict[int, float] | None = None
+    state = {"relaxed": False}
+
+    def solve(dt_cur: float, salt: int, with_rate: bool = True) -> tuple[str, np.ndarray | None, np.ndarray | None]:
+        nonlocal warm
+        t0 = time.perf_counter()
+        Gc, hc = cuts.rows(x, dt_cur, state["relaxed"], ne)
+        parts = [G_rate] if with_rate else []
+        hparts = [h_rate] if with_rate else []
+        G = sp.vstack([*parts, Gc], format="csr")
+        h = np.concatenate([*hparts, hc])
+        out = None
+        if fast is not None and with_rate:
+            keys = np.concatenate([np.arange(G_rate.shape[0]), 10**9 * (salt + 1) + np.arange(Gc.shape[0])])
+            out = fast.solve(G, h, keys=keys, warm=warm, tol=options.tol)
+            if out is not None:
+                warm = out[2]
+                timings["qp"] += time.perf_counter() - t0
+                return "optimal", out[0], G @ out[0] - h
+        G2 = sp.vstack([G_extra, G], format="csr")
+        h2 = np.concatenate([h_extra, h])
+        try:
+            res = solve_qp(QPProblem(data.P, data.q, A_full, b, G2, h2), general, tol=options.tol)
+        except SolverError as exc:
+            timings["qp"] += time.perf_counter() - t0
+            return f"solver failure: {exc}", None, None
+        timings["qp"] += time.perf_counter() - t0
+        if not res.ok:
+            return "infeasible", None, None
+        return "optimal", res.x, G @ res.x - h  # type: ignore[operator]
+
+    def evaluate(p: np.ndarray, within: float) -> ConstraintSet:
+        t0 = time.perf_counter()
+        cs = evaluate_constraints(robot, p, constraints, within=within)
+        timings["constraints"] += time.perf_counter() - t0
+        return cs
+
+    rounds = 0
+    dt_cur = float(dt)
+    cand: ConstraintSet | None = None
+    W = activation
+    linearised: set[tuple] = set()
+    certifier = _sweep_certifier() if options.certify == "auto" else None
+    last_fail = "rounds did not converge"
+    for halving in range(options.max_halvings + 1):
+        for _ in range(options.max_rounds):
+            rounds += 1
+            status, v_full, slack = solve(dt_cur, halving)
+            if status == "infeasible" and not state["relaxed"] and cuts.count:
+                state["relaxed"] = True  # margins cannot all be kept: ask only for g >= 0
+                messages.append("margins relaxed to 0 to find a feasible step")
+                rounds += 1
+                status, v_full, slack = solve(dt_cur, halving)
+            if status != "optimal":
+                involved = sorted(set(cuts.labels))
+                if status.startswith("solver failure"):
+                    return infeasible(status, involved, rounds)
+                reason = "no motion satisfies the equalities and the linearised constraints"
+                if has_rate and solve(dt_cur, halving, with_rate=False)[0] == "optimal":
+                    reason = f"the actuator rate limit |L_dot| <= {vmax:g} m/s cannot be met with the other constraints"
+                    involved.append("actuator rate limits")
+                if A.shape[0]:
+                    involved.append(f"task equalities A_eq ({A.shape[0]} rows)")
+                return infeasible(reason, involved, rounds)
+            assert v_full is not None and slack is not None
+            x_dot = v_full[:N]
+            p_new = pos + dt_cur * x_dot.reshape(n, 3)
+            rel, gmove = motion_bounds(pos, p_new, terrain)
+            need = max(rel, gmove)
+            if cand is None or need >= W - activation:
+                W = activation + 1.5 * need + margin
+                cand = evaluate(pos, W)
+                near = np.flatnonzero(cand.values < activation)
+                near = near[movable(cand.jacobian[near])]
+                new = [i for i in near if _key(cand, int(i)) not in linearised]
+                if new:
+                    idx = np.asarray(new)
+                    linearised.update(_key(cand, int(i)) for i in idx)
+                    J = cand.jacobian[idx]
+                    cuts.add(J, -cand.values[idx] + J @ x, margin, 1.0, [cand.describe(int(i)) for i in idx])
+                    continue
+            # Every constraint at the trial point: the candidates exactly, the rest by the motion bound.
+            t0 = time.perf_counter()
+            if exhaustive:
+                cs_new = evaluate_constraints(robot, p_new, constraints, within=-_VIOLATION)
+                bad, J_new, g_new, labels_src = np.arange(len(cs_new)), cs_new.jacobian, cs_new.values, cs_new
+            else:
+                g_all, J_all = evaluate_subset(robot, cand, p_new, terrain)
+                bad = np.flatnonzero(g_all < -_VIOLATION)
+                J_new, g_new, labels_src = J_all[bad], g_all[bad], cand
+                bad_labels = bad
+            timings["constraints"] += time.perf_counter() - t0
+            if len(bad):
+                lab = labels_src.describe
+                names = [lab(int(i)) for i in (bad if exhaustive else bad_labels)]
+                xn = p_new.reshape(-1)
+                cuts.add(J_new, -g_new + J_new @ xn, margin, 1.0, names)
+                continue
+            # Between steps: certify the straight-line motion.
+            t0 = time.perf_counter()
+            min_clear = float("nan")
+            if options.certify == "off":
+                cert_ok = True
+            elif certifier is not None:
+                res = certifier(robot, pos, p_new, constraints)
+                cert_ok = bool(getattr(res, "ok", False))
+                minima = getattr(res, "minima", {}) or {}
+                cval = minima.get(ConstraintKind.CLEARANCE, minima.get("clearance"))
+                if cval is not None:
+                    min_clear = float(cval) + robot.limits.diameter
+                if not cert_ok:
+                    last_fail = f"motion between steps not certified ({getattr(res, 'involved', '')})"
+            else:
+                cert = certify_segment(
+                    robot,
+                    pos,
+                    p_new,
+                    cand,
+                    within=W,
+                    terrain=terrain,
+                    ground=constraints.ground,
+                    clearance=constraints.clearance,
+                )
+                cert_ok = cert.ok
+                min_clear = cert.min_distance
+                if not cert_ok:
+                    last_fail = "motion between steps not certified"
+                    if cert.uncovered:
+                        W = 2 * W
+                        cand = evaluate(pos, W)
+                    for i, t in zip(cert.failing, cert.worst_t, strict=True):
+                        y = pos + t * dt_cur * x_dot.reshape(n, 3)
+                        gi, Ji = evaluate_subset(robot, _sub(cand, np.array([i])), y, terrain)
+                        cuts.add(Ji, -gi + Ji @ y.reshape(-1), margin, max(float(t), 1e-3), [cand.describe(int(i))])
+            timings["certify"] += time.perf_counter() - t0
+            if not cert_ok:
+                if certifier is not None:
+                    break  # the external certifier names no rows to cut: shorten the step
+                continue
+            active_rows = np.flatnonzero(slack >= -1e-7 * max(1.0, margin * 1e3))
+            names = []
+            nr = G_rate.shape[0]
+            for r in active_rows:
+                if r < nr:
+                    names.append(f"rate limit actuator {int(r) % m} ({'+' if r < m else '-'}{vmax:g} m/s)")
+                else:
+                    names.append(cuts.labels[int(r) - nr])
+            if dt_cur < dt:
+                messages.append(f"step shortened to dt = {dt_cur:g} s")
+            return StepResult(
+                "ok",
+                x_dot,
+                np.asarray(R @ x_dot),
+                p_new,
+                dt_cur,
+                rounds,
+                sorted(set(names)),
+                time.perf_counter() - t_start,
+                "; ".join(messages),
+                min_clear,
+                "",
+                [],
+                sig,
+                timings,
+            )
+        dt_cur /= 2
+        warm = None
+    return infeasible(
+        f"{last_fail} after {rounds} rounds and {options.max_halvings} halvings of dt", sorted(set(cuts.labels)), rounds
+    )
