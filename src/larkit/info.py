@@ -7,8 +7,9 @@ from typing import Any
 import numpy as np
 
 from .errors import InfeasibleStartError
+from .preflight import require_feasible_start
 from .rigidity import analyse, controllability
-from .robot_io import check_length_limits, resolve_robot
+from .robot_io import resolve_robot
 from .tolerances import TOL
 
 __all__ = ["robot_summary"]
@@ -27,7 +28,7 @@ def robot_summary(name_or_path: str) -> dict[str, Any]:
         c = controllability(robot, on_ground)
         out["ground_contacts"] = {"n_vertices": int(on_ground.size), **c.__dict__}
     try:
-        check_length_limits(robot)
+        require_feasible_start(robot)
         out["feasible_start"], out["infeasible_reason"] = True, None
     except InfeasibleStartError as exc:
         out["feasible_start"], out["infeasible_reason"] = False, str(exc)

@@ -130,6 +130,17 @@ def check_edges(edges: object, n_vertices: int, where: str = "edges") -> np.ndar
     return arr
 
 
+def check_distinct_vertices(positions: np.ndarray, where: str = "vertices") -> None:
+    """Reject coincident joints (they make zero-length actuators and an undefined R(x))."""
+    from scipy.spatial import cKDTree
+
+    scale = max(1.0, float(np.abs(positions).max()))
+    pairs = cKDTree(positions).query_pairs(1e-9 * scale, output_type="ndarray")
+    if len(pairs):
+        i, j = sorted(pairs[0].tolist())
+        raise InputError(f"{where}[{j}]: coincides with {where}[{i}] (two joints cannot share a position)")
+
+
 @dataclass(frozen=True)
 class Robot:
     """A linear actuator robot: framework (G, x) plus limits and vertex masses.
@@ -157,6 +168,7 @@ class Robot:
         if len(pos) < 2:
             raise InputError("vertices: a robot needs at least two vertices")
         edges = check_edges(self.edges, len(pos))
+        check_distinct_vertices(pos)
         if self.masses is None:
             masses = np.ones(len(pos))
         else:
