@@ -1,0 +1,365 @@
+"""The independent trajectory checker behind ``larkit check``.
+
+It re-derives every constraint of Definition 1 (and the ground, the joint angles and the
+actuator rate limit) from a trajectory's positions alone, sharing no code with
+``larkit.constraints`` beyond numpy and the terrain height fields: lengths from
+coordinates, clearance from its own segment distance (the minimum of the four
+endpoint-to-segment distances and, when both lines' closest points are interior, the
+line-to-line distance; a different route from the constraint layer's), joint angles by
+``arccos``. Small robots check every pair of actuators in every frame; large ones use
+their own broad phase (a k-d tree over points sampled along the actuators, see
+:func:`_near_pairs`), which never drops a pair closer than its threshold.
+
+A constraint value ``g`` counts as satisfied when ``g >= -atol``, ``atol`` by default
+``TOL.feasibility_atol`` (1 micrometre, or 1e-6 rad, or 1e-6 m/s).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .errors import InputError
+from .terrain import terrain_from_spec
+from .tolerances import TOL
+from .trajectory import Trajectory
+
+__all__ = ["CheckReport", "ClassResult", "check_trajectory", "point_segment_distance", "segment_pair_distance"]
+
+#: Robots with at most this many actuator pairs per frame are checked on all pairs.
+_ALL_PAIRS_MAX = 200_000
+#: Pair evaluations per vectorised batch (bounds memory).
+_BATCH = 400_000
+
+
+@dataclass(frozen=True)
+class ClassResult:
+    """The worst value of one constraint class over a trajectory.
+
+    Attributes
+    ----------
+    name : str
+        ``min_length``, ``max_length``, ``clearance``, ``ground``, ``angle`` or ``rate_limit``.
+    worst : float
+        Smallest ``g`` over all frames (m; rad for angle; m/s for rate_limit). For
+        clearance on a large robot, when no pair comes within the search radius, the
+        radius itself (a lower bound) and ``where`` says so.
+    frame : int
+        Frame of the worst value.
+    members : tuple of int
+        Actuators (or vertex, actuators for angle; vertex for ground) involved.
+    where : str
+        A readable description of the members.
+    ok : bool
+        ``worst >= -atol``.
+    n_violations : int
+        Number of (frame, constraint) values below ``-atol``.
+    unit : str
+    """
+
+    name: str
+    worst: float
+    frame: int
+    members: tuple[int, ...]
+    where: str
+    ok: bool
+    n_violations: int
+    unit: str = "m"
+
+
+@dataclass(frozen=True)
+class CheckReport:
+    """Every constraint class checked over a trajectory.
+
+    Attributes
+    ----------
+    results : list of ClassResult
+    n_frames : int
+    atol : float
+    complete : bool
+        Whether the run that wrote the trajectory finished.
+    source : str
+    """
+
+    results: list[ClassResult]
+    n_frames: int
+    atol: float
+    complete: bool = True
+    source: str = ""
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return all(r.ok for r in self.results)
+
+    def __getitem__(self, name: str) -> ClassResult:
+        for r in self.results:
+            if r.name == name:
+                return r
+        raise KeyError(name)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "source": self.source,
+            "ok": self.ok,
+            "n_frames": self.n_frames,
+            "atol": self.atol,
+            "complete": self.complete,
+            "notes": self.notes,
+            "constraints": [
+                {
+                    "name": r.name,
+                    "ok": r.ok,
+                    "worst": r.worst if math.isfinite(r.worst) else None,
+                    "unit": r.unit,
+                    "frame": r.frame,
+                    "members": list(r.members),
+                    "where": r.where,
+                    "n_violations": r.n_violations,
+                }
+                for r in self.results
+            ],
+        }
+
+    def format_table(self) -> str:
+        head = f"{self.source or 'trajectory'}: {self.n_frames} frames" + ("" if self.complete else " (incomplete run)")
+        lines = [head, f"  {'constraint':<11} {'worst g':>13}  {'frame':>6}  {'status':<9} where"]
+        for r in self.results:
+            status = "ok" if r.ok else f"VIOLATED ({r.n_violations})"
+            lines.append(f"  {r.name:<11} {r.worst:>11.4g} {r.unit:<4}{r.frame:>5}  {status:<9} {r.where}")
+        lines += [f"  note: {n}" for n in self.notes]
+        verdict = "feasible" if self.ok else "INFEASIBLE"
+        lines.append(f"  {verdict} (tolerance {self.atol:g})")
+        return "\n".join(lines)
+
+
+def point_segment_distance(x: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance ``(k,)`` from points ``x`` to segments ``[a, b]``, all ``(k, 3)``."""
+    ab = b - a
+    den = np.einsum("ij,ij->i", ab, ab)
+    num = np.einsum("ij,ij->i", x - a, ab)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        u = np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)
+    u = np.clip(u, 0.0, 1.0)
+    return np.linalg.norm(x - (a + u[:, None] * ab), axis=1)
+
+
+def segment_pair_distance(p: np.ndarray, q: np.ndarray, r: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Distance ``(k,)`` between segments ``[p, q]`` and ``[r, w]``.
+
+    The minimum of a convex function over the square ``[0, 1]^2`` of segment
+    parameters is at its interior stationary point or on the square's boundary, and the
+    boundary minimum is the smallest of the four endpoint-to-segment distances.
+    """
+    d = np.minimum(
+        np.minimum(point_segment_distance(p, r, w), point_segment_distance(q, r, w)),
+        np.minimum(point_segment_distance(r, p, q), point_segment_distance(w, p, q)),
+    )
+    u, v, w0 = q - p, w - r, p - r
+    a = np.einsum("ij,ij->i", u, u)
+    b = np.einsum("ij,ij->i", u, v)
+    c = np.einsum("ij,ij->i", v, v)
+    dd = np.einsum("ij,ij->i", u, w0)
+    e = np.einsum("ij,ij->i", v, w0)
+    det = a * c - b * b
+    ok = det > 1e-12 * a * c
+    with np.errstate(invalid="ignore", divide="ignore"):
+        sden = np.where(ok, det, 1.0)
+        s = (b * e - c * dd) / sden
+        t = (a * e - b * dd) / sden
+    inside = ok & (s > 0) & (s < 1) & (t > 0) & (t < 1)
+    if np.any(inside):
+        gap = w0[inside] + s[inside, None] * u[inside] - t[inside, None] * v[inside]
+        d[inside] = np.minimum(d[inside], np.linalg.norm(gap, axis=1))
+    return d
+
+
+def _result(name: str, g: np.ndarray, members: np.ndarray, describe: Any, atol: float, unit: str = "m") -> ClassResult:
+    """``g`` is ``(T, k)``; ``members`` is ``(k, c)``."""
+    if g.size == 0:
+        return ClassResult(name, math.inf, 0, (), "nothing to check", True, 0, unit)
+    flat = int(np.argmin(g))
+    f, k = divmod(flat, g.shape[1])
+    worst = float(g[f, k])
+    mem = tuple(int(v) for v in members[k])
+    return ClassResult(name, worst, f, mem, describe(mem), worst >= -atol, int(np.sum(g < -atol)), unit)
+
+
+def _incident_angle_triples(edges: np.ndarray, n: int) -> np.ndarray:
+    """``(vertex, edge_a, edge_b, other_a, other_b)`` for each pair of actuators at a vertex."""
+    by_vertex: list[list[tuple[int, int]]] = [[] for _ in range(n)]
+    for k, (i, j) in enumerate(edges.tolist()):  # one-off set-up per robot, not per frame
+        by_vertex[i].append((k, j))
+        by_vertex[j].append((k, i))
+    rows = [
+        (v, ka, kb, oa, ob)
+        for v, inc in enumerate(by_vertex)
+        for x, (ka, oa) in enumerate(inc)
+        for (kb, ob) in inc[x + 1 :]
+    ]
+    return np.array(rows, dtype=np.int64).reshape(-1, 5)
+
+
+def _disjoint_pairs(edges: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    ea, eb = edges[a], edges[b]
+    return (ea[:, 0] != eb[:, 0]) & (ea[:, 0] != eb[:, 1]) & (ea[:, 1] != eb[:, 0]) & (ea[:, 1] != eb[:, 1])
+
+
+def _near_pairs(pos: np.ndarray, edges: np.ndarray, radius: float) -> np.ndarray:
+    """Actuator pairs ``(k, 2)`` that may be closer than ``radius``: a k-d tree over points
+    sampled along every actuator at most ``h`` apart, so every point of an actuator is
+    within ``h/2`` of a sample; two actuators closer than ``radius`` have samples closer
+    than ``radius + h``."""
+    pa, pb = pos[edges[:, 0]], pos[edges[:, 1]]
+    length = np.linalg.norm(pb - pa, axis=1)
+    h = max(float(np.median(length)) / 2.0, 1e-9)
+    k = np.maximum(np.ceil(length / h).astype(np.int64), 1)  # pieces per actuator
+    owner = np.repeat(np.arange(edges.shape[0]), k + 1)
+    # sample j of actuator e sits at parameter j / k[e], j = 0..k[e]
+    starts = np.concatenate([[0], np.cumsum(k + 1)[:-1]])
+    idx = np.arange(owner.shape[0]) - np.repeat(starts, k + 1)
+    frac = idx / np.repeat(k, k + 1)
+    pts = pa[owner] + frac[:, None] * (pb - pa)[owner]
+    pairs = cKDTree(pts).query_pairs(radius + h * (1 + 1e-9), output_type="ndarray")
+    a, b = owner[pairs[:, 0]], owner[pairs[:, 1]]
+    a, b = np.minimum(a, b), np.maximum(a, b)
+    keep = a != b
+    key = np.unique(a[keep] * edges.shape[0] + b[keep])
+    a, b = key // edges.shape[0], key % edges.shape[0]
+    sel = _disjoint_pairs(edges, a, b)
+    return np.stack([a[sel], b[sel]], axis=1)
+
+
+def _clearance(traj: Trajectory, atol: float, notes: list[str]) -> ClassResult:
+    edges, P, diam = traj.edges, traj.positions, traj.diameter
+    m = edges.shape[0]
+    describe = _pair_describer(edges)
+    if m * (m - 1) // 2 <= _ALL_PAIRS_MAX:
+        a, b = np.triu_indices(m, 1)
+        sel = _disjoint_pairs(edges, a, b)
+        a, b = a[sel], b[sel]
+        if a.size == 0:
+            return ClassResult("clearance", math.inf, 0, (), "no pair of actuators without a shared joint", True, 0)
+        per = max(1, _BATCH // a.size)
+        worst, frame, pair, count = math.inf, 0, (0, 0), 0
+        for f0 in range(0, P.shape[0], per):  # batches of frames
+            X = P[f0 : f0 + per]
+            F = X.shape[0]
+            g = (
+                segment_pair_distance(
+                    *(X[:, edges[idx, c]].reshape(-1, 3) for idx, c in ((a, 0), (a, 1), (b, 0), (b, 1)))
+                ).reshape(F, -1)
+                - diam
+            )
+            count += int(np.sum(g < -atol))
+            i = int(np.argmin(g))
+            if g.flat[i] < worst:
+                worst, frame, pair = (
+                    float(g.flat[i]),
+                    f0 + i // g.shape[1],
+                    (int(a[i % g.shape[1]]), int(b[i % g.shape[1]])),
+                )
+        return ClassResult("clearance", worst, frame, pair, describe(pair), worst >= -atol, count)
+    # large robot: per frame, pairs within a search radius (grown until one is found)
+    worst, frame, pair, count = math.inf, 0, (0, 0), 0
+    base = max(diam, 1e-3)
+    for f in range(P.shape[0]):  # frames, each vectorised over actuators
+        radius = base + 4 * atol
+        while True:
+            pairs = _near_pairs(P[f], edges, radius)
+            if pairs.size:
+                ea, eb = edges[pairs[:, 0]], edges[pairs[:, 1]]
+                d = segment_pair_distance(P[f, ea[:, 0]], P[f, ea[:, 1]], P[f, eb[:, 0]], P[f, eb[:, 1]])
+                # every pair left out is at least `radius` apart: the minimum is exact once <= radius
+                if d.min() <= radius:
+                    break
+            radius *= 4.0
+        i = int(np.argmin(d))
+        count += int(np.sum(d - diam < -atol))
+        if d[i] - diam < worst:
+            worst, frame, pair = float(d[i]) - diam, f, (int(pairs[i, 0]), int(pairs[i, 1]))
+    notes.append(f"clearance on {m} actuators: own broad phase (sampled k-d tree) per frame")
+    return ClassResult("clearance", worst, frame, pair, describe(pair), worst >= -atol, count)
+
+
+def _pair_describer(edges: np.ndarray) -> Any:
+    def describe(mem: tuple[int, ...]) -> str:
+        if len(mem) < 2:
+            return ""
+        a, b = mem[:2]
+        return f"actuators {a} ({edges[a, 0]}-{edges[a, 1]}) and {b} ({edges[b, 0]}-{edges[b, 1]})"
+
+    return describe
+
+
+def check_trajectory(traj: Trajectory, atol: float = TOL.feasibility_atol) -> CheckReport:
+    """Check every frame of ``traj`` against every constraint class.
+
+    Parameters
+    ----------
+    traj : Trajectory
+    atol : float
+        A value ``g >= -atol`` counts as satisfied (m, rad or m/s).
+
+    Returns
+    -------
+    CheckReport
+        ``min_length``, ``max_length``, ``clearance`` and ``ground`` always; ``angle``
+        when ``min_angle > 0``; ``rate_limit`` when the trajectory has ``length_rates``
+        and ``rate_limit``. The ground is the recorded terrain (flat ``z = 0`` if none),
+        skipped when the trajectory's extra key ``ground`` is False.
+
+    Raises
+    ------
+    InputError
+        ``atol`` is negative or not finite, or the trajectory is malformed.
+    """
+    if not (math.isfinite(atol) and atol >= 0):
+        raise InputError(f"atol: must be a finite number >= 0, got {atol}")
+    traj.validate()
+    P, edges = traj.positions, traj.edges
+    T, n = P.shape[:2]
+    notes: list[str] = []
+    edge_name = [f"actuator {k} ({i}-{j})" for k, (i, j) in enumerate(edges.tolist())]
+
+    def one_edge(mem: tuple[int, ...]) -> str:
+        return edge_name[mem[0]]
+
+    diff = P[:, edges[:, 0]] - P[:, edges[:, 1]]
+    L = np.sqrt(np.sum(diff * diff, axis=2))
+    members_e = np.arange(edges.shape[0])[:, None]
+    results = [
+        _result("min_length", L - traj.min_length, members_e, one_edge, atol),
+        _result("max_length", traj.max_length - L, members_e, one_edge, atol),
+        _clearance(traj, atol, notes),
+    ]
+    ground = traj.extra.get("ground")
+    if ground is not None and not bool(np.asarray(ground).reshape(-1)[0]):
+        notes.append("ground not checked: the run did not enforce it")
+    else:
+        flat = P.reshape(-1, 3)
+        terrain = terrain_from_spec(traj.terrain) if traj.terrain is not None else None
+        h = np.zeros(flat.shape[0]) if terrain is None else np.asarray(terrain.height(flat[:, :2]))
+        g = (flat[:, 2] - h).reshape(T, n)
+        results.append(_result("ground", g, np.arange(n)[:, None], lambda mem: f"vertex {mem[0]}", atol))
+    if traj.min_angle:
+        tri = _incident_angle_triples(edges, n)
+        u = P[:, tri[:, 3]] - P[:, tri[:, 0]]
+        v = P[:, tri[:, 4]] - P[:, tri[:, 0]]
+        nu, nv = np.linalg.norm(u, axis=2), np.linalg.norm(v, axis=2)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            cos = np.sum(u * v, axis=2) / (nu * nv)
+        ang = np.where((nu > 0) & (nv > 0), np.arccos(np.clip(cos, -1.0, 1.0)), 0.0)
+
+        def angle_where(mem: tuple[int, ...]) -> str:
+            return f"vertex {mem[0]} between {edge_name[mem[1]]} and {edge_name[mem[2]]}"
+
+        results.append(_result("angle", ang - traj.min_angle, tri[:, :3], angle_where, atol, "rad"))
+    if traj.length_rates is not None and traj.rate_limit is not None:
+        g = traj.rate_limit - np.abs(traj.length_rates)
+        results.append(_result("rate_limit", g, members_e, one_edge, atol, "m/s"))
+    return CheckReport(results, T, atol, traj.complete, "", notes)
