@@ -143,7 +143,7 @@ def test_view_derives_lengths_rates_and_com():
         ({"positions": None}, "'positions'"),
         ({"positions": np.zeros((3, 6, 2))}, "positions"),
         ({"edges": np.array([[0, 9]])}, "edges'[0]: vertex 9"),
-        ({"time": np.zeros(40)}, "times must increase"),
+        ({"time": np.linspace(1, 0, 40)}, "times must not decrease"),
         ({"lengths": np.zeros((40, 5))}, "'lengths': expected shape"),
         ({"min_length": "abc"}, "min_length"),
         ({"com": np.full((40, 3), np.nan)}, "not finite"),

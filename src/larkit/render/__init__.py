@@ -1,5 +1,90 @@
-"""Animations and the interactive viewer of a trajectory: ``render(traj, out)``."""
+"""Render a trajectory to a file whose suffix picks the output.
+
+``render(traj, out)``: ``.png`` a grid of snapshots (:func:`larkit.plotting.plot_snapshots`),
+``.gif`` / ``.mp4`` an animation (:mod:`larkit.render.animation`), ``.html`` a
+self-contained interactive 3D viewer (:mod:`larkit.render.html`). Heavy imports happen
+inside the functions.
+"""
 
 from __future__ import annotations
 
-__all__: list[str] = []
+from pathlib import Path
+from typing import Any
+
+from ..errors import InputError
+
+__all__ = ["DEFAULT_MAX_FRAMES", "RENDER_SUFFIXES", "render"]
+
+RENDER_SUFFIXES = (".png", ".gif", ".mp4", ".html")
+#: Frames kept when ``max_frames`` is not given: snapshots in a grid, animation frames
+#: (a 10 s clip at the default 20 fps), viewer frames (the data stays a few MB).
+DEFAULT_MAX_FRAMES = {".png": 6, ".gif": 200, ".mp4": 400, ".html": 2000}
+DEFAULT_FPS = 20.0
+
+
+def render(
+    traj: Any,
+    out: str | Path,
+    *,
+    color: str = "length",
+    fps: float | None = None,
+    max_frames: int | None = None,
+) -> Path:
+    """Render ``traj`` to ``out``; the suffix picks the output.
+
+    Parameters
+    ----------
+    traj : Trajectory or mapping
+        Any object with the keys of the trajectory format.
+    out : str or Path
+        ``.png`` (snapshot grid), ``.gif`` or ``.mp4`` (animation; MP4 needs ``ffmpeg``
+        on PATH), ``.html`` (interactive viewer, works offline).
+    color : {"length", "rate"}
+        What colours the actuators.
+    fps : float, optional
+        Frames per second of an animation or of the viewer's playback (default 20).
+    max_frames : int, optional
+        At most this many frames, evenly spaced, first and last kept (for ``.png`` the
+        number of snapshots); defaults in :data:`DEFAULT_MAX_FRAMES`.
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    InputError
+        Unknown suffix, bad option, malformed trajectory, ``.mp4`` without ffmpeg.
+    larkit.render.animation.RenderError
+        ffmpeg failed.
+    """
+    from ._data import view
+    from ._style import colour_values
+
+    path = Path(out)
+    suffix = path.suffix.lower()
+    if suffix not in RENDER_SUFFIXES:
+        raise InputError(f"{path}: unknown render suffix '{path.suffix}'; use one of {', '.join(RENDER_SUFFIXES)}")
+    if max_frames is None:
+        max_frames = DEFAULT_MAX_FRAMES[suffix]
+    if isinstance(max_frames, bool) or int(max_frames) != max_frames or max_frames < 1:
+        raise InputError(f"--max-frames: expected a positive integer, got {max_frames!r}")
+    fps = DEFAULT_FPS if fps is None else float(fps)
+    if suffix == ".mp4":
+        from .animation import require_ffmpeg
+
+        require_ffmpeg()  # before any work, so the error comes at once
+    tv = view(traj)
+    colour_values(tv, color)  # checks the colour mode
+    if suffix == ".png":
+        from ..plotting import plot_snapshots
+
+        return plot_snapshots(tv, path, n=int(max_frames), color=color)
+    if suffix == ".html":
+        from .html import write_html
+
+        return write_html(tv, path, color=color, fps=fps, max_frames=int(max_frames))
+    from .animation import write_gif, write_mp4
+
+    writer = write_gif if suffix == ".gif" else write_mp4
+    return writer(tv, path, color=color, fps=fps, max_frames=int(max_frames))

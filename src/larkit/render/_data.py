@@ -33,6 +33,9 @@ def _get(traj: Any, name: str) -> Any:
         value = traj[name] if name in traj.files else None
     else:
         value = getattr(traj, name, None)
+        extra = getattr(traj, "extra", None)  # Trajectory keeps keys beyond the format's here
+        if value is None and isinstance(extra, Mapping):
+            value = extra.get(name)
     if isinstance(value, np.ndarray) and value.ndim == 0:
         value = value.item()
     return value
@@ -149,9 +152,9 @@ def view(traj: Any) -> TrajectoryView:
         raise InputError(f"trajectory field 'edges'[{k}]: vertex {edges[k, s]} does not exist (n = {n})")
     m = edges.shape[0]
     time = _array(traj, "time", (T,), required=True)
-    if T > 1 and np.any(np.diff(time) <= 0):
-        k = int(np.flatnonzero(np.diff(time) <= 0)[0])
-        raise InputError(f"trajectory field 'time'[{k + 1}]: times must increase ({time[k]} then {time[k + 1]})")
+    if T > 1 and np.any(np.diff(time) < 0):
+        k = int(np.flatnonzero(np.diff(time) < 0)[0])
+        raise InputError(f"trajectory field 'time'[{k + 1}]: times must not decrease ({time[k]} then {time[k + 1]})")
     min_length = _scalar(traj, "min_length", required=True)
     max_length = _scalar(traj, "max_length", required=True)
     diameter = _scalar(traj, "diameter", required=True)
@@ -166,7 +169,10 @@ def view(traj: Any) -> TrajectoryView:
     if rates is None:
         rates = np.zeros((T, m))
         if T > 1:
-            rates[:-1] = np.diff(lengths, axis=0) / np.diff(time)[:, None]
+            dt = np.diff(time)
+            # A frame at the same time as the previous one (a roll) has no commanded rate.
+            with np.errstate(divide="ignore", invalid="ignore"):
+                rates[:-1] = np.where(dt[:, None] > 0, np.diff(lengths, axis=0) / dt[:, None], 0.0)
     com = _array(traj, "com", (T, 3), required=False)
     if com is None:
         masses = _array(traj, "masses", (n,), required=False)
