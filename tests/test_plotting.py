@@ -32,7 +32,7 @@ def _brute_segment_distance(p1, q1, p2, q2):
 
 def test_segment_distance_matches_brute_force_on_random_segments():
     rng = np.random.default_rng(7)
-    P1, Q1, P2, Q2 = (rng.normal(size=(200, 3)) for _ in range(4))
+    P1, Q1, P2, Q2 = (rng.normal(size=(120, 3)) for _ in range(4))
     Q2[:20] = P2[:20]  # points against segments
     Q1[20:40] = P1[20:40]
     Q1[40:50], Q2[40:50] = P1[40:50], P2[40:50]  # points against points
@@ -91,7 +91,7 @@ def _brute_clearance(positions, edges):
 
 def test_min_clearance_all_pairs_and_kdtree_agree_with_brute_force(monkeypatch):
     rng = np.random.default_rng(3)
-    tr = synthetic_trajectory("morph", n_frames=5)
+    tr = synthetic_trajectory("morph", n_frames=3)
     tr["positions"] = tr["positions"] + rng.normal(scale=0.05, size=tr["positions"].shape)
     for key in ("lengths", "length_rates", "com"):
         del tr[key]

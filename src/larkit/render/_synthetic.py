@@ -28,18 +28,19 @@ def _nominal(size: float) -> np.ndarray:
 
 
 def synthetic_trajectory(
-    task: str = "locomotion", n_frames: int = 40, *, dt: float = 0.1, seed: int = 0
+    task: str = "locomotion", n_frames: int = 40, *, duration: float = 3.9, seed: int = 0
 ) -> dict[str, Any]:
     """A trajectory dict of an octahedron (6 vertices, 12 actuators) of ~1 m.
 
     ``task="locomotion"``: the robot breathes while its centre of mass follows four
-    waypoints. ``task="morph"``: it deforms toward a flattened target with
+    waypoints over ``duration`` seconds. ``task="morph"``: it deforms toward a flattened target with
     ``target_points`` and ``faces``. The dict holds every key of the format including
     ``lengths``, ``length_rates`` (forward differences, last row zero) and ``com``.
     """
     rng = np.random.default_rng(seed)
     T = int(n_frames)
-    time = dt * np.arange(T)
+    time = np.linspace(0.0, duration, T)  # the same motion whatever the frame count
+    dt = time[1] - time[0] if T > 1 else 1.0
     base = _nominal(0.5)
     phase = rng.uniform(0, 2 * np.pi, size=(6, 1))
     s = np.linspace(0.0, 1.0, T)

@@ -1,5 +1,5 @@
 // larkit trajectory viewer: a small canvas-2D renderer, no libraries, no network.
-// Reads the trajectory from <script type="application/json" id="larkit-data"> and exposes
+// Reads the trajectory from the JSON script element #larkit-data and exposes
 // window.larkitViewer (setFrame, play, pause, setColor, setView, drawnFrame, canvasHash)
 // for tests and for the console.
 (function () {
