@@ -1,0 +1,103 @@
+"""Recovery from infeasible steps (beyond the paper, which stops there: section IV-D).
+
+The paper's greedy controller has no persistent feasibility: with the least-rate cost
+(eq. 14) the robot reaches a configuration where no motion matches the commanded centre
+of mass velocity without violating a constraint. Recovery is a ladder of fallbacks tried
+in order within the same step, from the current level up:
+
+====== ========================================= ============ ==================
+level  objective                                 CoM speed    CoM rows in A_eq
+====== ========================================= ============ ==================
+0      the chosen cost                           1            yes
+1      formation (eq. 17, mean nominal length)   1/2          yes
+2      formation                                 1/4          yes
+3      back to the nominal shape (Tracking of    0 (held)     yes
+       eq. 15 toward every actuator's initial
+       length)
+4      back to the nominal shape                 free         no
+====== ========================================= ============ ==================
+
+The first level whose step is feasible is taken and held for :data:`HOLD_STEPS` steps,
+then the level decays one rung at a time back to 0. Without recovery only level 0 is
+tried and an infeasible step ends the run. The state is three integers, stored with every
+frame of the trajectory so a resumed run continues exactly.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+__all__ = ["HOLD_STEPS", "LEVELS", "Attempt", "RecoveryState", "after_step", "attempts"]
+
+
+@dataclass(frozen=True)
+class Attempt:
+    """One way to take a step.
+
+    Attributes
+    ----------
+    level : int
+    objective : str
+        ``"cost"`` (the run's chosen cost), ``"formation"`` or ``"nominal"`` (Tracking
+        toward the initial lengths).
+    speed_scale : float
+        Multiplies the commanded centre of mass speed.
+    hold_com : bool
+        Whether the centre of mass rows ``M_xy x_dot = v`` are imposed.
+    """
+
+    level: int
+    objective: str
+    speed_scale: float
+    hold_com: bool
+
+
+LEVELS: tuple[Attempt, ...] = (
+    Attempt(0, "cost", 1.0, True),
+    Attempt(1, "formation", 0.5, True),
+    Attempt(2, "formation", 0.25, True),
+    Attempt(3, "nominal", 0.0, True),
+    Attempt(4, "nominal", 0.0, False),
+)
+
+#: Steps a recovery level is held before decaying one rung (levels 1..4).
+HOLD_STEPS: tuple[int, ...] = (0, 30, 30, 10, 5)
+
+
+@dataclass(frozen=True)
+class RecoveryState:
+    """Where the ladder stands.
+
+    Attributes
+    ----------
+    level : int
+        Current rung (0: normal operation).
+    left : int
+        Steps left at this rung before it decays.
+    events : int
+        Number of recoveries so far (a step that needed a higher rung than the current one).
+    """
+
+    level: int = 0
+    left: int = 0
+    events: int = 0
+
+
+def attempts(state: RecoveryState, enabled: bool) -> tuple[Attempt, ...]:
+    """The attempts to try for the next step, in order."""
+    if not enabled:
+        return LEVELS[:1]
+    return LEVELS[state.level :]
+
+
+def after_step(state: RecoveryState, taken: Attempt) -> RecoveryState:
+    """The state after a feasible step taken with ``taken``."""
+    if taken.level > state.level:
+        return RecoveryState(taken.level, HOLD_STEPS[taken.level], state.events + 1)
+    if state.level == 0:
+        return state
+    left = state.left - 1
+    if left > 0:
+        return RecoveryState(state.level, left, state.events)
+    level = state.level - 1
+    return RecoveryState(level, HOLD_STEPS[level], state.events)

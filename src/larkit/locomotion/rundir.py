@@ -1,0 +1,434 @@
+"""A locomotion run in a directory: written as it goes, crash-safe, resumable.
+
+``DIR/run.json`` holds everything the run depends on (the robot itself, the waypoints,
+the options, the terrain), written before the first step; ``DIR/trajectory.npz`` is
+rewritten atomically at least every second by :class:`larkit.trajectory.TrajectoryWriter`;
+``DIR/summary.json`` is rewritten with it, marked ``"complete": false`` until the run ends.
+SIGTERM is turned into the same clean stop as Ctrl-C (SIGINT): the trajectory is flushed
+and the summary says ``"stop_reason": "interrupted"``. :func:`resume_locomotion` reopens
+such a directory and continues from its last saved frame; because the loop's state is
+stored with every frame, the result is the trajectory of an uninterrupted run, bit for bit.
+Figures (Fig. 3 snapshots, Fig. 4 centre-of-mass path, Fig. 5 constraint history) are
+drawn when the run ends.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import os
+import signal
+import sys
+import tempfile
+import threading
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError
+from ..model import Robot
+from .contacts import contact_vertices
+from .controller import Controller, LocomotionOptions, Stop, clearance_at, contact_mask, place_robot
+from .paths import WaypointPath, distance_to_polyline
+from .recovery import RecoveryState
+
+__all__ = ["FILES", "resume_locomotion", "run_locomotion", "summarize"]
+
+#: Files of a run directory.
+FILES = {
+    "trajectory": "trajectory.npz",
+    "summary": "summary.json",
+    "run": "run.json",
+    "com_path": "fig4_com_path.png",
+    "constraints": "fig5_constraints.png",
+    "snapshots": "fig3_snapshots.png",
+}
+_RUN_VERSION = 1
+#: The writer's own timer is disabled: the loop flushes the trajectory and the summary together.
+_NEVER = 1e18
+_STATE_KEYS = ("ctl_waypoint", "ctl_level", "ctl_left", "ctl_events", "roll_count", "step_level")
+
+
+def _write_json(path: Path, data: dict[str, Any]) -> None:
+    """Atomic JSON write (temporary file, fsync, rename)."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            json.dump(data, fh, indent=1, allow_nan=False, default=float)
+            fh.write("\n")
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    """SIGTERM raises KeyboardInterrupt in the main thread for the duration (restored after)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum: int, frame: object) -> None:
+        raise KeyboardInterrupt(f"signal {signum}")
+
+    old = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
+def _max_violation(traj: Any) -> tuple[float, bool, str]:
+    """Largest violation over every constraint class by the independent checker (0: none)."""
+    from ..check import check_trajectory
+
+    report = check_trajectory(traj)
+    worst = max(report.results, key=lambda r: -r.worst)
+    return max(0.0, -float(worst.worst)), bool(report.ok), f"{worst.name}: {worst.where}"
+
+
+def summarize(
+    traj: Any,
+    run: dict[str, Any],
+    stop: Stop | None,
+    *,
+    complete: bool,
+    step_times: list[float],
+    wall_time_s: float,
+    check: bool,
+) -> dict[str, Any]:
+    """The ``summary.json`` of a run (see docs/locomotion.md for every key)."""
+    x = traj.extra
+    T = traj.n_frames
+    waypoints = np.asarray(run["path"]["waypoints"], dtype=np.float64)
+    polyline = np.vstack([np.asarray(run["path"]["start"])[None, :], waypoints])
+    err = distance_to_polyline(traj.com[:, :2], polyline)
+    reached = int(stop.details.get("waypoints_reached", x["ctl_waypoint"][-1])) if stop else int(x["ctl_waypoint"][-1])
+    summary: dict[str, Any] = {
+        "complete": complete,
+        "completed": bool(stop is not None and stop.reason == "completed"),
+        "stop_reason": stop.reason if stop else "running",
+        "stop": stop.details if stop else {},
+        "robot": traj.robot_name,
+        "cost": run["options"]["cost"],
+        "recovery": run["options"]["recovery"],
+        "dt": run["options"]["dt"],
+        "speed": run["options"]["speed"],
+        "path": run["path"]["name"],
+        "terrain": run["terrain"],
+        "fault": (
+            {"actuator": run["options"]["fail_actuator"], "time": run["options"]["fail_time"]}
+            if run["options"]["fail_actuator"] is not None
+            else None
+        ),
+        "waypoints_reached": reached,
+        "waypoints_total": len(waypoints),
+        "steps": T - 1,
+        "rolls": int(np.sum(x["roll_count"])),
+        "roll_steps": int(np.count_nonzero(traj.rolled)),
+        "recoveries": int(x["ctl_events"][-1]),
+        "recovery_steps": int(np.count_nonzero(x["step_level"] > 0)),
+        "time_s": float(traj.time[-1]),
+        "com_path_rms_error_m": float(np.sqrt(np.mean(err**2))),
+        "com_path_max_error_m": float(np.max(err)),
+        "final_com": traj.com[-1].tolist(),
+        "min_clearance_m": float(np.min(x["min_clearance"])) if "min_clearance" in x else None,
+        "max_constraint_violation": None,
+        "check_ok": None,
+        "step_time_median_ms": float(np.median(step_times) * 1e3) if step_times else None,
+        "wall_time_s": wall_time_s,
+        "files": dict(FILES),
+    }
+    if check:
+        viol, ok, where = _max_violation(traj)
+        summary.update(max_constraint_violation=viol, check_ok=ok, worst_constraint=where)
+    return summary
+
+
+def _figures(traj: Any, run: dict[str, Any], out: Path) -> None:
+    from ..plotting import plot_com_paths, plot_constraint_history, plot_snapshots
+
+    polyline = np.vstack([np.asarray(run["path"]["start"])[None, :], np.asarray(run["path"]["waypoints"])])
+    label = run["options"]["cost"] + ("" if run["options"]["recovery"] else " (no recovery)")
+    plot_com_paths({label: traj}, polyline, out / FILES["com_path"])
+    plot_constraint_history(traj, out / FILES["constraints"])
+    plot_snapshots(traj, out / FILES["snapshots"], n=6)
+
+
+def _frame_state(waypoint: int, rstate: RecoveryState, rolls: int, level: int, clearance: float) -> dict[str, Any]:
+    """The controller state stored with a frame (what the loop needs to go on from it), and
+    the smallest clearance (left out for a robot without two actuators sharing no joint)."""
+    out: dict[str, Any] = {
+        "ctl_waypoint": np.int64(waypoint),
+        "ctl_level": np.int64(rstate.level),
+        "ctl_left": np.int64(rstate.left),
+        "ctl_events": np.int64(rstate.events),
+        "roll_count": np.int64(rolls),
+        "step_level": np.int64(level),
+    }
+    if math.isfinite(clearance):
+        out["min_clearance"] = np.float64(clearance)
+    return out
+
+
+def _loop(
+    ctl: Controller,
+    writer: Any,
+    out: Path,
+    run: dict[str, Any],
+    *,
+    progress: bool,
+    figures: bool,
+    check: bool,
+    wall_before: float,
+    flush_every_s: float,
+) -> dict[str, Any]:
+    """Step from the writer's last frame until the run stops; keep the summary current."""
+    from tqdm import tqdm
+
+    t_wall = time.perf_counter()
+    traj = writer.trajectory()
+    x = traj.extra
+    ctl.restore_fault(traj.time, traj.lengths)
+    pos = traj.positions[-1].copy()
+    t = float(traj.time[-1])
+    k = traj.n_frames - 1
+    wp = int(x["ctl_waypoint"][-1])
+    rstate = RecoveryState(int(x["ctl_level"][-1]), int(x["ctl_left"][-1]), int(x["ctl_events"][-1]))
+    W = len(ctl.path.waypoints)
+    step_times: list[float] = []
+    rolls = int(np.sum(x["roll_count"]))
+    stop: Stop | None = None
+    last_summary = -math.inf
+
+    def write_summary(complete: bool) -> dict[str, Any]:
+        tr = writer.trajectory(complete=complete)
+        s = summarize(
+            tr,
+            run,
+            stop,
+            complete=complete,
+            step_times=step_times,
+            wall_time_s=wall_before + time.perf_counter() - t_wall,
+            check=check and complete,
+        )
+        _write_json(out / FILES["summary"], s)
+        return s
+
+    bar = tqdm(
+        total=ctl.options.max_steps,
+        initial=k,
+        desc=f"locomote {ctl.options.cost}",
+        unit="step",
+        file=sys.stderr,
+        disable=not (progress and sys.stderr.isatty()),
+        dynamic_ncols=True,
+    )
+    try:
+        with bar:
+            while True:
+                wp = ctl.next_waypoint(pos, wp)
+                if wp == W:
+                    stop = Stop("completed", {"time": t, "waypoints_reached": W})
+                    break
+                if k >= ctl.options.max_steps:
+                    stop = Stop("max_steps", {"time": t, "waypoints_reached": wp, "max_steps": ctl.options.max_steps})
+                    break
+                rec, rstate, stop = ctl.step(pos, t, wp, rstate)
+                if rec is None:
+                    assert stop is not None
+                    stop.details["waypoints_reached"] = wp
+                    stop.details["step"] = k
+                    break
+                k += 1
+                pos, t = rec.positions, rec.time
+                writer.append(
+                    t,
+                    pos,
+                    length_rates=rec.L_dot,
+                    contacts=contact_mask(len(pos), rec.contacts),
+                    rolled=rec.n_rolls > 0,
+                    **_frame_state(
+                        waypoint=wp, rstate=rstate, rolls=rec.n_rolls, level=rec.level, clearance=rec.min_clearance
+                    ),
+                )
+                step_times.append(rec.step_time_s)
+                rolls += rec.n_rolls
+                bar.update(1)
+                if k % 25 == 0 and not bar.disable:
+                    bar.set_postfix(waypoint=f"{wp}/{W}", rolls=rolls)
+                if time.perf_counter() - last_summary >= flush_every_s:
+                    writer.flush()
+                    write_summary(False)
+                    last_summary = time.perf_counter()
+    except KeyboardInterrupt:
+        stop = Stop("interrupted", {"time": t, "step": k, "waypoints_reached": wp})
+        writer.flush()
+        write_summary(False)
+        raise
+    except BaseException as exc:
+        stop = Stop("error", {"time": t, "step": k, "why": f"{type(exc).__name__}: {exc}"})
+        writer.flush()
+        write_summary(False)
+        raise
+    final = writer.close()
+    summary = write_summary(True)
+    if figures:
+        t_fig = time.perf_counter()
+        _figures(final, run, out)
+        summary["figures_time_s"] = time.perf_counter() - t_fig
+        _write_json(out / FILES["summary"], summary)
+    return summary
+
+
+def _run_config(robot: Robot, path: WaypointPath, options: LocomotionOptions, terrain: Any) -> dict[str, Any]:
+    from ..robot_io import robot_to_dict
+
+    return {
+        "version": _RUN_VERSION,
+        "robot": robot_to_dict(robot),
+        "path": {"name": path.name, "waypoints": path.waypoints.tolist(), "start": path.start.tolist()},
+        "options": options.to_dict(),
+        "terrain": None if terrain is None else terrain.to_spec(),
+    }
+
+
+def run_locomotion(
+    robot: Robot,
+    path: WaypointPath | Callable[[np.ndarray], WaypointPath],
+    options: LocomotionOptions,
+    out: str | Path,
+    *,
+    terrain: Any = None,
+    progress: bool = False,
+    figures: bool = True,
+    check: bool = True,
+    flush_every_s: float = 1.0,
+) -> dict[str, Any]:
+    """Run the centre-of-mass controller along ``path`` and write the run directory ``out``.
+
+    Parameters
+    ----------
+    robot : Robot
+    path : WaypointPath, or a function of the start's centre of mass ``(3,)`` returning one
+        (a built-in path is placed relative to the start, which depends on the terrain).
+    options : LocomotionOptions
+    out : path
+        The run directory (created; an existing run in it is overwritten).
+    terrain : Terrain or None
+    progress : bool
+        Show a progress bar on stderr (only when it is a terminal).
+    figures, check : bool
+        Draw the figures / run the independent checker at the end.
+
+    Returns
+    -------
+    dict
+        The summary (also in ``out/summary.json``).
+
+    Raises
+    ------
+    InputError
+        A bad option. ``KeyboardInterrupt`` (SIGINT or SIGTERM) after the files are saved.
+    """
+    from ..kinematics import centre_of_mass
+    from ..trajectory import TrajectoryWriter
+
+    options.check(robot)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    start = place_robot(robot, terrain)
+    if callable(path):
+        path = path(centre_of_mass(start, robot.masses))
+    ctl = Controller(robot, path, options, terrain)
+    run = _run_config(robot, path, options, terrain)
+    _write_json(out / FILES["run"], run)
+    static = {"waypoints": path.waypoints, "path_start": path.start}
+    if terrain is not None:
+        static["terrain"] = terrain
+    writer = TrajectoryWriter(out / FILES["trajectory"], robot, task="locomotion", static=static, flush_every_s=_NEVER)
+    writer.append(
+        0.0,
+        start,
+        contacts=contact_mask(robot.n_vertices, contact_vertices(start, terrain)),
+        rolled=False,
+        **_frame_state(waypoint=0, rstate=RecoveryState(), rolls=0, level=-1, clearance=clearance_at(robot, start)),
+    )
+    writer.flush()
+    with _sigterm_as_interrupt():
+        return _loop(
+            ctl,
+            writer,
+            out,
+            run,
+            progress=progress,
+            figures=figures,
+            check=check,
+            wall_before=0.0,
+            flush_every_s=flush_every_s,
+        )
+
+
+def resume_locomotion(
+    out: str | Path, *, progress: bool = False, figures: bool = True, check: bool = True, flush_every_s: float = 1.0
+) -> dict[str, Any]:
+    """Continue the run saved in ``out`` from its last saved frame (a finished run is left as is).
+
+    Raises
+    ------
+    InputError
+        ``out`` holds no run (``run.json`` or ``trajectory.npz`` missing or malformed).
+    """
+    from ..robot_io import robot_from_dict
+    from ..terrain import terrain_from_spec
+    from ..trajectory import TrajectoryWriter
+
+    out = Path(out)
+    run_file, traj_file = out / FILES["run"], out / FILES["trajectory"]
+    if not run_file.is_file() or not traj_file.is_file():
+        raise InputError(
+            f"--resume {out}: not a locomotion run directory (needs {FILES['run']} and {FILES['trajectory']})"
+        )
+    try:
+        run = json.loads(run_file.read_text(encoding="utf-8"))
+        if run.get("version") != _RUN_VERSION:
+            raise InputError(f"unsupported version {run.get('version')!r}")
+        robot = robot_from_dict(run["robot"])
+        path = WaypointPath(
+            run["path"]["name"], np.asarray(run["path"]["waypoints"], float), np.asarray(run["path"]["start"], float)
+        )
+        options = LocomotionOptions(**run["options"])
+        terrain = None if run["terrain"] is None else terrain_from_spec(run["terrain"])
+    except (json.JSONDecodeError, KeyError, TypeError, InputError) as exc:
+        raise InputError(f"{run_file}: cannot resume from it ({type(exc).__name__}: {exc})") from None
+    summary_file = out / FILES["summary"]
+    previous: dict[str, Any] = {}
+    if summary_file.is_file():
+        with contextlib.suppress(json.JSONDecodeError):
+            previous = json.loads(summary_file.read_text(encoding="utf-8"))
+    if previous.get("complete"):
+        return previous
+    writer = TrajectoryWriter.resume(traj_file, robot, flush_every_s=_NEVER)
+    missing = [k for k in _STATE_KEYS if k not in writer.trajectory().extra]
+    if missing:
+        raise InputError(f"{traj_file}: no controller state ({missing[0]}) in it: not written by larkit locomote")
+    ctl = Controller(robot, path, options, terrain)
+    with _sigterm_as_interrupt():
+        return _loop(
+            ctl,
+            writer,
+            out,
+            run,
+            progress=progress,
+            figures=figures,
+            check=check,
+            wall_before=float(previous.get("wall_time_s") or 0.0),
+            flush_every_s=flush_every_s,
+        )

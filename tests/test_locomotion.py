@@ -1,0 +1,243 @@
+"""The locomotion loop: waypoints reached, feasible trajectories, determinism, resume, faults, CLI."""
+
+from __future__ import annotations
+
+import itertools
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from larkit.check import check_trajectory
+from larkit.cli import main
+from larkit.errors import InputError
+from larkit.kinematics import lengths
+from larkit.locomotion.controller import LocomotionOptions
+from larkit.locomotion.paths import WaypointPath, distance_to_polyline
+from larkit.locomotion.recovery import HOLD_STEPS, LEVELS, RecoveryState, after_step, attempts
+from larkit.locomotion.rundir import FILES, resume_locomotion, run_locomotion
+from larkit.robots import get_robot
+from larkit.trajectory import load_trajectory
+
+ROBOT = "octet-1x1x1"
+
+
+def _short_path(offsets=((0.25, 0.0), (0.25, 0.2))):
+    def make(com: np.ndarray) -> WaypointPath:
+        return WaypointPath("short", com[:2] + np.asarray(offsets, dtype=float), com[:2].copy())
+
+    return make
+
+
+def _run(tmp: Path, name: str = "run", path=None, **opts) -> tuple[dict, object]:
+    robot = get_robot(opts.pop("robot", ROBOT))
+    options = LocomotionOptions(**{"speed": 0.1, "max_steps": 200, **opts})
+    out = tmp / name
+    s = run_locomotion(robot, path or _short_path(), options, out, figures=False, terrain=opts.get("terrain"))
+    return s, load_trajectory(out / FILES["trajectory"])
+
+
+@pytest.fixture(scope="module")
+def formation_run(tmp_path_factory):
+    return _run(tmp_path_factory.mktemp("loco"))
+
+
+def test_reaches_each_waypoint_and_is_feasible(formation_run):
+    s, traj = formation_run
+    assert s["completed"] and s["complete"] and s["stop_reason"] == "completed"
+    assert s["waypoints_reached"] == s["waypoints_total"] == 2
+    # The CoM passed within the tolerance of each waypoint, in order.
+    d = np.hypot(*(traj.com[:, None, :2] - traj.waypoints[None]).transpose(2, 0, 1))
+    first = [int(np.argmax(d[:, i] <= 0.02 + 1e-12)) for i in range(2)]
+    assert all(d[f, i] <= 0.02 + 1e-12 for i, f in enumerate(first)) and first[0] < first[1]
+    # Short run: 0.45 m at 1 cm a step, plus a little.
+    assert s["steps"] <= 60
+    report = check_trajectory(traj)
+    assert report.ok and s["check_ok"] and s["max_constraint_violation"] == 0.0
+    # The path error in the summary is the distance of the recorded CoM to the polyline.
+    poly = np.vstack([traj.extra["path_start"][None], traj.waypoints])
+    assert s["com_path_max_error_m"] == pytest.approx(distance_to_polyline(traj.com[:, :2], poly).max())
+
+
+def test_contacts_are_held_between_rolls(formation_run):
+    _, traj = formation_run
+    for k in range(traj.n_frames - 1):
+        if traj.rolled[k + 1]:
+            continue
+        held = traj.contacts[k]
+        assert np.array_equal(traj.positions[k + 1][held], traj.positions[k][held])
+    # A roll preserves every length; a commanded step changes them by about dt * L_dot.
+    for k in np.flatnonzero(traj.rolled):
+        step = traj.lengths[k] - traj.lengths[k - 1]
+        assert np.all(np.abs(step - 0.1 * traj.length_rates[k - 1]) < 1e-3)
+
+
+def test_same_inputs_give_a_bit_identical_run(tmp_path, formation_run):
+    _, a = formation_run
+    _, b = _run(tmp_path)
+    for key in ("positions", "time", "length_rates", "contacts", "rolled"):
+        assert np.array_equal(getattr(a, key), getattr(b, key)), key
+    assert sorted(a.extra) == sorted(b.extra)
+    for key in a.extra:
+        assert np.array_equal(a.extra[key], b.extra[key], equal_nan=True), key
+
+
+def test_resume_equals_uninterrupted(tmp_path, formation_run):
+    _, full = formation_run
+    # An interrupted run: the same run stopped after 12 steps, its summary marked incomplete.
+    s, part = _run(tmp_path, max_steps=12)
+    assert s["stop_reason"] == "max_steps" and part.n_frames == 13
+    out = tmp_path / "run"
+    summary = json.loads((out / FILES["summary"]).read_text())
+    summary["complete"] = False  # as an interrupted run leaves it
+    (out / FILES["summary"]).write_text(json.dumps(summary))
+    run = json.loads((out / FILES["run"]).read_text())
+    run["options"]["max_steps"] = 200
+    (out / FILES["run"]).write_text(json.dumps(run))
+    resumed = resume_locomotion(out, figures=False)
+    assert resumed["completed"] and resumed["steps"] == full.n_frames - 1
+    traj = load_trajectory(out / FILES["trajectory"])
+    for key in ("positions", "time", "length_rates", "contacts", "rolled"):
+        assert np.array_equal(getattr(traj, key), getattr(full, key)), key
+    # A finished run is left as it is.
+    assert resume_locomotion(out, figures=False) == json.loads((out / FILES["summary"]).read_text())
+
+
+def test_no_recovery_stops_with_where_and_why(tmp_path):
+    # Far beyond what the actuators allow in one go: the CoM cannot be moved at this speed
+    # within the rate limit, so the first step is infeasible.
+    s, traj = _run(tmp_path, speed=50.0, dt=0.1, recovery=False)
+    assert not s["completed"] and s["stop_reason"] == "infeasible"
+    st = s["stop"]
+    assert st["time"] == 0.0 and len(st["com"]) == 3 and st["why"] and isinstance(st["constraints"], list)
+    assert traj.n_frames == 1 and check_trajectory(traj).ok
+
+
+def test_locked_actuator_keeps_its_length(tmp_path, formation_run):
+    k = int(np.argmax(np.abs(formation_run[1].length_rates[0])))  # the busiest actuator without a fault
+    s, traj = _run(tmp_path, fail_actuator=k, fail_time=0.2)
+    assert s["completed"] and s["fault"] == {"actuator": k, "time": 0.2}
+    after = traj.time >= 0.2 - 1e-12
+    L = traj.lengths[after, k]
+    # R_k x_dot = (L* - L) / dt cancels the length change to first order; what is left is
+    # the second-order term of a linear step, 0 <= L' - L* <= |delta_perp|^2 / (2 a) with
+    # a = L + u . delta the new length along the old direction; the feedback keeps it from
+    # accumulating.
+    i, j = traj.edges[k]
+    idx = np.flatnonzero(after)
+    for a, b in itertools.pairwise(idx):
+        if traj.rolled[b]:
+            continue
+        d = traj.positions[a, i] - traj.positions[a, j]
+        delta = (traj.positions[b, i] - traj.positions[b, j]) - d
+        along = np.linalg.norm(d) + delta @ d / np.linalg.norm(d)
+        perp = delta - (delta @ d) / (d @ d) * d
+        assert -1e-12 <= traj.lengths[b, k] - L[0] <= perp @ perp / (2 * along) + 1e-12
+    before = traj.lengths[~after, k]
+    assert np.ptp(before) > 1e-3  # the actuator did move before it failed
+    # The locked actuator's command is the feedback alone.
+    expected = (L[0] - L[:-1]) / np.diff(traj.time[after])
+    assert np.allclose(traj.length_rates[after][:-1, k], expected, rtol=0, atol=1e-9)
+    assert check_trajectory(traj).ok
+
+
+def test_recovery_ladder():
+    s = RecoveryState()
+    assert attempts(s, False) == LEVELS[:1] and attempts(s, True) == LEVELS
+    s = after_step(s, LEVELS[2])
+    assert (s.level, s.left, s.events) == (2, HOLD_STEPS[2], 1)
+    assert attempts(s, True)[0] is LEVELS[2]
+    for _ in range(HOLD_STEPS[2]):
+        s = after_step(s, LEVELS[2])
+    assert s.level == 1 and s.events == 1
+    for _ in range(HOLD_STEPS[1]):
+        s = after_step(s, LEVELS[1])
+    assert s == RecoveryState(0, 0, 1)
+
+
+def test_options_are_checked():
+    robot = get_robot(ROBOT)
+    for bad, pattern in (
+        ({"dt": 0.0}, "--dt"),
+        ({"speed": -1.0}, "--speed"),
+        ({"cost": "fast"}, "--cost"),
+        ({"max_steps": 0}, "--max-steps"),
+        ({"fail_actuator": 99}, "--fail-actuator"),
+    ):
+        with pytest.raises(InputError, match=pattern):
+            LocomotionOptions(**bad).check(robot)
+
+
+@pytest.mark.parametrize(
+    ("argv", "pattern"),
+    [
+        (["--dt", "0"], "--dt: must be a positive number"),
+        (["--speed", "nan"], "--speed"),
+        (["--terrain", "hill"], "--terrain 'hill'"),
+        (["--terrain", "slope:80"], "slope angle"),
+        (["--fail-actuator", "x@1"], "--fail-actuator 'x@1'"),
+        (["--path", "nowhere.csv"], "nowhere.csv: no such file"),
+    ],
+)
+def test_cli_bad_options_one_line_exit_2(capsys, argv, pattern):
+    assert main(["locomote", ROBOT, *argv]) == 2
+    err = capsys.readouterr().err
+    assert pattern in err and err.count("\n") == 1
+
+
+def test_cli_run_and_resume_flags(tmp_path, capsys):
+    f = tmp_path / "w.csv"
+    f.write_text("x,y\n0.9,0.4\n")
+    out = tmp_path / "cli"
+    rc = main(["locomote", ROBOT, "--path", str(f), "--speed", "0.1", "--out", str(out), "--quiet"])
+    assert rc == 0
+    s = json.loads((out / FILES["summary"]).read_text())
+    assert s["completed"] and s["path"] == str(f)
+    assert {FILES[k] for k in ("com_path", "constraints", "snapshots")} <= {p.name for p in out.iterdir()}
+    assert main(["locomote", "--resume", str(out), "--cost", "sparse"]) == 2
+    assert "--cost cannot be given" in capsys.readouterr().err
+    assert main(["locomote", "--resume", str(tmp_path)]) == 2
+
+
+def test_sigterm_leaves_a_readable_run_that_resumes_to_the_same_end(tmp_path):
+    """End a real run with SIGTERM, then resume it: same trajectory as an uninterrupted run."""
+    args = [sys.executable, "-m", "larkit", "locomote", ROBOT, "--speed", "0.1", "--max-steps", "120", "--quiet"]
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    ref = tmp_path / "ref"
+    subprocess.run([*args, "--out", str(ref)], env=env, check=False, timeout=300)
+    killed = tmp_path / "killed"
+    proc = subprocess.Popen([*args, "--out", str(killed)], env=env)
+    summary = killed / FILES["summary"]
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:  # wait for the first flush after a few steps
+        try:
+            if json.loads(summary.read_text()).get("steps", 0) >= 5:
+                break
+        except (OSError, json.JSONDecodeError):
+            pass
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(timeout=60) == 130
+    s = json.loads(summary.read_text())
+    assert s["complete"] is False and s["stop_reason"] == "interrupted"
+    part = load_trajectory(killed / FILES["trajectory"])
+    assert not part.complete and 1 <= part.n_frames <= 121
+    assert check_trajectory(part).ok
+    assert main(["locomote", "--resume", str(killed), "--quiet"]) in (0, 1)
+    a, b = load_trajectory(ref / FILES["trajectory"]), load_trajectory(killed / FILES["trajectory"])
+    assert b.complete and a.n_frames == b.n_frames
+    for key in ("positions", "time", "length_rates", "contacts", "rolled"):
+        assert np.array_equal(getattr(a, key), getattr(b, key)), key
+    assert json.loads(summary.read_text())["complete"] is True
+
+
+def test_nominal_lengths_are_the_robots(formation_run):
+    _, traj = formation_run
+    robot = get_robot(ROBOT)
+    assert np.allclose(traj.lengths[0], lengths(robot.positions, robot.edges), atol=1e-9)
