@@ -35,4 +35,4 @@ class Block:
 def vertex_cols(vertices: np.ndarray) -> np.ndarray:
     """Columns ``(k, 3 * v)`` of the x, y, z coordinates of each row's vertices ``(k, v)``."""
     v = np.asarray(vertices, dtype=np.int64)
-    return (3 * v[:, :, None] + np.arange(3)).reshape(v.shape[0], -1)
+    return (3 * v[:, :, None] + np.arange(3)).reshape(v.shape[0], 3 * v.shape[1])

@@ -38,12 +38,11 @@ def iter_all_pairs(edges: np.ndarray, chunk: int = 500_000) -> Iterator[np.ndarr
         # rows start..stop-1 pair with everything after them; size ~ (stop-start) * m
         rows = max(1, chunk // max(m - start, 1))
         stop = min(m - 1, start + rows)
-        a, b = [], []
-        for i in range(start, stop):  # loop over row blocks of the upper triangle, not pairs
-            j = np.arange(i + 1, m)
-            a.append(np.full(j.shape, i))
-            b.append(j)
-        pairs = np.stack([np.concatenate(a), np.concatenate(b)], axis=1).astype(np.int64)
+        i = np.arange(start, stop)
+        counts = m - 1 - i
+        a = np.repeat(i, counts)
+        b = np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts) + a + 1
+        pairs = np.stack([a, b], axis=1).astype(np.int64)
         yield pairs[disjoint_mask(edges, pairs)]
         start = stop
 

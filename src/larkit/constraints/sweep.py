@@ -1,0 +1,381 @@
+"""Feasibility between steps: certify the straight-line motion ``x(t) = x0 + t (x1 - x0)``.
+
+The paper checks constraints only at the end of each step and says so (section IV-B).
+:func:`certify_motion` proves, or refutes, that every constraint holds for all
+``t in [0, 1]``:
+
+* lengths, exactly: each squared length ``|d0 + t dd|^2`` is a convex quadratic in ``t``;
+  its minimum over ``[0, 1]`` is at ``t* = clip(-d0.dd / dd.dd)`` and its maximum at an
+  end point;
+* flat or sloped ground, exactly: ``z - h(x, y)`` is linear in ``t``;
+* other terrains, clearance and joint angles, by a certified Lipschitz bound refined
+  adaptively: if ``|g'(t)| <= l`` then on ``[t0, t1]`` ``g >= (g(t0) + g(t1) - l (t1 - t0)) / 2``.
+  Intervals whose bound does not prove ``g >= -atol`` are bisected (vectorised over all
+  intervals) until it does, until a sample shows a violation, or until ``max_depth``.
+  Lipschitz constants: clearance ``l = max_{i in a, j in b} |v_i - v_j|`` (every point of a
+  segment moves by a convex combination of its end points' displacements ``v``); terrain
+  ``l = |v_z| + Lip(h) |v_xy|``; angle ``l = |v_u| / min|u(t)| + |v_w| / min|w(t)|``
+  (the direction of ``u(t)`` turns at most at rate ``|u'| / |u|``);
+* pairs of actuators farther apart at ``t = 0`` than ``diameter + 2 D + clearance_within``,
+  where ``D`` is the largest vertex displacement, cannot come within ``diameter``
+  (each segment point moves at most ``D``): only the broad phase's candidates at that
+  threshold are refined.
+
+The bound reported for each class is a certified lower bound of the minimum of ``g`` over
+the motion (the value of a sample when a violation is found, an upper bound of the true
+minimum that proves it).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import InputError
+from ..model import Robot, check_positions
+from ..terrain import FlatGround, Slope
+from ..tolerances import TOL
+from ._core import ConstraintOptions
+from .angles import incident_pairs
+from .broadphase import candidate_pairs
+from .segments import segment_distance
+
+__all__ = ["ClassBound", "MotionCertificate", "certify_motion"]
+
+
+@dataclass(frozen=True)
+class ClassBound:
+    """The minimum of one constraint class along the motion.
+
+    Attributes
+    ----------
+    name : str
+        ``min_length``, ``max_length``, ``clearance``, ``ground`` or ``angle``.
+    lower_bound : float
+        Certified lower bound of ``min_t g`` (m; rad for angle). When a violation was
+        found: the violating sample's value.
+    t : float
+        Where the smallest sampled (or exact) value lies.
+    members : tuple of int
+        Actuator(s), vertex, or (vertex, actuator, actuator) of the worst constraint.
+    certified : bool
+        ``lower_bound >= -atol`` was proven.
+    """
+
+    name: str
+    lower_bound: float
+    t: float
+    members: tuple[int, ...]
+    certified: bool
+
+
+@dataclass(frozen=True)
+class MotionCertificate:
+    """Outcome of :func:`certify_motion`.
+
+    Attributes
+    ----------
+    ok : bool
+        Every constraint is proven ``>= -atol`` on the whole motion.
+    classes : dict of str to ClassBound
+    t_safe : float
+        ``[0, t_safe]`` is certified (1.0 when ``ok``): a step shortened by this factor
+        is feasible throughout.
+    failures : list of str
+        One line per constraint violated (or not certified) along the motion.
+    n_candidates : int
+        Actuator pairs refined exactly.
+    """
+
+    ok: bool
+    classes: dict[str, ClassBound]
+    t_safe: float
+    failures: list[str] = field(default_factory=list)
+    n_candidates: int = 0
+
+    @property
+    def min_clearance(self) -> float:
+        """Certified lower bound of ``distance - diameter`` over the motion (m); inf without clearance."""
+        c = self.classes.get("clearance")
+        return np.inf if c is None else c.lower_bound
+
+    @property
+    def worst(self) -> ClassBound:
+        """The class with the smallest bound."""
+        return min(self.classes.values(), key=lambda c: c.lower_bound)
+
+
+@dataclass
+class _Refined:
+    lower: np.ndarray  # (k,) certified lower bound, or the violating sample
+    t_min: np.ndarray  # (k,) t of the smallest sample
+    t_bad: np.ndarray  # (k,) start of the first uncertified interval (inf if certified)
+    violated: np.ndarray  # (k,) a sample < -atol was found
+    uncertified: np.ndarray  # (k,) depth exhausted without proof or violation
+
+
+def _refine(
+    g: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    lip: np.ndarray,
+    g0: np.ndarray,
+    g1: np.ndarray,
+    atol: float,
+    resolution: float,
+    max_depth: int,
+) -> _Refined:
+    """Adaptive Lipschitz bisection, vectorised over all open intervals of all items.
+
+    ``g(items, t)`` evaluates items at parameters (both ``(j,)``). An interval is closed
+    when its bound proves ``g >= -atol`` and is within ``resolution`` of the smallest
+    sample of the class (so the reported minimum is tight where it matters).
+    """
+    k = g0.shape[0]
+    best = np.minimum(g0, g1)
+    t_min = np.where(g0 <= g1, 0.0, 1.0)
+    lower = np.full(k, np.inf)
+    t_bad = np.full(k, np.inf)  # start of the first interval left unproven
+    t_viol = np.where(g0 < -atol, 0.0, np.where(g1 < -atol, 1.0, np.inf))  # first violating sample
+    item = np.arange(k)
+    t0, t1, ga, gb = np.zeros(k), np.ones(k), g0.copy(), g1.copy()
+    for depth in range(max_depth + 1):
+        lb = np.minimum(0.5 * (ga + gb - lip[item] * (t1 - t0)), np.minimum(ga, gb))
+        target = float(best.min()) if best.size else 0.0
+        done = (lb >= -atol) & (lb >= target - resolution)
+        np.minimum.at(lower, item[done], lb[done])
+        # intervals after a known violation of their item need no proof
+        live = ~done & (t0 < t_viol[item])
+        if depth == max_depth:
+            proven = live & (lb >= -atol)  # resolution not met, but the bound holds
+            np.minimum.at(lower, item[proven], lb[proven])
+            failing = live & ~proven
+            np.minimum.at(t_bad, item[failing], t0[failing])
+            break
+        if not np.any(live):
+            break
+        item, t0, t1, ga, gb = item[live], t0[live], t1[live], ga[live], gb[live]
+        tm = 0.5 * (t0 + t1)
+        gm = g(item, tm)
+        np.minimum.at(best, item, gm)
+        hit = gm <= best[item]
+        t_min[item[hit]] = tm[hit]
+        bad = gm < -atol
+        np.minimum.at(t_viol, item[bad], tm[bad])
+        item = np.concatenate([item, item])
+        t0, t1 = np.concatenate([t0, tm]), np.concatenate([tm, t1])
+        ga, gb = np.concatenate([ga, gm]), np.concatenate([gm, gb])
+    violated = np.isfinite(t_viol)
+    uncertified = ~violated & np.isfinite(t_bad)
+    lower = np.where(violated | uncertified, best, lower)
+    return _Refined(lower, t_min, np.minimum(t_bad, t_viol), violated, uncertified)
+
+
+def _length_bounds(P0: np.ndarray, V: np.ndarray, edges: np.ndarray, lo: float, hi: float, atol: float):
+    d0 = P0[edges[:, 0]] - P0[edges[:, 1]]
+    dd = V[edges[:, 0]] - V[edges[:, 1]]
+    a = np.einsum("ij,ij->i", dd, dd)
+    b = np.einsum("ij,ij->i", d0, dd)
+    c = np.einsum("ij,ij->i", d0, d0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ts = np.where(a > 0, np.clip(-b / np.where(a > 0, a, 1.0), 0.0, 1.0), 0.0)
+    Lmin = np.linalg.norm(d0 + ts[:, None] * dd, axis=1)
+    L0, L1 = np.sqrt(c), np.linalg.norm(d0 + dd, axis=1)
+    tmax = np.where(L1 > L0, 1.0, 0.0)
+    Lmax = np.maximum(L0, L1)
+
+    def first_cross(bound: float, inside_at_0: np.ndarray, larger_root: bool) -> np.ndarray:
+        # roots of a t^2 + 2 b t + c - bound^2 = 0; 0 if already outside at t = 0
+        disc = np.maximum(b * b - a * (c - bound * bound), 0.0)
+        sgn = 1.0 if larger_root else -1.0
+        with np.errstate(invalid="ignore", divide="ignore"):
+            root = np.where(a > 0, (-b + sgn * np.sqrt(disc)) / np.where(a > 0, a, 1.0), 0.0)
+        return np.where(inside_at_0, np.clip(root, 0.0, 1.0), 0.0)
+
+    # t_safe: where g first reaches -atol/2 (inside the tolerance, with room for round-off)
+    bad_lo = first_cross(max(lo - 0.5 * atol, 0.0), L0 >= lo - 0.5 * atol, larger_root=False)
+    bad_hi = first_cross(hi + 0.5 * atol, L0 <= hi + 0.5 * atol, larger_root=True)
+    return (Lmin - lo, ts, bad_lo), (hi - Lmax, tmax, bad_hi)
+
+
+def _class(name: str, values: np.ndarray, ts: np.ndarray, members: np.ndarray, ok: np.ndarray) -> ClassBound:
+    if values.size == 0:
+        return ClassBound(name, np.inf, 0.0, (), True)
+    i = int(np.argmin(values))
+    return ClassBound(name, float(values[i]), float(ts[i]), tuple(int(v) for v in members[i]), bool(ok.all()))
+
+
+def certify_motion(
+    robot: Robot,
+    positions0: np.ndarray,
+    positions1: np.ndarray,
+    options: ConstraintOptions = ConstraintOptions(),  # noqa: B008 (frozen)
+    *,
+    atol: float = TOL.feasibility_atol,
+    resolution: float = 1e-4,
+    clearance_within: float = 0.05,
+    max_depth: int = 24,
+) -> MotionCertificate:
+    """Certify every constraint along ``x(t) = x0 + t (x1 - x0)``, ``t in [0, 1]``.
+
+    Parameters
+    ----------
+    robot : Robot
+    positions0, positions1 : array_like (n, 3), metres
+    options : ConstraintOptions
+        The same options as :func:`~larkit.constraints.evaluate_constraints`.
+    atol : float
+        ``g >= -atol`` counts as satisfied (m or rad).
+    resolution : float
+        The bound of the class minimum is refined to within this of the smallest sample.
+    clearance_within : float, metres
+        Pairs farther than ``diameter + 2 D + clearance_within`` at ``t = 0`` are
+        certified by the displacement bound alone (their bound is ``clearance_within``).
+    max_depth : int
+        Most bisections of one interval (``2^-24`` of the step by default).
+
+    Returns
+    -------
+    MotionCertificate
+
+    Raises
+    ------
+    InputError
+        Positions of the wrong shape or not finite, or bad parameters.
+    """
+    P0 = check_positions(positions0, "positions0")
+    P1 = check_positions(positions1, "positions1")
+    n = robot.n_vertices
+    if P0.shape[0] != n or P1.shape[0] != n:
+        raise InputError(f"positions0/positions1: expected {n} vertices, got {P0.shape[0]} and {P1.shape[0]}")
+    if not (atol >= 0 and resolution > 0 and clearance_within >= 0 and max_depth >= 0):
+        raise InputError("certify_motion: atol, clearance_within must be >= 0, resolution > 0, max_depth >= 0")
+    lim, edges = robot.limits, robot.edges
+    V = P1 - P0
+    classes: dict[str, ClassBound] = {}
+    failures: list[str] = []
+    t_safe = 1.0
+    edge_members = np.arange(robot.n_edges)[:, None]
+
+    def record(name: str, values, ts, members, bad, violated, uncertified, describe) -> None:
+        nonlocal t_safe
+        classes[name] = _class(name, values, ts, members, ~(violated | uncertified))
+        for i in np.flatnonzero(violated | uncertified):
+            what = "violated" if violated[i] else "not certified"
+            who = describe(tuple(int(v) for v in members[i]))
+            failures.append(f"{name} {who}: {what}, g = {values[i]:.3g} near t = {ts[i]:.3g}")
+        if np.any(violated | uncertified):
+            t_safe = min(t_safe, float(np.min(bad[violated | uncertified])))
+
+    def edge_name(k: int) -> str:
+        return f"{k} ({edges[k, 0]}-{edges[k, 1]})"
+
+    (glo, tlo, blo), (ghi, thi, bhi) = _length_bounds(P0, V, edges, lim.min_length, lim.max_length, atol)
+    for name, g, ts, bad in (("min_length", glo, tlo, blo), ("max_length", ghi, thi, bhi)):
+        record(
+            name, g, ts, edge_members, bad, g < -atol, np.zeros_like(g, bool), lambda m: f"actuator {edge_name(m[0])}"
+        )
+
+    if options.ground:
+        terrain = options.terrain
+        z0 = P0[:, 2] - (0.0 if terrain is None else terrain.height(P0[:, :2]))
+        z1 = P1[:, 2] - (0.0 if terrain is None else terrain.height(P1[:, :2]))
+        verts = np.arange(n)[:, None]
+        if terrain is None or isinstance(terrain, (FlatGround, Slope)):  # linear in t: exact
+            gmin = np.minimum(z0, z1)
+            ts = np.where(z0 <= z1, 0.0, 1.0)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                level = z0 + 0.5 * atol
+                bad = np.where(level < 0, 0.0, np.clip(level / np.where(z0 > z1, z0 - z1, 1.0), 0.0, 1.0))
+            record("ground", gmin, ts, verts, bad, gmin < -atol, np.zeros(n, bool), lambda m: f"vertex {m[0]}")
+        else:
+            lip = np.abs(V[:, 2]) + terrain.lipschitz * np.linalg.norm(V[:, :2], axis=1)
+
+            def g_ground(i: np.ndarray, t: np.ndarray) -> np.ndarray:
+                p = P0[i] + t[:, None] * V[i]
+                return p[:, 2] - terrain.height(p[:, :2])
+
+            r = _refine(g_ground, lip, z0, z1, atol, resolution, max_depth)
+            record("ground", r.lower, r.t_min, verts, r.t_bad, r.violated, r.uncertified, lambda m: f"vertex {m[0]}")
+
+    n_cand = 0
+    if options.clearance:
+        D = float(np.max(np.linalg.norm(V, axis=1))) if n else 0.0
+        pairs = candidate_pairs(P0, edges, lim.diameter + 2 * D + clearance_within)
+        n_cand = int(pairs.shape[0])
+        ends = np.concatenate([edges[pairs[:, 0]], edges[pairs[:, 1]]], axis=1)  # (k, 4) vertices
+
+        def g_clear(i: np.ndarray, t: np.ndarray) -> np.ndarray:
+            e = ends[i]
+            pts = [P0[e[:, c]] + t[:, None] * V[e[:, c]] for c in range(4)]
+            return segment_distance(*pts).distance - lim.diameter
+
+        Ve = V[ends]  # (k, 4, 3)
+        rel = Ve[:, :2, None, :] - Ve[:, None, 2:, :]
+        lip = np.linalg.norm(rel, axis=3).reshape(-1, 4).max(axis=1) if n_cand else np.zeros(0)
+        k = np.arange(n_cand)
+        r = _refine(
+            g_clear, lip, g_clear(k, np.zeros(n_cand)), g_clear(k, np.ones(n_cand)), atol, resolution, max_depth
+        )
+        far = np.array([[clearance_within]])
+        values = np.concatenate([r.lower, far[0]])
+        record(
+            "clearance",
+            values,
+            np.concatenate([r.t_min, [0.0]]),
+            np.concatenate([pairs, [[-1, -1]]]),
+            np.concatenate([r.t_bad, [np.inf]]),
+            np.concatenate([r.violated, [False]]),
+            np.concatenate([r.uncertified, [False]]),
+            lambda m: f"actuators {edge_name(m[0])} and {edge_name(m[1])}" if m[0] >= 0 else "far pairs",
+        )
+
+    min_angle = lim.min_angle if options.min_angle is None else float(options.min_angle)
+    if min_angle > 0:
+        tri = incident_pairs(edges)
+        v = tri[:, 0]
+        oa = np.where(edges[tri[:, 1], 0] == v, edges[tri[:, 1], 1], edges[tri[:, 1], 0])
+        ob = np.where(edges[tri[:, 2], 0] == v, edges[tri[:, 2], 1], edges[tri[:, 2], 0])
+
+        def min_norm(u0: np.ndarray, du: np.ndarray) -> np.ndarray:  # min over t in [0,1] of |u0 + t du|
+            a = np.einsum("ij,ij->i", du, du)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                ts = np.where(a > 0, np.clip(-np.einsum("ij,ij->i", u0, du) / np.where(a > 0, a, 1.0), 0, 1), 0.0)
+            return np.linalg.norm(u0 + ts[:, None] * du, axis=1)
+
+        du, dw = V[oa] - V[v], V[ob] - V[v]
+        mu, mw = min_norm(P0[oa] - P0[v], du), min_norm(P0[ob] - P0[v], dw)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            lip = np.linalg.norm(du, axis=1) / mu + np.linalg.norm(dw, axis=1) / mw
+        lip = np.where(np.isfinite(lip), lip, 1e300)  # a zero-length actuator: only samples decide
+
+        def g_angle(i: np.ndarray, t: np.ndarray) -> np.ndarray:
+            return _angles_at(P0, V, tri[i], oa[i], ob[i], t) - min_angle
+
+        kk = np.arange(tri.shape[0])
+        r = _refine(
+            g_angle, lip, g_angle(kk, np.zeros(len(kk))), g_angle(kk, np.ones(len(kk))), atol, resolution, max_depth
+        )
+        record(
+            "angle",
+            r.lower,
+            r.t_min,
+            tri,
+            r.t_bad,
+            r.violated,
+            r.uncertified,
+            lambda m: f"at vertex {m[0]} between actuators {edge_name(m[1])} and {edge_name(m[2])}",
+        )
+
+    ok = not failures
+    return MotionCertificate(ok, classes, 1.0 if ok else t_safe, failures, n_cand)
+
+
+def _angles_at(
+    P0: np.ndarray, V: np.ndarray, tri: np.ndarray, oa: np.ndarray, ob: np.ndarray, t: np.ndarray
+) -> np.ndarray:
+    v = tri[:, 0]
+    pv = P0[v] + t[:, None] * V[v]
+    u = P0[oa] + t[:, None] * V[oa] - pv
+    w = P0[ob] + t[:, None] * V[ob] - pv
+    return np.arctan2(np.linalg.norm(np.cross(u, w), axis=1), np.einsum("ij,ij->i", u, w))
