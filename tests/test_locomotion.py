@@ -37,9 +37,10 @@ def _short_path(offsets=((0.25, 0.0), (0.25, 0.2))):
 
 def _run(tmp: Path, name: str = "run", path=None, **opts) -> tuple[dict, object]:
     robot = get_robot(opts.pop("robot", ROBOT))
+    terrain = opts.pop("terrain", None)
     options = LocomotionOptions(**{"speed": 0.1, "max_steps": 200, **opts})
     out = tmp / name
-    s = run_locomotion(robot, path or _short_path(), options, out, figures=False, terrain=opts.get("terrain"))
+    s = run_locomotion(robot, path or _short_path(), options, out, figures=False, terrain=terrain)
     return s, load_trajectory(out / FILES["trajectory"])
 
 
@@ -241,3 +242,46 @@ def test_nominal_lengths_are_the_robots(formation_run):
     _, traj = formation_run
     robot = get_robot(ROBOT)
     assert np.allclose(traj.lengths[0], lengths(robot.positions, robot.edges), atol=1e-9)
+
+
+@pytest.mark.parametrize(("spec", "dx"), [("slope:5", 1.0), ("step:0.2", 2.0)])
+def test_locomotion_on_a_slope_and_onto_a_step(tmp_path, spec, dx):
+    from larkit.cli.cmd_locomote import parse_terrain
+    from larkit.locomotion.contacts import height_above_ground
+
+    robot = get_robot(ROBOT)
+    terrain = parse_terrain(spec, robot.positions)
+    s, traj = _run(tmp_path, path=_short_path(((dx, 0.0),)), terrain=terrain, max_steps=400)
+    assert s["completed"] and s["rolls"] >= 1 and s["check_ok"]
+    assert traj.terrain is not None and json.loads(traj.terrain)["type"] == spec.split(":")[0]
+    for k in range(traj.n_frames):  # every recorded contact is on the terrain, nothing below it
+        h = height_above_ground(traj.positions[k], terrain)
+        assert h.min() >= 0.0 and np.all(h[traj.contacts[k]] <= 1e-6)
+    if spec.startswith("step"):
+        # It climbed: the last frame stands on top of the step.
+        last = traj.positions[-1][traj.contacts[-1]]
+        assert np.all(last[:, 0] > terrain.position + terrain.ramp / 2)
+        assert np.allclose(last[:, 2], 0.2, atol=1e-6)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("cost", ["formation", "min-rate", "sparse"])
+def test_pyramid34_completes_the_s_with_recovery(tmp_path, cost):
+    from larkit.locomotion.paths import resolve_path
+
+    robot = get_robot("pyramid34")
+    options = LocomotionOptions(cost=cost, speed=0.3, dt=0.1)
+    s = run_locomotion(robot, lambda c: resolve_path("s-curve", c), options, tmp_path, figures=False)
+    assert s["completed"] and s["waypoints_reached"] == 5 and s["check_ok"]
+    assert s["rolls"] > 5  # it travels by rolling
+
+
+@pytest.mark.slow
+def test_pyramid34_min_rate_without_recovery_gets_stuck_as_in_the_paper(tmp_path):
+    from larkit.locomotion.paths import resolve_path
+
+    robot = get_robot("pyramid34")
+    options = LocomotionOptions(cost="min-rate", speed=0.3, dt=0.1, recovery=False)
+    s = run_locomotion(robot, lambda c: resolve_path("s-curve", c), options, tmp_path, figures=False)
+    assert not s["completed"] and s["stop_reason"] == "infeasible" and s["check_ok"]
+    assert s["stop"]["constraints"]
