@@ -36,6 +36,14 @@ __all__ = ["StepOptions", "StepResult", "next_config"]
 #: round-off only, so a contact vertex at z = 0 moving by 1e-17 m is not a violation.
 _VIOLATION = 1e-12
 
+_CLASS_KIND = {
+    "min_length": ConstraintKind.MIN_LENGTH,
+    "max_length": ConstraintKind.MAX_LENGTH,
+    "clearance": ConstraintKind.CLEARANCE,
+    "ground": ConstraintKind.GROUND,
+    "angle": ConstraintKind.ANGLE,
+}
+
 
 @dataclass(frozen=True)
 class StepOptions:
@@ -435,7 +443,11 @@ def next_config(
                     linearised.update(_key(cand, int(i)) for i in idx)
                     J = cand.jacobian[idx]
                     cuts.add(J, -cand.values[idx] + J @ x, margin, 1.0, [cand.describe(int(i)) for i in idx])
-                    continue
+                    # Re-solve only if the solution breaks a new row: adding rows it satisfies
+                    # leaves the optimum unchanged.
+                    if np.any(cand.values[idx] + dt_cur * (J @ x_dot) < margin - 1e-12):
+                        continue
+                    slack = np.concatenate([slack, margin - cand.values[idx] - dt_cur * (J @ x_dot)])
             # Every constraint at the trial point: the candidates exactly, the rest by the motion bound.
             t0 = time.perf_counter()
             if exhaustive:
@@ -460,13 +472,32 @@ def next_config(
                 cert_ok = True
             elif certifier is not None:
                 res = certifier(robot, pos, p_new, constraints)
-                cert_ok = bool(getattr(res, "ok", False))
-                minima = getattr(res, "minima", {}) or {}
-                cval = minima.get(ConstraintKind.CLEARANCE, minima.get("clearance"))
-                if cval is not None:
-                    min_clear = float(cval) + robot.limits.diameter
+                cert_ok = bool(res.ok)
+                if np.isfinite(res.min_clearance):
+                    min_clear = float(res.min_clearance) + robot.limits.diameter
                 if not cert_ok:
-                    last_fail = f"motion between steps not certified ({getattr(res, 'involved', '')})"
+                    last_fail = "motion between steps not certified: " + "; ".join(res.failures[:3])
+                    added = False
+                    for cb in res.classes.values():
+                        kind = _CLASS_KIND.get(cb.name)
+                        if cb.certified or kind is None or kind is ConstraintKind.ANGLE:
+                            continue
+                        mem = np.asarray(cb.members, dtype=np.int64)
+                        hit = np.flatnonzero(
+                            (cand.kind == int(kind)) & np.all(cand.members[:, : mem.size] == mem, axis=1)
+                        )
+                        if hit.size:
+                            t = float(cb.t)
+                            y = pos + t * dt_cur * x_dot.reshape(n, 3)
+                            gi, Ji = evaluate_subset(robot, _sub(cand, hit[:1]), y, terrain)
+                            cuts.add(Ji, -gi + Ji @ y.reshape(-1), margin, max(t, 1e-3), [cand.describe(int(hit[0]))])
+                            added = True
+                    if not added and res.t_safe > 0.1:
+                        # [0, t_safe] is certified: take the shortened step.
+                        dt_cur *= 0.99 * float(res.t_safe)
+                        p_new = pos + dt_cur * x_dot.reshape(n, 3)
+                        messages.append(f"step shortened to the certified part of the motion ({res.t_safe:.3f})")
+                        cert_ok = True
             else:
                 cert = certify_segment(
                     robot,
@@ -491,8 +522,6 @@ def next_config(
                         cuts.add(Ji, -gi + Ji @ y.reshape(-1), margin, max(float(t), 1e-3), [cand.describe(int(i))])
             timings["certify"] += time.perf_counter() - t0
             if not cert_ok:
-                if certifier is not None:
-                    break  # the external certifier names no rows to cut: shorten the step
                 continue
             active_rows = np.flatnonzero(slack >= -1e-7 * max(1.0, margin * 1e3))
             names = []

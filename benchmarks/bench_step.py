@@ -1,0 +1,175 @@
+"""Benchmark of one Algorithm 1 step (issue 4 item 7, issue 9): larkit vs a plain cvxpy step.
+
+Run: ``.venv/bin/python benchmarks/bench_step.py [--quick]``. Prints, for pyramid34 and
+octet lattices of about 1,000 to 10,000 actuators: the median time of one step, rounds,
+the same step in a plain cvxpy implementation (ratio), where larkit's time goes, the
+log-log slope of time against the number of actuators, and peak memory (tracemalloc).
+
+The task: contacts ``C x_dot = 0`` on the vertices on the ground, a centre-of-mass velocity
+``M x_dot = v_cm``, objective eq. 14, rate limit 0.87 m/s, dt = 0.1 s, started from a
+configuration a few steps into the motion (so length constraints are active).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+import tracemalloc
+
+import numpy as np
+import scipy.sparse as sp
+
+from larkit.constraints import ConstraintOptions, evaluate_constraints
+from larkit.kinematics import com_matrix, contact_matrix, rigidity_matrix
+from larkit.model import Robot
+from larkit.objectives import MinRate, Objective
+from larkit.robots import get_robot, octet_lattice
+from larkit.step import next_config
+from larkit.tolerances import TOL
+
+
+def plain_cvxpy_step(
+    robot: Robot,
+    positions: np.ndarray,
+    objective: Objective,
+    dt: float,
+    A_eq: sp.spmatrix,
+    b_eq: np.ndarray,
+    constraints: ConstraintOptions = ConstraintOptions(),  # noqa: B008
+    *,
+    margin: float = TOL.step_margin,
+    activation: float = 10 * TOL.step_margin,
+    rate_limit: float | None = 0.87,
+    max_rounds: int = 25,
+) -> tuple[np.ndarray | None, int]:
+    """The same step written plainly: cvxpy (Clarabel) for every round, every constraint
+    evaluated with ``evaluate_constraints`` at each trial point, no certification.
+
+    Returns ``(x_dot or None when infeasible, rounds)``.
+    """
+    import cvxpy as cp
+
+    n = robot.n_vertices
+    N = 3 * n
+    x = positions.reshape(-1)
+    R = rigidity_matrix(positions, robot.edges)
+    data = objective.qp_data(robot, positions, R)
+    v = cp.Variable(data.n_vars)
+    xd = v[:N]
+    base = [A_eq @ xd == b_eq]
+    if rate_limit is not None:
+        base.append(cp.abs(R @ xd) <= rate_limit)
+    if data.G_extra is not None:
+        base.append(data.G_extra @ v <= data.h_extra)
+    cost = 0.5 * cp.quad_form(v, cp.psd_wrap(data.P)) + data.q @ v
+    A = sp.csr_matrix(A_eq)
+    single = np.flatnonzero(np.diff(A.indptr) == 1)
+    held = np.zeros(N, bool)
+    held[A.indices[A.indptr[single[b_eq[single] == 0]]]] = True
+
+    def movable(J: sp.csr_matrix) -> np.ndarray:
+        return np.flatnonzero((abs(J) @ (~held).astype(float)) > 0)
+
+    Js, cs = [], []
+    cs0 = evaluate_constraints(robot, positions, constraints, within=activation)
+    keep = movable(cs0.jacobian)
+    if keep.size:
+        J = cs0.jacobian[keep]
+        Js.append(J)
+        cs.append(margin - cs0.values[keep] + J @ x)
+    for rounds in range(1, max_rounds + 1):
+        cons = list(base)
+        if Js:
+            J = sp.vstack(Js, format="csr")
+            cons.append(dt * (J @ xd) >= np.concatenate(cs) - J @ x)
+        prob = cp.Problem(cp.Minimize(cost), cons)
+        prob.solve(solver=cp.CLARABEL)
+        if prob.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
+            return None, rounds
+        x_dot = np.asarray(xd.value)
+        p_new = positions + dt * x_dot.reshape(n, 3)
+        bad = evaluate_constraints(robot, p_new, constraints, within=-1e-12)
+        if len(bad) == 0:
+            return x_dot, rounds
+        J = bad.jacobian
+        Js.append(J)
+        cs.append(margin - bad.values + J @ p_new.reshape(-1))
+    return None, max_rounds
+
+
+def task(robot: Robot, v_cm=(0.2, 0.0, 0.0)) -> tuple[sp.csr_matrix, np.ndarray]:
+    """Contacts on the ground vertices (xyz held) and a centre-of-mass velocity."""
+    ground = np.flatnonzero(robot.positions[:, 2] < 1e-9)
+    C = contact_matrix(robot.n_vertices, ground, "xyz")
+    M = com_matrix(robot.masses)
+    return sp.vstack([C, M], format="csr"), np.concatenate([np.zeros(C.shape[0]), v_cm])
+
+
+def warm_configuration(robot: Robot, A: sp.csr_matrix, b: np.ndarray, steps: int, dt: float) -> np.ndarray:
+    pos = robot.positions.copy()
+    for _ in range(steps):
+        res = next_config(robot, pos, MinRate(), dt, A_eq=A, b_eq=b)
+        if not res.ok:
+            break
+        pos = res.positions
+    return pos
+
+
+def median_time(fn, repeats: int) -> tuple[float, object]:
+    ts, out = [], None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = fn()
+        ts.append(time.perf_counter() - t0)
+    return float(np.median(ts)), out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="smaller lattices, fewer repeats")
+    args = ap.parse_args()
+    dt = 0.1
+    cases = [("pyramid34", get_robot("pyramid34"))]
+    sizes = [(3, 3, 3), (4, 4, 3), (5, 5, 4)] if args.quick else [(3, 3, 3), (4, 4, 4), (5, 5, 5), (6, 6, 6), (7, 6, 6)]
+    for nx, ny, nz in sizes:
+        cases.append((f"octet-{nx}x{ny}x{nz}", octet_lattice(nx, ny, nz)))
+    rows = []
+    print(
+        f"{'robot':>14} {'m':>6} {'3n':>6} {'larkit ms':>10} {'rounds':>6} {'cvxpy ms':>9} {'ratio':>6} "
+        f"{'constr':>7} {'qp':>6} {'cert':>6} {'setup':>6} {'peak MB':>8} {'|dx| cvxpy':>10}"
+    )
+    for name, robot in cases:
+        A, b = task(robot)
+        pos = warm_configuration(robot, A, b, 5, dt)
+        reps = 21 if robot.n_edges < 2000 else (7 if robot.n_edges < 6000 else 3)
+        if args.quick:
+            reps = max(3, reps // 3)
+        next_config(robot, pos, MinRate(), dt, A_eq=A, b_eq=b)  # warm caches
+        t_lar, res = median_time(
+            lambda r=robot, p=pos, A=A, b=b: next_config(r, p, MinRate(), dt, A_eq=A, b_eq=b), reps
+        )
+        tracemalloc.start()
+        next_config(robot, pos, MinRate(), dt, A_eq=A, b_eq=b)
+        peak = tracemalloc.get_traced_memory()[1] / 2**20
+        tracemalloc.stop()
+        cv_reps = 3 if robot.n_edges < 6000 else 1
+        t_cv, (xd_cv, _) = median_time(
+            lambda r=robot, p=pos, A=A, b=b: plain_cvxpy_step(r, p, MinRate(), dt, A, b), cv_reps
+        )
+        diff = float(np.max(np.abs(xd_cv - res.x_dot))) if xd_cv is not None and res.ok else float("nan")
+        tm = res.timings
+        rows.append((robot.n_edges, t_lar))
+        print(
+            f"{name:>14} {robot.n_edges:>6} {3 * robot.n_vertices:>6} {t_lar * 1e3:>10.2f} {res.rounds:>6} "
+            f"{t_cv * 1e3:>9.1f} {t_cv / t_lar:>6.1f} {tm['constraints'] * 1e3:>7.2f} {tm['qp'] * 1e3:>6.2f} "
+            f"{tm['certify'] * 1e3:>6.2f} {tm['setup'] * 1e3:>6.2f} {peak:>8.1f} {diff:>10.1e}",
+            flush=True,
+        )
+    m = np.array([r[0] for r in rows[1:]], float)
+    t = np.array([r[1] for r in rows[1:]])
+    slope = np.polyfit(np.log(m), np.log(t), 1)[0]
+    print(f"log-log slope of larkit step time vs actuators over {len(m)} lattices: {slope:.2f}")
+
+
+if __name__ == "__main__":
+    main()

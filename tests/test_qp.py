@@ -1,0 +1,120 @@
+"""larkit.qp: every backend against cvxpy on seeded random QPs; failures wrapped; Schur fast path."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from larkit.errors import InputError, SolverError
+from larkit.qp import BACKENDS, QPProblem, QPResult, solve_qp
+from larkit.qp.schur import SchurQP
+
+GENERAL = ["clarabel", "piqp", "piqp-dense", "daqp", "schur", "auto"]
+
+
+def random_qp(seed: int, N: int = 40, p: int = 4, r: int = 30, bounds: bool = True) -> QPProblem:
+    """A feasible strictly convex QP of the motion step's shape: P = R^T R + eps I."""
+    rng = np.random.default_rng(seed)
+    R = sp.random(int(1.5 * N), N, density=0.1, random_state=seed)
+    P = (R.T @ R + 1e-3 * sp.identity(N)).tocsr()
+    x_feas = rng.normal(size=N) * 0.5
+    A = sp.csr_matrix(rng.normal(size=(p, N)))
+    G = sp.csr_matrix(rng.normal(size=(r, N)))
+    h = G @ x_feas + rng.random(r) * 0.2  # x_feas satisfies every row
+    lb, ub = (x_feas - 1.0, x_feas + 1.0) if bounds else (None, None)
+    return QPProblem(P, rng.normal(size=N) * 3, A, A @ x_feas, G, h, lb, ub)
+
+
+@pytest.fixture(scope="module")
+def references() -> dict[int, QPResult]:
+    return {seed: solve_qp(random_qp(seed), "cvxpy") for seed in range(6)}
+
+
+@pytest.mark.parametrize("backend", GENERAL)
+@pytest.mark.parametrize("seed", range(6))
+def test_backends_match_cvxpy(backend: str, seed: int, references: dict[int, QPResult]) -> None:
+    prob = random_qp(seed)
+    ref = references[seed]
+    res = solve_qp(prob, backend)
+    assert res.ok and ref.ok
+    eq, viol = prob.residuals(res.x)
+    assert eq < 1e-7 and viol < 1e-7
+    # Strictly convex: the minimiser is unique, so x itself must agree, not only the cost.
+    assert abs(res.objective - ref.objective) <= 1e-6 * max(1.0, abs(ref.objective))
+    assert np.allclose(res.x, ref.x, atol=1e-5)
+
+
+@pytest.mark.parametrize("backend", GENERAL)
+def test_equality_only_matches_kkt_solve(backend: str) -> None:
+    prob = random_qp(11, r=0, bounds=False)
+    K = sp.bmat([[prob.P, prob.A.T], [prob.A, None]]).toarray()
+    x = np.linalg.solve(K, np.concatenate([-prob.q, prob.b]))[: prob.n]
+    assert np.allclose(solve_qp(prob, backend).x, x, atol=1e-7)
+
+
+@pytest.mark.parametrize("backend", [*GENERAL, "cvxpy"])
+def test_infeasible_is_reported_not_raised(backend: str) -> None:
+    N = 10
+    G = sp.csr_matrix(np.vstack([np.eye(N)[:1], -np.eye(N)[:1]]))
+    h = np.array([-1.0, -1.0])  # x0 <= -1 and x0 >= 1
+    res = solve_qp(QPProblem(sp.identity(N), np.zeros(N), G=G, h=h), backend)
+    assert res.status == "infeasible" and res.x is None
+
+
+def test_backend_failure_is_wrapped() -> None:
+    from larkit.qp import clarabel_backend
+
+    with pytest.raises(SolverError, match="clarabel"):
+        clarabel_backend.solve(random_qp(3, N=80, r=60), max_iter=1)
+
+
+def test_claimed_optimum_is_checked(monkeypatch: pytest.MonkeyPatch) -> None:
+    prob = random_qp(2)
+
+    def liar(problem: QPProblem, tol: float) -> QPResult:
+        return QPResult("optimal", np.full(problem.n, 1e3), 0.0, "liar")
+
+    monkeypatch.setitem(BACKENDS, "liar", liar)
+    with pytest.raises(SolverError, match="residuals"):
+        solve_qp(prob, "liar")
+
+
+def test_bad_input() -> None:
+    with pytest.raises(InputError, match="unknown backend"):
+        solve_qp(random_qp(0), "nope")
+    with pytest.raises(InputError, match=r"QPProblem\.A"):
+        QPProblem(sp.identity(3), np.zeros(3), A=np.ones((1, 4)), b=np.zeros(1))
+    with pytest.raises(InputError, match=r"q\[1\]"):
+        QPProblem(sp.identity(3), np.array([0.0, np.nan, 0.0]))
+    with pytest.raises(InputError, match="lb"):
+        QPProblem(sp.identity(2), np.zeros(2), lb=np.ones(2), ub=np.zeros(2))
+
+
+def test_piqp_upper_triangle_pitfall_is_handled() -> None:
+    """Given the full P, PIQP sparse silently fails; the wrapper passes triu(P) and agrees."""
+    prob = random_qp(5, N=60, r=40)
+    assert np.allclose(solve_qp(prob, "piqp").x, solve_qp(prob, "clarabel").x, atol=1e-6)
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_schur_incremental_rows_and_warm_start(seed: int) -> None:
+    """Adding rows in two batches with the first working set as warm start gives the cold answer."""
+    prob = random_qp(seed, N=50, r=40, bounds=False)
+    qp = SchurQP(prob.P, prob.q, prob.A, prob.b)
+    first = qp.solve(prob.G[:20], prob.h[:20], keys=np.arange(20))
+    assert first is not None
+    both = qp.solve(prob.G, prob.h, keys=np.arange(40), warm=first[2])
+    assert both is not None
+    ref = solve_qp(prob, "clarabel")
+    assert np.allclose(both[0], ref.x, atol=1e-6)
+    # complementarity: multipliers only on rows at their bound
+    slack = prob.h - prob.G @ both[0]
+    assert np.all(both[1] >= 0) and np.all(np.abs(both[1] * slack) < 1e-8)
+
+
+def test_schur_large_sparse_path() -> None:
+    prob = random_qp(7, N=700, p=6, r=200, bounds=False)
+    res = solve_qp(prob, "schur")
+    assert res.backend in ("schur", "piqp")
+    assert np.allclose(res.x, solve_qp(prob, "clarabel").x, atol=1e-5)
