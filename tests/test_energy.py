@@ -8,7 +8,13 @@ from scipy.spatial.distance import cdist
 
 from larkit.errors import InputError
 from larkit.kinematics import lengths
-from larkit.morphing.energy import descent_direction, energy, gershgorin_bound, spring_matrix
+from larkit.morphing.energy import (
+    descent_direction,
+    energy,
+    energy_from_projection,
+    gershgorin_bound,
+    spring_matrix,
+)
 from larkit.morphing.metrics import shape_distances, surface_samples
 from larkit.morphing.outer_mesh import outer_mesh
 from larkit.morphing.projection import B_matrix, barycentric_matrix, closest_points
@@ -83,6 +89,18 @@ def test_energy_parts_and_value() -> None:
     e = energy(x.reshape(-1), B, q, S)
     assert e.dist == pytest.approx(pr.sqdist.sum(), rel=1e-12)  # eq. 19 at the closest points
     assert e.total == pytest.approx(e.dist + e.spring)
+
+
+def test_scatter_energy_equals_the_B_matrix_form() -> None:
+    robot, mesh, x, q, S = _setup(seed=6, kappa=0.7)
+    pr = closest_points(q, x, mesh.faces)
+    B = B_matrix(mesh.faces, pr, robot.n_vertices)
+    ref = energy(x.reshape(-1), B, q, S)
+    got, colsum = energy_from_projection(x, q, mesh.faces, pr.face, pr.bary, pr.points, S)
+    assert got.total == pytest.approx(ref.total, rel=1e-13)
+    assert np.allclose(got.gradient, ref.gradient, rtol=1e-12, atol=1e-12 * np.abs(ref.gradient).max())
+    Bv = barycentric_matrix(mesh.faces, pr, robot.n_vertices)
+    assert np.allclose(colsum, np.asarray(Bv.sum(axis=0)).ravel())
 
 
 def test_gershgorin_bound_and_the_step_decreases_energy() -> None:

@@ -140,7 +140,7 @@ def _queries(pos: np.ndarray, case: int) -> np.ndarray:
     )
 
 
-@pytest.mark.parametrize("method", ["brute", "grid", "auto"])
+@pytest.mark.parametrize("method", ["brute", "prune", "grid", "auto"])
 @pytest.mark.parametrize("case", range(3))
 def test_projection_matches_the_naive_loop(method: str, case: int) -> None:
     name, pos, faces = _random_meshes()[case]

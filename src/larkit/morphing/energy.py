@@ -107,6 +107,58 @@ def energy(x: np.ndarray, B: sp.csr_matrix, q: np.ndarray, S: sp.csr_matrix) -> 
     return EnergyTerms(total=e_dist + e_spring, dist=e_dist, spring=e_spring, gradient=np.asarray(grad))
 
 
+def energy_from_projection(
+    positions: np.ndarray,
+    target: np.ndarray,
+    faces: np.ndarray,
+    face: np.ndarray,
+    bary: np.ndarray,
+    closest: np.ndarray,
+    S: sp.csr_matrix,
+) -> tuple[EnergyTerms, np.ndarray]:
+    """Eq. 22 without assembling B: the same energy and gradient by scatter-adds.
+
+    ``B x = closest`` and ``B^T r`` adds ``b_ij r_i`` to vertex ``faces[face_i, j]``, so the
+    data term needs three bincounts; also returns the column sums of ``B_v`` (for
+    :func:`gershgorin_bound_from_colsum`).
+
+    Parameters
+    ----------
+    positions : ndarray, shape (n, 3)
+    target : ndarray, shape (k, 3)
+    faces : ndarray, shape (f, 3)
+    face, bary, closest : ndarray, shapes (k,), (k, 3), (k, 3)
+        A :class:`~larkit.morphing.projection.Projection`'s fields.
+    S : scipy.sparse matrix, shape (3m, 3n)
+
+    Returns
+    -------
+    terms : EnergyTerms
+    colsum : ndarray, shape (n,)
+    """
+    n = len(positions)
+    r = closest - target
+    idx = np.asarray(faces, dtype=np.int64)[face].reshape(-1)
+    w = bary.reshape(-1)
+    wr = (bary[:, :, None] * r[:, None, :]).reshape(-1, 3)
+    g = np.empty((n, 3))
+    for c in range(3):  # three coordinates
+        g[:, c] = np.bincount(idx, weights=wr[:, c], minlength=n)
+    x = positions.reshape(-1)
+    s = S @ x
+    grad = 2.0 * g.reshape(-1) + 2.0 * (S.T @ s)
+    e_dist = float(np.einsum("ij,ij->", r, r))
+    e_spring = float(s @ s)
+    terms = EnergyTerms(total=e_dist + e_spring, dist=e_dist, spring=e_spring, gradient=np.asarray(grad))
+    return terms, np.bincount(idx, weights=w, minlength=n)
+
+
+def gershgorin_bound_from_colsum(colsum: np.ndarray, edges: np.ndarray, kappa: float) -> float:
+    """:func:`gershgorin_bound` from the column sums of ``B_v`` ``(n,)``."""
+    deg = np.bincount(np.asarray(edges).reshape(-1), minlength=len(colsum))
+    return float(2.0 * np.max(colsum + 2.0 * kappa * deg)) or 1.0
+
+
 def gershgorin_bound(Bv: sp.csr_matrix, edges: np.ndarray, n_vertices: int, kappa: float) -> float:
     """Upper bound ``L >= lambda_max(2 (B^T B + S^T S))`` by Gershgorin's theorem.
 
@@ -126,9 +178,9 @@ def gershgorin_bound(Bv: sp.csr_matrix, edges: np.ndarray, n_vertices: int, kapp
     -------
     L : float, > 0
     """
-    colsum = np.asarray(Bv.sum(axis=0)).reshape(-1)
-    deg = np.bincount(np.asarray(edges).reshape(-1), minlength=n_vertices)
-    return float(2.0 * np.max(colsum + 2.0 * kappa * deg)) or 1.0
+    colsum = np.zeros(n_vertices)
+    colsum[: Bv.shape[1]] = np.asarray(Bv.sum(axis=0)).reshape(-1)
+    return gershgorin_bound_from_colsum(colsum, edges, kappa)
 
 
 def descent_direction(

@@ -5,18 +5,21 @@ For every target point ``q_i`` we find the closest point ``x_m,i`` of the triang
 one on the vertices of the winning face), so that ``x_m,i = sum_j b_ij p_j``. Stacked, they
 form the sparse matrix ``B`` with ``B x = x_m`` (eq. 21).
 
-Two exact paths compute the same answer:
+Three exact paths compute the same answer; each first picks the face of every point
+with a fast expanded-dot-product kernel (BLAS products, elementwise regions), then
+recomputes the winner's barycentric coordinates and distance exactly:
 
-- ``"brute"``: every point against every face, vectorised in chunks (the paper's loop
-  without the loop). Fine for a robot's small hull.
-- ``"tree"``: a k-d tree over face centroids proposes the K nearest faces of each point;
-  a point is settled once its best distance ``d`` satisfies ``d <= d_K - r_max`` (``d_K``
-  the K-th centroid distance, ``r_max`` the largest centroid-to-corner radius of any
-  face): no face outside the K can then be closer. Unsettled points retry with 4K faces.
+- ``"brute"``: every point against every face, in chunks (the paper's all-faces loop
+  without the Python loop). Fine for a robot's small hull.
+- ``"prune"``: the nearest mesh vertex (a k-d tree) bounds the distance by ``u``; only
+  faces whose bounding sphere comes within ``u`` of the point are evaluated.
+- ``"grid"``: points are binned in voxels; for a voxel with centre ``z`` and
+  half-diagonal ``rho`` only faces within ``d_min(z) + 2 rho`` of ``z`` can be closest to
+  any of its points, so each voxel's short candidate list is shared by all its points.
 
-``"auto"`` picks the tree when there are many faces. Ties between faces at equal distance
-(a point whose closest point is a shared edge or vertex) may pick different faces in the
-two paths; the closest point, the distance and ``B x`` agree.
+``"auto"`` takes ``"brute"`` up to :data:`BRUTE_MAX_FACES` faces, ``"grid"`` beyond. Ties
+between faces at equal distance (a closest point on a shared edge or vertex) may pick
+different faces in different paths; the closest point, the distance and ``B x`` agree.
 """
 
 from __future__ import annotations
@@ -25,13 +28,15 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.spatial import cKDTree
 
 from ..errors import InputError
 
 __all__ = ["B_matrix", "Projection", "barycentric_matrix", "closest_points", "closest_points_on_triangles"]
 
-#: ``"auto"`` uses the brute-force path up to this many point-face pairs.
-BRUTE_MAX_PAIRS = 20_000
+#: ``"auto"`` uses the brute-force path up to this many faces (a robot's small hull), the
+#: grid path beyond.
+BRUTE_MAX_FACES = 128
 #: Point-face pairs evaluated at once by the brute-force path (memory ~ 40 x this bytes x 8).
 _CHUNK_PAIRS = 1 << 16
 
@@ -224,6 +229,51 @@ def _brute(q: np.ndarray, fd: _Faces) -> np.ndarray:
     return face
 
 
+def _segment_argmin(pt: np.ndarray, fc: np.ndarray, ss: np.ndarray, k: int) -> np.ndarray:
+    """Per point, the face of its smallest value; ``pt`` is sorted and covers every point.
+
+    The first minimum of each run wins ties, so the answer is deterministic.
+    """
+    starts = np.flatnonzero(np.r_[True, pt[1:] != pt[:-1]])
+    if len(starts) != k:
+        raise AssertionError("projection: a target point has no candidate face")  # pragma: no cover
+    mins = np.minimum.reduceat(ss, starts)
+    hit = np.flatnonzero(ss <= mins[pt])
+    first = hit[np.r_[True, pt[hit[1:]] != pt[hit[:-1]]]]
+    face = np.empty(k, dtype=np.int64)
+    face[pt[first]] = fc[first]
+    return face
+
+
+def _prune(q: np.ndarray, tri: np.ndarray, fd: _Faces, corners: np.ndarray) -> np.ndarray:
+    """Exact nearest faces, evaluating only faces that can beat the nearest mesh vertex.
+
+    The nearest vertex (distance u) lies on the mesh, so the closest face f* has
+    ``d(q, f*) <= u``; a face whose bounding sphere (centroid c, radius r) satisfies
+    ``|q - c| - r > u`` cannot be it. The test is one matrix product over all faces.
+    """
+    k = len(q)
+    u, _ = cKDTree(corners).query(q)
+    centroid = tri.mean(axis=1)
+    radius = np.sqrt(np.max(np.sum((tri - centroid[:, None, :]) ** 2, axis=2), axis=1))
+    cc = np.einsum("ij,ij->i", centroid, centroid)
+    qq = np.einsum("ij,ij->i", q, q)
+    scale = float(np.max(cc)) + float(np.max(qq)) + 1e-300
+    f = len(tri)
+    step = max(1, 4 * _CHUNK_PAIRS // max(f, 1))
+    pts, fcs = [], []
+    for s in range(0, k, step):  # chunks of points
+        d2 = qq[s : s + step, None] - 2.0 * (q[s : s + step] @ centroid.T) + cc[None, :]
+        lim = u[s : s + step, None] + radius[None, :]
+        # slack covers the round-off of the expanded |q - c|^2
+        r, c = np.nonzero(d2 <= lim * lim + 1e-12 * scale)
+        pts.append(r + s)
+        fcs.append(c)
+    pt = np.concatenate(pts)
+    fc = np.concatenate(fcs)
+    return _segment_argmin(pt, fc, fd.sqdist_pairs(q[pt], fc), k)
+
+
 def _grid(q: np.ndarray, tri: np.ndarray, fd: _Faces, cell: float | None = None) -> np.ndarray:
     """Exact nearest faces through a voxel grid over the points.
 
@@ -264,14 +314,7 @@ def _grid(q: np.ndarray, tri: np.ndarray, fd: _Faces, cell: float | None = None)
     offs = np.arange(len(pt)) - np.repeat(np.cumsum(per_point) - per_point, per_point)
     fc = ccol[start[inv][pt] + offs]
     ss = fd.sqdist_pairs(q[pt], fc)
-    # per point argmin over its contiguous run of pairs (every run is non-empty: the
-    # cell's nearest face is always a candidate); the first minimum wins ties
-    mins = np.minimum.reduceat(ss, np.cumsum(per_point) - per_point)
-    hit = np.flatnonzero(ss <= mins[pt])
-    first = hit[np.r_[True, pt[hit[1:]] != pt[hit[:-1]]]]
-    face = np.empty(k, dtype=np.int64)
-    face[pt[first]] = fc[first]
-    return face
+    return _segment_argmin(pt, fc, ss, k)
 
 
 def closest_points(
@@ -287,7 +330,7 @@ def closest_points(
         Robot vertex positions (m).
     faces : ndarray, shape (f, 3), int
         Mesh triangles as indices into ``positions``.
-    method : {"auto", "brute", "grid"}
+    method : {"auto", "brute", "prune", "grid"}
 
     Returns
     -------
@@ -304,13 +347,15 @@ def closest_points(
     q_c = q - origin
     fd = _Faces(tri_c)
     if method == "auto":
-        method = "brute" if len(F) * len(q) <= BRUTE_MAX_PAIRS else "grid"
+        method = "brute" if len(F) <= BRUTE_MAX_FACES else "grid"
     if method == "brute":
         face = _brute(q_c, fd)
+    elif method == "prune":
+        face = _prune(q_c, tri_c, fd, np.asarray(positions, dtype=np.float64)[np.unique(F)] - origin)
     elif method == "grid":
         face = _grid(q_c, tri_c, fd)
     else:
-        raise InputError(f"projection method {method!r}: expected 'auto', 'brute' or 'grid'")
+        raise InputError(f"projection method {method!r}: expected 'auto', 'brute', 'prune' or 'grid'")
     win = tri[face]
     bary, sq = closest_points_on_triangles(q, win[:, 0], win[:, 1], win[:, 2])
     pts = np.einsum("ij,ijk->ik", bary, win)
