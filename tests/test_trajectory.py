@@ -9,6 +9,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
 
 from larkit.errors import InputError
 from larkit.model import ActuatorLimits, Robot
@@ -260,3 +263,57 @@ def test_bad_files(tmp_path: Path) -> None:
     # a valid file loads, and TrajectoryError is an InputError (exit status 2 in the CLI)
     assert load_trajectory(_save_raw(tmp_path / "ok.npz", **GOOD)).n_frames == 1
     assert issubclass(TrajectoryError, InputError)
+
+
+# --- fuzzing: whatever the bytes or the arrays, loading gives a TrajectoryError or a valid trajectory
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.binary(max_size=400))
+def test_fuzz_bytes(tmp_path: Path, data: bytes) -> None:
+    path = tmp_path / "fuzz.npz"
+    path.write_bytes(data)
+    with pytest.raises(TrajectoryError):
+        load_trajectory(path)
+
+
+_arrays = hnp.arrays(
+    dtype=st.sampled_from([np.float64, np.int64, np.bool_, np.dtype("U3")]),
+    shape=hnp.array_shapes(min_dims=0, max_dims=3, max_side=4),
+)
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(
+    key=st.sampled_from(
+        [
+            *GOOD,
+            "com",
+            "lengths",
+            "length_rates",
+            "contacts",
+            "rolled",
+            "rate_limit",
+            "min_angle",
+            "masses",
+            "robot_name",
+            "task",
+            "terrain",
+            "faces",
+            "waypoints",
+            "target_points",
+            "complete",
+            "format_version",
+            "anything",
+        ]
+    ),
+    value=_arrays,
+)
+def test_fuzz_one_key(tmp_path: Path, key: str, value: np.ndarray) -> None:
+    path = _save_raw(tmp_path / "fuzz.npz", **{**GOOD, key: value})
+    try:
+        traj = load_trajectory(path)
+    except TrajectoryError as exc:
+        assert str(path) in str(exc)
+    else:
+        assert traj.n_frames >= 1 and traj.positions.shape[2] == 3
