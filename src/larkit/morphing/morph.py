@@ -211,7 +211,7 @@ class Morpher:
         return next_config(
             self.robot,
             positions,
-            Tracking(self.direction(ev)),
+            Tracking(self.direction(ev)),  # type: ignore[arg-type]
             self.options.dt,
             constraints=ConstraintOptions(ground=True, clearance=self.options.clearance),
         )
