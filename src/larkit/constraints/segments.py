@@ -121,16 +121,26 @@ def segment_distance(p: np.ndarray, q: np.ndarray, r: np.ndarray, w: np.ndarray)
         s_int = _clamp01(np.where(parallel | pt1 | pt2, 0.0, (b * f - c * e) / np.where(denom > 0, denom, 1.0)))
     t_int = t_of(s_int)
     s_int = s_of(t_int)
-    cand_s = np.stack([s_int, zeros, ones, s_of(zeros), s_of(ones)])
-    cand_t = np.stack([t_int, t_of(zeros), t_of(ones), zeros, ones])
     # Squared distance of every candidate: |d0 + s d1 - t d2|^2, computed from vectors
-    # (not from the expanded quadratic, which cancels badly for nearly touching segments).
-    diff = d0[None] + cand_s[..., None] * d1[None] - cand_t[..., None] * d2[None]
-    sq = np.einsum("cij,cij->ci", diff, diff)
-    best = np.argmin(sq, axis=0)
-    idx = np.arange(a.shape[0])
-    s = cand_s[best, idx]
-    t = cand_t[best, idx]
+    # (not from the expanded quadratic, which cancels badly for nearly touching segments),
+    # one coordinate at a time (1-D temporaries are much faster than (5, k, 3) ones).
+    cols = [(d0[:, i].copy(), d1[:, i].copy(), d2[:, i].copy()) for i in range(3)]
+
+    def sqdist(s: np.ndarray, t: np.ndarray) -> np.ndarray:
+        out = np.zeros_like(s)
+        for x0, x1, x2 in cols:
+            v = x0 + s * x1 - t * x2
+            out += v * v
+        return out
+
+    s, t = s_int, t_int
+    best_sq = sqdist(s, t)
+    for cs, ct in ((zeros, t_of(zeros)), (ones, t_of(ones)), (s_of(zeros), zeros), (s_of(ones), ones)):
+        sq = sqdist(cs, ct)
+        better = sq < best_sq
+        best_sq = np.where(better, sq, best_sq)
+        s = np.where(better, cs, s)
+        t = np.where(better, ct, t)
 
     # Parallel segments that overlap along their common direction: closest points are
     # not unique; take the middle of the overlap (a sound gradient, see module notes).
@@ -146,7 +156,7 @@ def segment_distance(p: np.ndarray, q: np.ndarray, r: np.ndarray, w: np.ndarray)
 
     # The distance is the best candidate's (exact); the normal comes from the chosen
     # closest points, which differ from the best candidate only in the overlap case.
-    dist = np.sqrt(sq[best, idx])
+    dist = np.sqrt(best_sq)
     diff = d0 + s[:, None] * d1 - t[:, None] * d2
     dn = np.sqrt(_dot(diff, diff))
     with np.errstate(invalid="ignore", divide="ignore"):
