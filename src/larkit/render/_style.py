@@ -43,6 +43,7 @@ FIGURE_SUFFIXES = (".png", ".svg", ".pdf")
 ACTUATOR_COLOR = "#1f4e79"
 #: Limits are dashed lines in every plot.
 LIMIT_STYLE: dict[str, Any] = {"linestyle": "--", "linewidth": 1.0, "color": "#b22222"}
+_RATE_CMAP = "berlin"  # matplotlib >= 3.10
 PALETTE = ["#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#17becf", "#8c564b", "#e377c2", "#7f7f7f"]
 
 
@@ -106,14 +107,15 @@ def colour_values(tv: TrajectoryView, mode: str) -> tuple[np.ndarray, float, flo
     """What colours the actuators: values ``(T, m)``, range, colormap name, colour-bar label.
 
     ``mode`` is ``"length"`` (range ``[min_length, max_length]``, viridis) or ``"rate"``
-    (symmetric range ``±rate_limit``, or ``±max |L_dot|`` when unlimited, coolwarm).
+    (symmetric range ``±rate_limit``, or ``±max |L_dot|`` when unlimited, berlin).
     """
     if mode == "length":
         return tv.lengths, tv.min_length, tv.max_length, "viridis", "actuator length L (m)"
     if mode == "rate":
         top = tv.rate_limit if tv.rate_limit is not None else float(np.max(np.abs(tv.length_rates)))
         top = top if top > 0 else 1.0
-        return tv.length_rates, -top, top, "coolwarm", "actuator rate dL/dt (m/s)"
+        # A dark-centred diverging map, so actuators at rest stay visible on a light background.
+        return tv.length_rates, -top, top, _RATE_CMAP, "actuator rate dL/dt (m/s)"
     raise InputError(f"--color: expected 'length' or 'rate', got {mode!r}")
 
 

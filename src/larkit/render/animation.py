@@ -50,7 +50,7 @@ def animation_frames(tv: TrajectoryView, frames: np.ndarray, *, color: str = "le
     from matplotlib.cm import ScalarMappable
     from matplotlib.colors import Normalize
 
-    from ..plotting import _title, draw_robot_3d
+    from ..plotting import _nice_step, _title, draw_robot_3d
 
     _, lo, hi, cmap_name, label = colour_values(tv, color)
     norm, cmap = Normalize(lo, hi), colormaps[cmap_name]
@@ -64,12 +64,18 @@ def animation_frames(tv: TrajectoryView, frames: np.ndarray, *, color: str = "le
         fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), cax=cax, label=label)
         title = _title(tv)
         header = fig.text(0.02, 0.96, "", fontsize=10, family="monospace")
+        grid = _nice_step(span / 6)
         for k in frames:
             ax.cla()
             draw_robot_3d(ax, tv, int(k), span=span, color=color, norm=norm, cmap=cmap)
+            # No tick labels in a moving view (they cost most of the drawing time and jump
+            # as the camera follows); the ground grid spacing gives the scale instead.
+            ax.set_axis_off()
+            ax.set_box_aspect((1, 1, 1), zoom=1.2)  # without tick labels the cube can fill the frame
             ax.view_init(elev=22, azim=-60)
             header.set_text(
                 f"{title + '   ' if title else ''}t = {tv.time[k]:8.3f} s   frame {int(k)}/{tv.n_frames - 1}"
+                f"   ground grid {grid:g} m"
             )
             fig.canvas.draw()
             rgba = np.asarray(fig.canvas.buffer_rgba())
@@ -89,7 +95,7 @@ def write_gif(tv: TrajectoryView, out: Path, *, color: str, fps: float, max_fram
     fps = _check_fps(fps)
     frames = pick_frames(tv.n_frames, max_frames)
     images = [
-        Image.fromarray(rgb).quantize(colors=255, method=Image.Quantize.MEDIANCUT)
+        Image.fromarray(rgb).quantize(colors=255, method=Image.Quantize.FASTOCTREE)
         for rgb in animation_frames(tv, frames, color=color)
     ]
     out.parent.mkdir(parents=True, exist_ok=True)

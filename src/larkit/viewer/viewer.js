@@ -45,14 +45,14 @@
     return [(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, Math.max((lo[2] + hi[2]) / 2, span / 3)];
   }
 
-  // Camera: orbit (azimuth, elevation) around a target, perspective at distance 2.6 span / zoom.
+  // Camera: orbit (azimuth, elevation) around a target, perspective at distance 1.9 span / zoom.
   function camera(k) {
     var target = state.follow ? centre(k) : data.scene_centre;
     var ca = Math.cos(state.az), sa = Math.sin(state.az), ce = Math.cos(state.el), se = Math.sin(state.el);
     var fwd = [-ce * ca, -ce * sa, -se];           // from the eye toward the target
     var right = [-sa, ca, 0];
     var up = [right[1] * fwd[2] - right[2] * fwd[1], right[2] * fwd[0] - right[0] * fwd[2], right[0] * fwd[1] - right[1] * fwd[0]];
-    var dist = 2.6 * span / state.zoom;
+    var dist = 1.9 * span / state.zoom;
     var eye = [target[0] - dist * fwd[0], target[1] - dist * fwd[1], target[2] - dist * fwd[2]];
     var W = canvas.width, H = canvas.height, f = 0.5 * Math.min(W, H) / Math.tan(0.35);
     return function (x, y, z) {
