@@ -147,8 +147,11 @@ def summarize(
         "files": dict(FILES),
     }
     if check:
+        t0 = time.perf_counter()
         viol, ok, where = _max_violation(traj)
-        summary.update(max_constraint_violation=viol, check_ok=ok, worst_constraint=where)
+        summary.update(
+            max_constraint_violation=viol, check_ok=ok, worst_constraint=where, check_time_s=time.perf_counter() - t0
+        )
     return summary
 
 
@@ -209,15 +212,11 @@ def _loop(
     last_summary = -math.inf
 
     def write_summary(complete: bool) -> dict[str, Any]:
+        # Wall time of the run itself: the checker and the figures are timed apart.
+        wall = wall_before + time.perf_counter() - t_wall
         tr = writer.trajectory(complete=complete)
         s = summarize(
-            tr,
-            run,
-            stop,
-            complete=complete,
-            step_times=step_times,
-            wall_time_s=wall_before + time.perf_counter() - t_wall,
-            check=check and complete,
+            tr, run, stop, complete=complete, step_times=step_times, wall_time_s=wall, check=check and complete
         )
         _write_json(out / FILES["summary"], s)
         return s
@@ -344,25 +343,29 @@ def run_locomotion(
     options.check(robot)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    start = place_robot(robot, terrain)
-    if callable(path):
-        path = path(centre_of_mass(start, robot.masses))
-    ctl = Controller(robot, path, options, terrain)
-    run = _run_config(robot, path, options, terrain)
-    _write_json(out / FILES["run"], run)
-    static = {"waypoints": path.waypoints, "path_start": path.start}
-    if terrain is not None:
-        static["terrain"] = terrain
-    writer = TrajectoryWriter(out / FILES["trajectory"], robot, task="locomotion", static=static, flush_every_s=_NEVER)
-    writer.append(
-        0.0,
-        start,
-        contacts=contact_mask(robot.n_vertices, contact_vertices(start, terrain)),
-        rolled=False,
-        **_frame_state(waypoint=0, rstate=RecoveryState(), rolls=0, level=-1, clearance=clearance_at(robot, start)),
-    )
-    writer.flush()
+    for name in FILES.values():  # a previous run's files must not pass for this one's
+        (out / name).unlink(missing_ok=True)
     with _sigterm_as_interrupt():
+        start = place_robot(robot, terrain)
+        if callable(path):
+            path = path(centre_of_mass(start, robot.masses))
+        ctl = Controller(robot, path, options, terrain)
+        run = _run_config(robot, path, options, terrain)
+        _write_json(out / FILES["run"], run)
+        static = {"waypoints": path.waypoints, "path_start": path.start}
+        if terrain is not None:
+            static["terrain"] = terrain
+        writer = TrajectoryWriter(
+            out / FILES["trajectory"], robot, task="locomotion", static=static, flush_every_s=_NEVER
+        )
+        writer.append(
+            0.0,
+            start,
+            contacts=contact_mask(robot.n_vertices, contact_vertices(start, terrain)),
+            rolled=False,
+            **_frame_state(waypoint=0, rstate=RecoveryState(), rolls=0, level=-1, clearance=clearance_at(robot, start)),
+        )
+        writer.flush()
         return _loop(
             ctl,
             writer,
