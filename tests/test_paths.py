@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from larkit.errors import InputError
 from larkit.locomotion.paths import (
@@ -121,3 +125,44 @@ def test_distance_to_polyline_against_dense_sampling():
     assert np.all(np.abs(d - brute) <= spacing)
     assert distance_to_polyline(line, line) == pytest.approx(np.zeros(6), abs=1e-15)
     assert distance_to_polyline(np.array([[3.0, 4.0]]), np.zeros((1, 2)))[0] == pytest.approx(5.0)
+
+
+_CSV_ALPHABET = "0123456789.,-+eE xyXY#\n\tnaif"
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(
+    text=st.one_of(st.text(alphabet=_CSV_ALPHABET, max_size=80), st.text(max_size=40)),
+    suffix=st.sampled_from([".csv", ".json"]),
+)
+def test_fuzz_loader_returns_waypoints_or_a_clear_error(tmp_path, text, suffix):
+    f = tmp_path / f"fuzz{suffix}"
+    f.write_text(text, encoding="utf-8")
+    try:
+        w = load_waypoints(f)
+    except WaypointFileError as exc:
+        msg = str(exc)
+        assert msg.startswith(str(f)) and "\n" not in msg
+    else:
+        assert w.ndim == 2 and w.shape[1] == 2 and len(w) >= 1 and np.all(np.isfinite(w))
+
+
+@settings(max_examples=50, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(
+    data=st.recursive(
+        st.none() | st.booleans() | st.floats() | st.integers() | st.text(max_size=5),
+        lambda c: (
+            st.lists(c, max_size=4) | st.dictionaries(st.sampled_from(["x", "y", "waypoints", "z"]), c, max_size=3)
+        ),
+        max_leaves=12,
+    )
+)
+def test_fuzz_json_structures(tmp_path, data):
+    f = tmp_path / "fuzz.json"
+    f.write_text(json.dumps(data), encoding="utf-8")
+    try:
+        w = load_waypoints(f)
+    except WaypointFileError as exc:
+        assert str(exc).startswith(str(f)) and "\n" not in str(exc)
+    else:
+        assert w.shape[1] == 2 and np.all(np.isfinite(w))
