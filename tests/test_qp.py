@@ -113,8 +113,38 @@ def test_schur_incremental_rows_and_warm_start(seed: int) -> None:
     assert np.all(both[1] >= 0) and np.all(np.abs(both[1] * slack) < 1e-8)
 
 
-def test_schur_large_sparse_path() -> None:
+@pytest.mark.parametrize("cholmod", [True, False])
+def test_schur_large_sparse_path(cholmod: bool, monkeypatch: pytest.MonkeyPatch) -> None:
+    from larkit.qp import schur
+
+    monkeypatch.setattr(schur, "USE_CHOLMOD", cholmod)
     prob = random_qp(7, N=700, p=6, r=200, bounds=False)
-    res = solve_qp(prob, "schur")
-    assert res.backend in ("schur", "piqp")
-    assert np.allclose(res.x, solve_qp(prob, "clarabel").x, atol=1e-5)
+    qp = SchurQP(prob.P, prob.q, prob.A, prob.b)
+    assert qp._F.kind in (("cholmod",) if cholmod else ("splu",)) or not cholmod
+    out = qp.solve(prob.G, prob.h)
+    assert out is not None
+    assert np.allclose(out[0], solve_qp(prob, "clarabel").x, atol=1e-5)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_schur_eliminates_held_coordinates(seed: int) -> None:
+    """Single-entry rows (contacts) with non-zero right-hand sides, plus dense rows."""
+    prob = random_qp(seed, N=60, p=3, r=30, bounds=False)
+    rng = np.random.default_rng(seed)
+    held = rng.choice(60, 12, replace=False)
+    Ah = sp.csr_matrix((2.0 * np.ones(12), (np.arange(12), held)), shape=(12, 60))
+    A = sp.vstack([Ah, prob.A], format="csr")
+    x_feas = np.linalg.lstsq(A.toarray(), np.concatenate([rng.normal(size=12), prob.b]), rcond=None)[0]
+    h = prob.G @ x_feas + 0.1
+    full = QPProblem(prob.P, prob.q, A, A @ x_feas, prob.G, h)
+    out = SchurQP(full.P, full.q, full.A, full.b).solve(full.G, full.h)
+    assert out is not None
+    assert np.allclose(out[0], solve_qp(full, "clarabel").x, atol=1e-6)
+
+
+def test_schur_rejects_inconsistent_holds() -> None:
+    A = sp.csr_matrix(np.array([[1.0, 0, 0], [2.0, 0, 0]]))
+    with pytest.raises(np.linalg.LinAlgError):
+        SchurQP(sp.identity(3), np.zeros(3), A, np.array([1.0, 1.0]))
+    res = solve_qp(QPProblem(sp.identity(3), np.zeros(3), A, np.array([1.0, 1.0])), "schur")
+    assert res.status == "infeasible"

@@ -20,7 +20,8 @@ numbers in ``docs/algorithm1.md``):
 ``"cvxpy"``
     cvxpy with Clarabel (tests and benchmarks only; slow set-up).
 ``"auto"``
-    ``daqp`` up to :data:`AUTO_DENSE_MAX` variables, ``piqp`` above.
+    ``daqp`` up to :data:`AUTO_DENSE_MAX` variables, ``piqp`` above; ``clarabel`` when
+    either fails.
 
 Every backend failure becomes :class:`larkit.errors.SolverError` or an ``"infeasible"``
 status; a backend's own exception never leaks. Every ``"optimal"`` answer is checked
@@ -81,7 +82,11 @@ def _schur(problem: QPProblem, tol: float) -> QPResult:
 
 
 def _auto(problem: QPProblem, tol: float) -> QPResult:
-    return _daqp(problem, tol) if problem.n <= AUTO_DENSE_MAX else _piqp(problem, tol)
+    try:
+        return _daqp(problem, tol) if problem.n <= AUTO_DENSE_MAX else _piqp(problem, tol)
+    except SolverError:
+        # e.g. DAQP on dependent equalities, PIQP at its iteration limit: the robust reference decides
+        return _clarabel(problem, tol)
 
 
 BACKENDS: dict[str, Callable[[QPProblem, float], QPResult]] = {

@@ -16,6 +16,10 @@ dense non-negative problem ``min 1/2 lam^T S lam - c^T lam, lam >= 0`` with
 ``S = G_W Y_W``, ``c = G_W x0 - h_W`` (Lawson-Hanson active set). Rows added in a later
 round keep the old multipliers as a warm start, and the factorisation is reused.
 
+Variables held by single-entry equality rows (contacts) are eliminated first, and the
+remaining equality rows enter through a small Schur complement, so the matrix factorised is
+the reduced Hessian ``P_ff`` (sparse Cholesky), not the indefinite KKT matrix.
+
 The solver never declares a problem infeasible: when it cannot certify an optimum (a
 singular working set, an iteration limit, a residual above tolerance) it returns ``None``
 and the caller falls back to a general backend, which decides.
@@ -34,65 +38,147 @@ from ._problem import QPProblem, QPResult
 
 __all__ = ["SchurQP", "solve"]
 
-#: KKT systems up to this order are factorised densely (LU): faster than SuperLU below it.
-DENSE_MAX = 600
+#: Reduced Hessians up to this order are factorised densely (Cholesky, LAPACK).
+DENSE_MAX = 500
+#: Use CHOLMOD (cvxopt) for large reduced Hessians when it is installed.
+USE_CHOLMOD = True
+
+
+class _SPDFactor:
+    """Cholesky-type factorisation of a sparse SPD matrix: dense LAPACK when small, CHOLMOD
+    (through cvxopt, when installed: about 4x faster than SuperLU on 3D lattices) or SuperLU
+    in symmetric mode otherwise."""
+
+    def __init__(self, P: sp.spmatrix) -> None:
+        self.n = int(P.shape[0])
+        self.kind = "dense"
+        if self.n <= DENSE_MAX:
+            self._cho = scipy.linalg.cho_factor(P.toarray(), check_finite=False)
+            return
+        try:
+            import cvxopt
+            import cvxopt.cholmod as chm
+        except ImportError:
+            chm = None
+        if not USE_CHOLMOD:
+            chm = None
+        if chm is not None:
+            C = sp.coo_matrix(sp.tril(P))
+            M = cvxopt.spmatrix(C.data, C.row.astype(int), C.col.astype(int), (self.n, self.n))
+            try:
+                F = chm.symbolic(M, uplo="L")
+                chm.numeric(M, F)
+            except ArithmeticError as exc:
+                raise np.linalg.LinAlgError(f"not positive definite ({exc})") from None
+            self._cvx, self._chm, self._F, self.kind = cvxopt, chm, F, "cholmod"
+            return
+        try:
+            lu = spla.splu(
+                sp.csc_matrix(P), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True}
+            )
+        except RuntimeError as exc:  # "Factor is exactly singular"
+            raise np.linalg.LinAlgError(str(exc)) from None
+        d = np.abs(lu.U.diagonal())
+        if not np.all(np.isfinite(d)) or d.min() <= 1e-14 * d.max():
+            raise np.linalg.LinAlgError("not positive definite (tiny pivot)")
+        self._lu, self.kind = lu, "splu"
+
+    def solve(self, B: np.ndarray) -> np.ndarray:
+        if self.kind == "dense":
+            return scipy.linalg.cho_solve(self._cho, B, check_finite=False)
+        if self.kind == "cholmod":
+            X = self._cvx.matrix(np.asfortranarray(B, dtype=np.float64))
+            self._chm.solve(self._F, X)
+            return np.asarray(X).reshape(B.shape)
+        return self._lu.solve(B)
 
 
 class SchurQP:
-    """Equality-constrained KKT factorisation plus an incremental inequality working set.
+    """Factorised equality-constrained QP plus an incremental inequality working set.
+
+    Equality rows with one entry (contacts: a coordinate held) fix their variable and are
+    eliminated; the reduced Hessian ``P_ff`` over the free variables is factorised once
+    (:class:`_SPDFactor`), and the remaining equality rows (e.g. the centre of mass) enter
+    through the Schur complement ``S_EE = A_r P_ff^{-1} A_r^T`` (a few rows).
 
     Parameters
     ----------
     P : sparse (N, N)
-        Symmetric positive definite on the null space of A.
+        Symmetric, positive definite on the free variables.
     q : ndarray (N,)
-    A : sparse (p, N), full row rank
+    A : sparse (p, N)
     b : ndarray (p,)
 
     Raises
     ------
     numpy.linalg.LinAlgError
-        When K is singular (A rank deficient); callers fall back to a general backend.
+        ``P_ff`` not positive definite, dependent or inconsistent equality rows; callers
+        fall back to a general backend.
     """
 
     def __init__(self, P: sp.spmatrix, q: np.ndarray, A: sp.spmatrix, b: np.ndarray) -> None:
-        self.N = int(P.shape[0])
-        self.p = int(A.shape[0])
-        K = sp.bmat([[P, A.T], [A, None]], format="csc")
-        self.dense = K.shape[0] <= DENSE_MAX
-        if self.dense:
-            Kd = K.toarray()
-            lu, piv = scipy.linalg.lu_factor(Kd, check_finite=False)
-            if not np.all(np.isfinite(lu)) or np.min(np.abs(np.diag(lu))) <= 1e-13 * max(1.0, np.abs(Kd).max()):
-                raise np.linalg.LinAlgError("KKT matrix is singular")
-            self._lu = (lu, piv)
-        else:
+        N = int(P.shape[0])
+        self.N = N
+        A = sp.csr_matrix(A)
+        b = np.asarray(b, dtype=np.float64)
+        q = np.asarray(q, dtype=np.float64)
+        one = np.flatnonzero(np.diff(A.indptr) == 1)
+        col = A.indices[A.indptr[one]]
+        val = A.data[A.indptr[one]]
+        if np.any(val == 0):
+            raise np.linalg.LinAlgError("an equality row is zero")
+        x_fix = b[one] / val
+        fixed = np.full(N, np.nan)
+        fixed[col] = x_fix
+        if not np.allclose(fixed[col], x_fix, rtol=0, atol=1e-12):
+            raise np.linalg.LinAlgError("inconsistent held coordinates")
+        held = np.zeros(N, dtype=bool)
+        held[col] = True
+        self.free = np.flatnonzero(~held)
+        x_h = np.zeros(N)
+        x_h[col] = x_fix
+        self.x_held = x_h
+        rest = np.setdiff1d(np.arange(A.shape[0]), one)
+        P = sp.csr_matrix(P)
+        Pff = P[self.free][:, self.free]
+        self._F = _SPDFactor(Pff)
+        q_f = q[self.free] + (P @ x_h)[self.free]
+        A_r = A[rest][:, self.free]
+        b_r = b[rest] - A[rest] @ x_h
+        self.p = int(rest.size)
+        xu = self._F.solve(-q_f)
+        if self.p:
+            YE = self._F.solve(A_r.T.toarray())
+            YE = YE.reshape(self.free.size, self.p)
+            SEE = A_r @ YE
             try:
-                # Symmetric ordering and no pivoting beyond the diagonal where possible, as for a
-                # quasi-definite matrix; SuperLU still pivots when it must.
-                self._splu = spla.splu(K, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.01)
-            except RuntimeError as exc:  # "Factor is exactly singular"
-                raise np.linalg.LinAlgError(str(exc)) from None
-        rhs = np.concatenate([-np.asarray(q, float), np.asarray(b, float)])
-        self.x0 = self._solve(rhs)[: self.N]
+                self._SEE = scipy.linalg.cho_factor(0.5 * (SEE + SEE.T), check_finite=False)
+            except np.linalg.LinAlgError:
+                raise np.linalg.LinAlgError("dependent equality rows") from None
+            self._YE, self._Ar = YE, A_r
+            xu = xu - YE @ scipy.linalg.cho_solve(self._SEE, A_r @ xu - b_r, check_finite=False)
+        x0 = x_h.copy()
+        x0[self.free] = xu
+        self.x0 = x0
         self._Y: dict[int, np.ndarray] = {}
 
-    def _solve(self, rhs: np.ndarray) -> np.ndarray:
-        if self.dense:
-            return scipy.linalg.lu_solve(self._lu, rhs, check_finite=False)
-        return self._splu.solve(rhs)
+    def _project(self, B: np.ndarray) -> np.ndarray:
+        """Columns ``P_ff^{-1} B`` projected onto the null space of the remaining equality rows."""
+        Y = self._F.solve(B).reshape(B.shape)
+        if self.p:
+            Y = Y - self._YE @ scipy.linalg.cho_solve(self._SEE, self._Ar @ Y, check_finite=False)
+        return Y
 
     def _columns(self, G: sp.csr_matrix, rows: np.ndarray, keys: np.ndarray) -> np.ndarray:
         """``Y`` columns (N, len(rows)) for the given rows of G, cached under ``keys``."""
         missing = [i for i, k in enumerate(keys) if int(k) not in self._Y]
         if missing:
-            B = np.zeros((self.N + self.p, len(missing)))
-            B[: self.N] = G[rows[missing]].toarray().T
-            Ynew = self._solve(B)[: self.N]
-            if Ynew.ndim == 1:
-                Ynew = Ynew[:, None]
+            Gf = G[rows[missing]][:, self.free].toarray().T
+            Ynew = self._project(Gf)
             for c, i in enumerate(missing):
-                self._Y[int(keys[i])] = Ynew[:, c]
+                full = np.zeros(self.N)
+                full[self.free] = Ynew[:, c]
+                self._Y[int(keys[i])] = full
         return np.stack([self._Y[int(k)] for k in keys], axis=1) if len(keys) else np.zeros((self.N, 0))
 
     def solve(
