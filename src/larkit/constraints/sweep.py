@@ -17,9 +17,10 @@ The paper checks constraints only at the end of each step and says so (section I
   ``l = |v_z| + Lip(h) |v_xy|``; angle ``l = |v_u| / min|u(t)| + |v_w| / min|w(t)|``
   (the direction of ``u(t)`` turns at most at rate ``|u'| / |u|``);
 * pairs of actuators farther apart at ``t = 0`` than ``diameter + 2 D + clearance_within``,
-  where ``D`` is the largest vertex displacement, cannot come within ``diameter``
-  (each segment point moves at most ``D``): only the broad phase's candidates at that
-  threshold are refined.
+  where ``D = max_i |v_i - c|`` is the largest vertex displacement relative to a common
+  translation ``c``, cannot come within ``diameter`` (relative to ``c`` each segment point
+  moves at most ``D``, and a common translation changes no distance): only the broad
+  phase's candidates at that threshold are refined.
 
 The bound reported for each class is a certified lower bound of the minimum of ``g`` over
 the motion (the value of a sample when a violation is found, an upper bound of the true
@@ -43,6 +44,13 @@ from .broadphase import candidate_pairs
 from .segments import segment_distance
 
 __all__ = ["ClassBound", "MotionCertificate", "certify_motion"]
+
+#: Most open intervals refined at once only to tighten a class minimum (``resolution``);
+#: beyond it, refinement continues only where feasibility is not yet proven.
+_MAX_INTERVALS = 20_000
+#: Hard cap on open intervals (memory and time): what is still unproven then is reported
+#: as not certified (conservative), as at ``max_depth``.
+_HARD_MAX_INTERVALS = 2_000_000
 
 
 @dataclass(frozen=True)
@@ -142,11 +150,14 @@ def _refine(
     for depth in range(max_depth + 1):
         lb = np.minimum(0.5 * (ga + gb - lip[item] * (t1 - t0)), np.minimum(ga, gb))
         target = float(best.min()) if best.size else 0.0
-        done = (lb >= -atol) & (lb >= target - resolution)
+        proven = lb >= -atol
+        done = proven & (lb >= target - resolution)
+        if np.count_nonzero(~done) > _MAX_INTERVALS:  # tightening the minimum costs too much: only prove
+            done = proven
         np.minimum.at(lower, item[done], lb[done])
         # intervals after a known violation of their item need no proof
         live = ~done & (t0 < t_viol[item])
-        if depth == max_depth:
+        if depth == max_depth or np.count_nonzero(live) > _HARD_MAX_INTERVALS:
             proven = live & (lb >= -atol)  # resolution not met, but the bound holds
             np.minimum.at(lower, item[proven], lb[proven])
             failing = live & ~proven
@@ -300,14 +311,17 @@ def certify_motion(
 
     n_cand = 0
     if options.clearance:
-        D = float(np.max(np.linalg.norm(V, axis=1))) if n else 0.0
+        # Distances depend on relative motion only: discount a common translation c (any c
+        # is valid; the centre of the displacements' bounding box keeps D small).
+        c = 0.5 * (V.min(axis=0) + V.max(axis=0))
+        D = float(np.max(np.linalg.norm(V - c, axis=1)))
         pairs = candidate_pairs(P0, edges, lim.diameter + 2 * D + clearance_within)
         n_cand = int(pairs.shape[0])
         ends = np.concatenate([edges[pairs[:, 0]], edges[pairs[:, 1]]], axis=1)  # (k, 4) vertices
 
         def g_clear(i: np.ndarray, t: np.ndarray) -> np.ndarray:
             e = ends[i]
-            pts = [P0[e[:, c]] + t[:, None] * V[e[:, c]] for c in range(4)]
+            pts = [np.take(P0, e[:, j], axis=0) + t[:, None] * np.take(V, e[:, j], axis=0) for j in range(4)]
             return segment_distance(*pts).distance - lim.diameter
 
         Ve = V[ends]  # (k, 4, 3)
