@@ -13,6 +13,7 @@ from larkit.morphing.energy import (
     energy,
     energy_from_projection,
     gershgorin_bound,
+    gershgorin_rows,
     spring_matrix,
 )
 from larkit.morphing.metrics import shape_distances, surface_samples
@@ -117,6 +118,17 @@ def test_gershgorin_bound_and_the_step_decreases_energy() -> None:
         dt = 0.1
         for gain in (0.5, 1.0, 1.9):
             v = descent_direction(e0.gradient, L, dt, gain=gain)
+            assert energy(x0 + dt * v, B, q, S).total < e0.total
+        # per-vertex rows: D dominates the Hessian, the scaled step also decreases E
+        colsum = np.asarray(Bv.sum(axis=0)).ravel()
+        rows = gershgorin_rows(colsum, robot.edges, 0.5 * seed)
+        Dm12 = np.repeat(1.0 / np.sqrt(np.maximum(rows, 1e-300)), 3)
+        live = np.repeat(rows > 0, 3)
+        M = (Dm12[:, None] * Hess * Dm12[None, :])[np.ix_(live, live)]
+        assert np.linalg.eigvalsh(M).max() <= 1 + 1e-12
+        for gain in (0.5, 1.0, 1.9):
+            v = descent_direction(e0.gradient, rows, dt, gain=gain)
+            assert np.all(np.isfinite(v))
             assert energy(x0 + dt * v, B, q, S).total < e0.total
         v = descent_direction(e0.gradient, L, dt, gain=1.0, max_move=0.01)
         assert np.sqrt(np.sum((dt * v).reshape(-1, 3) ** 2, axis=1)).max() == pytest.approx(0.01)

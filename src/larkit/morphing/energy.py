@@ -153,10 +153,20 @@ def energy_from_projection(
     return terms, np.bincount(idx, weights=w, minlength=n)
 
 
+def gershgorin_rows(colsum: np.ndarray, edges: np.ndarray, kappa: float) -> np.ndarray:
+    """Per-vertex Gershgorin row bounds ``L_v = 2 (colsum_v + 2 kappa deg_v)`` ``(n,)``.
+
+    ``D = diag(L_v) (x) I_3`` dominates the Hessian (``D - H`` is diagonally dominant with a
+    nonnegative diagonal, hence positive semidefinite), so the scaled step
+    ``-gain D^-1 grad E`` decreases E for fixed B whenever ``0 < gain < 2``.
+    """
+    deg = np.bincount(np.asarray(edges).reshape(-1), minlength=len(colsum))
+    return np.asarray(2.0 * (colsum + 2.0 * kappa * deg), dtype=np.float64)
+
+
 def gershgorin_bound_from_colsum(colsum: np.ndarray, edges: np.ndarray, kappa: float) -> float:
     """:func:`gershgorin_bound` from the column sums of ``B_v`` ``(n,)``."""
-    deg = np.bincount(np.asarray(edges).reshape(-1), minlength=len(colsum))
-    return float(2.0 * np.max(colsum + 2.0 * kappa * deg)) or 1.0
+    return float(np.max(gershgorin_rows(colsum, edges, kappa))) or 1.0
 
 
 def gershgorin_bound(Bv: sp.csr_matrix, edges: np.ndarray, n_vertices: int, kappa: float) -> float:
@@ -184,15 +194,18 @@ def gershgorin_bound(Bv: sp.csr_matrix, edges: np.ndarray, n_vertices: int, kapp
 
 
 def descent_direction(
-    gradient: np.ndarray, L: float, dt: float, *, gain: float = 1.0, max_move: float | None = None
+    gradient: np.ndarray, L: float | np.ndarray, dt: float, *, gain: float = 1.0, max_move: float | None = None
 ) -> np.ndarray:
     """The desired velocity ``x_dot* = -gain grad E / (L dt)`` of eq. 22, optionally capped.
 
     Parameters
     ----------
     gradient : ndarray, shape (3n,)
-    L : float
-        Bound on the Hessian's largest eigenvalue (:func:`gershgorin_bound`).
+    L : float or ndarray, shape (n,)
+        Bound on the Hessian's largest eigenvalue (:func:`gershgorin_bound`): the paper's
+        gradient direction; or per-vertex row bounds (:func:`gershgorin_rows`): a diagonally
+        scaled descent direction (vertices without any weight, ``L_v = 0``, have a zero
+        gradient and do not move).
     dt : float
         Time step (s): ``dt x_dot*`` is the gradient step ``-gain grad E / L`` (m).
     gain : float
@@ -206,7 +219,12 @@ def descent_direction(
     -------
     x_dot_star : ndarray, shape (3n,), m/s
     """
-    v = -gain * np.asarray(gradient, dtype=np.float64) / (L * dt)
+    g = np.asarray(gradient, dtype=np.float64)
+    if np.ndim(L) == 0:
+        v = -gain * g / (float(L) * dt)  # type: ignore[arg-type]
+    else:
+        Lv = np.repeat(np.asarray(L, dtype=np.float64), 3)
+        v = np.where(Lv > 0, -gain * g / (np.where(Lv > 0, Lv, 1.0) * dt), 0.0)
     if max_move is not None:
         step = float(np.sqrt(np.max(np.sum((dt * v).reshape(-1, 3) ** 2, axis=1))))
         if step > max_move:

@@ -31,7 +31,7 @@ from scipy.spatial import cKDTree
 
 from ..errors import InputError
 from ..model import Robot
-from .energy import EnergyTerms, descent_direction, energy_from_projection, gershgorin_bound_from_colsum, spring_matrix
+from .energy import EnergyTerms, descent_direction, energy_from_projection, gershgorin_rows, spring_matrix
 from .metrics import ShapeDistances, shape_distances
 from .projection import Projection, closest_points
 
@@ -56,6 +56,11 @@ class MorphOptions:
     anneal_iterations : int
     gain : float
         Fraction of the safe gradient step ``1 / L`` (descent for fixed B when < 2).
+    scaled : bool
+        Scale each vertex's gradient by its own Gershgorin row bound instead of the
+        largest one (a diagonally preconditioned descent, also safe for gain < 2;
+        beyond the paper, which uses ``-grad E``): vertices with few target points move as
+        fast as the others.
     max_move : float or None
         Largest vertex displacement per iteration (m); None: 2 % of the robot's bounding
         diagonal.
@@ -73,6 +78,7 @@ class MorphOptions:
     kappa_final: float | None = None
     anneal_iterations: int = 100
     gain: float = 1.0
+    scaled: bool = False
     max_move: float | None = None
     tol: float = 1e-3
     window: int = 10
@@ -139,7 +145,7 @@ class Evaluation:
     """What one configuration gives: projection, step bound L, energy terms, metrics."""
 
     projection: Projection
-    L: float
+    L: float | np.ndarray
     terms: EnergyTerms
     kappa: float
     distances: ShapeDistances | None
@@ -188,7 +194,8 @@ class Morpher:
         proj = closest_points(self.target, positions, self.faces, method=self.options.projection)
         S = self._D * math.sqrt(kappa)
         terms, colsum = energy_from_projection(positions, self.target, self.faces, proj.face, proj.bary, proj.points, S)
-        L = gershgorin_bound_from_colsum(colsum, self.robot.edges, kappa)
+        rows = gershgorin_rows(colsum, self.robot.edges, kappa)
+        L: float | np.ndarray = rows if self.options.scaled else (float(rows.max()) or 1.0)
         dist = None
         if self.metrics:
             dist = shape_distances(

@@ -119,6 +119,7 @@ def align_target(
     *,
     fix_scale: float | None = None,
     n_coarse: int = 400,
+    coarse_iterations: int = 10,
     iterations: int = 30,
 ) -> tuple[np.ndarray, Similarity]:
     """Upright similarity ICP of a target onto the robot's outer surface.
@@ -135,8 +136,10 @@ def align_target(
         Keep the target's size fixed, multiplied by this factor (1: as given).
     n_coarse : int
         Target points used to compare the starting yaws.
+    coarse_iterations : int
+        ICP iterations per start on those points.
     iterations : int
-        ICP iterations per start.
+        ICP iterations of the final refinement on all points.
 
     Returns
     -------
@@ -167,7 +170,7 @@ def align_target(
         t = np.zeros(3)
         t[:2] = samples[:, :2].mean(axis=0) - rc.mean(axis=0)
         init = Similarity(s0, yaw, t, np.inf)
-        sim = _icp(qc, positions, faces, samples, init, fix_scale=fix_scale, iterations=iterations)
+        sim = _icp(qc, positions, faces, samples, init, fix_scale=fix_scale, iterations=coarse_iterations)
         if best is None or sim.chamfer < best.chamfer:
             best = sim
     assert best is not None
