@@ -372,8 +372,11 @@ def next_config(
         Gc, hc = cuts.rows(x, dt_cur, state["relaxed"], ne)
         parts = [G_rate] if with_rate else []
         hparts = [h_rate] if with_rate else []
-        G = sp.vstack([*parts, Gc], format="csr")
-        h = np.concatenate([*hparts, hc])
+        if Gc.shape[0] == 0 and with_rate:
+            G, h = G_rate, h_rate
+        else:
+            G = sp.vstack([*parts, Gc], format="csr")
+            h = np.concatenate([*hparts, hc])
         out = None
         if fast is not None and with_rate:
             keys = np.concatenate([np.arange(G_rate.shape[0]), 10**9 * (salt + 1) + np.arange(Gc.shape[0])])
@@ -508,6 +511,7 @@ def next_config(
                     terrain=terrain,
                     ground=constraints.ground,
                     clearance=constraints.clearance,
+                    values1=None if exhaustive else g_all,
                 )
                 cert_ok = cert.ok
                 min_clear = cert.min_distance

@@ -118,6 +118,7 @@ def certify_segment(
     clearance: bool,
     max_depth: int = 12,
     atol: float = 1e-12,
+    values1: np.ndarray | None = None,
 ) -> SegmentCertificate:
     """Certify every constraint along ``p(t) = p0 + t (p1 - p0)``, ``t in [0, 1]``.
 
@@ -137,6 +138,8 @@ def certify_segment(
         Largest number of bisections of a clearance interval.
     atol : float
         Values ``>= -atol`` count as satisfied (round-off of vertices held at a bound).
+    values1 : ndarray (len(cand),), optional
+        ``cand``'s values at ``p1`` when the caller has them (saves two evaluations).
     """
     lim = robot.limits
     e = robot.edges
@@ -217,9 +220,11 @@ def certify_segment(
             return segment_distance(P0, P1, Q0, Q1).distance - lim.diameter
 
         kk = np.arange(rows.size)
-        lbd, tw = _lipschitz_min(
-            g_clear, lip, g_clear(kk, np.zeros(rows.size)), g_clear(kk, np.ones(rows.size)), max_depth
-        )
+        if values1 is None:
+            g0, g1 = g_clear(kk, np.zeros(rows.size)), g_clear(kk, np.ones(rows.size))
+        else:
+            g0, g1 = cand.values[rows], values1[rows]
+        lbd, tw = _lipschitz_min(g_clear, lip, g0, g1, max_depth)
         outside = within - rel
         cmin = float(min(np.min(lbd, initial=np.inf), outside))
         minima[ConstraintKind.CLEARANCE] = cmin

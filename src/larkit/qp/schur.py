@@ -49,11 +49,11 @@ class _SPDFactor:
     (through cvxopt, when installed: about 4x faster than SuperLU on 3D lattices) or SuperLU
     in symmetric mode otherwise."""
 
-    def __init__(self, P: sp.spmatrix) -> None:
+    def __init__(self, P: sp.spmatrix | np.ndarray) -> None:
         self.n = int(P.shape[0])
         self.kind = "dense"
         if self.n <= DENSE_MAX:
-            self._cho = scipy.linalg.cho_factor(P.toarray(), check_finite=False)
+            self._cho = scipy.linalg.cho_factor(P.toarray() if sp.issparse(P) else P, check_finite=False)  # type: ignore[union-attr]
             return
         try:
             import cvxopt
@@ -140,15 +140,19 @@ class SchurQP:
         self.x_held = x_h
         rest = np.setdiff1d(np.arange(A.shape[0]), one)
         P = sp.csr_matrix(P)
-        Pff = P[self.free][:, self.free]
+        if self.free.size <= DENSE_MAX:  # dense indexing: cheaper than sparse fancy indexing
+            Pff = P.toarray()[np.ix_(self.free, self.free)]
+            A_r = A[rest].toarray()[:, self.free] if rest.size else np.zeros((0, self.free.size))
+        else:
+            Pff = P[self.free][:, self.free]
+            A_r = A[rest][:, self.free]
         self._F = _SPDFactor(Pff)
-        q_f = q[self.free] + (P @ x_h)[self.free]
-        A_r = A[rest][:, self.free]
+        q_f = q[self.free] + (P @ x_h)[self.free] if col.size else q[self.free]
         b_r = b[rest] - A[rest] @ x_h
         self.p = int(rest.size)
         xu = self._F.solve(-q_f)
         if self.p:
-            YE = self._F.solve(A_r.T.toarray())
+            YE = self._F.solve(A_r.T.toarray() if sp.issparse(A_r) else np.ascontiguousarray(A_r.T))  # type: ignore[union-attr]
             YE = YE.reshape(self.free.size, self.p)
             SEE = A_r @ YE
             try:
