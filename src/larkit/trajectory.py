@@ -366,7 +366,9 @@ class TrajectoryWriter:
         ``target_points``, ``faces``, ``waypoints``, or extra arrays.
     flush_every_s : float
         Rewrite the file at most this often (seconds) while appending; ``0`` flushes on
-        every append. :meth:`close` always flushes.
+        every append, ``inf`` only on :meth:`flush`. Otherwise, when a rewrite takes long
+        (big robots, long runs), the interval also stays above 4 times its duration.
+        :meth:`close` always flushes.
 
     Notes
     -----
@@ -386,7 +388,7 @@ class TrajectoryWriter:
         static: dict[str, Any] | None = None,
         flush_every_s: float = 1.0,
     ) -> None:
-        if not (math.isfinite(flush_every_s) and flush_every_s >= 0):
+        if not flush_every_s >= 0:  # also refuses NaN; inf means only on flush() and close()
             raise InputError(f"flush_every_s: must be >= 0 seconds, got {flush_every_s}")
         self.path = Path(path)
         self.robot = robot
@@ -418,6 +420,7 @@ class TrajectoryWriter:
         self._buf: dict[str, _Buffer] = {}
         self._rates_given = False
         self._last_flush = -math.inf
+        self._flush_cost = 0.0
         self._closed = False
         self._result: Trajectory | None = None
 
@@ -514,7 +517,10 @@ class TrajectoryWriter:
             self._push(key, row)
         if "length_rates" in self._buf:
             self._buf["length_rates"].append(np.zeros(self.robot.n_edges))
-        if _time.monotonic() - self._last_flush >= self.flush_every_s:
+        # Rewriting a big file takes time: flush at most every 4x the last flush's cost too,
+        # so saving never takes more than ~20% of a run.
+        every = max(self.flush_every_s, 4.0 * self._flush_cost) if self.flush_every_s > 0 else 0.0
+        if _time.monotonic() - self._last_flush >= every:
             self.flush()
 
     def trajectory(self, *, complete: bool = False) -> Trajectory:
@@ -532,9 +538,11 @@ class TrajectoryWriter:
 
     def flush(self) -> None:
         """Atomically rewrite the file with every frame appended so far (marked incomplete)."""
+        start = _time.monotonic()
         if self.n_frames:
             save_trajectory(self.trajectory(complete=False), self.path)
         self._last_flush = _time.monotonic()
+        self._flush_cost = self._last_flush - start
 
     def close(self) -> Trajectory:
         """Write the final file (marked complete) and return the trajectory."""
