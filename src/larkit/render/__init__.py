@@ -20,6 +20,8 @@ RENDER_SUFFIXES = (".png", ".gif", ".mp4", ".html")
 #: (a 10 s clip at the default 20 fps), viewer frames (the data stays a few MB).
 DEFAULT_MAX_FRAMES = {".png": 6, ".gif": 200, ".mp4": 400, ".html": 2000}
 DEFAULT_FPS = 20.0
+#: Numbers the viewer page embeds at most when ``max_frames`` is not given.
+HTML_NUMBER_BUDGET = 3_000_000
 
 
 def render(
@@ -45,7 +47,8 @@ def render(
         Frames per second of an animation or of the viewer's playback (default 20).
     max_frames : int, optional
         At most this many frames, evenly spaced, first and last kept (for ``.png`` the
-        number of snapshots); defaults in :data:`DEFAULT_MAX_FRAMES`.
+        number of snapshots); defaults in :data:`DEFAULT_MAX_FRAMES`, and for ``.html``
+        also no more than keeps the page under :data:`HTML_NUMBER_BUDGET` numbers.
 
     Returns
     -------
@@ -65,8 +68,14 @@ def render(
     suffix = path.suffix.lower()
     if suffix not in RENDER_SUFFIXES:
         raise InputError(f"{path}: unknown render suffix '{path.suffix}'; use one of {', '.join(RENDER_SUFFIXES)}")
+    tv = None
     if max_frames is None:
         max_frames = DEFAULT_MAX_FRAMES[suffix]
+        if suffix == ".html":
+            # Keep the page to ~3e6 embedded numbers (~25 MB) however large the robot.
+            tv = view(traj)
+            per_frame = 3 * tv.positions.shape[1] + 2 * tv.n_edges + 3
+            max_frames = int(min(max_frames, max(2, HTML_NUMBER_BUDGET // per_frame)))
     if isinstance(max_frames, bool) or int(max_frames) != max_frames or max_frames < 1:
         raise InputError(f"--max-frames: expected a positive integer, got {max_frames!r}")
     fps = DEFAULT_FPS if fps is None else float(fps)
@@ -74,7 +83,7 @@ def render(
         from .animation import require_ffmpeg
 
         require_ffmpeg()  # before any work, so the error comes at once
-    tv = view(traj)
+    tv = view(traj) if tv is None else tv
     colour_values(tv, color)  # checks the colour mode
     if suffix == ".png":
         from ..plotting import plot_snapshots

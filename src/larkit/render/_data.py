@@ -269,8 +269,8 @@ def min_clearance_history(tv: TrajectoryView) -> np.ndarray:
     """Smallest distance between actuators sharing no joint, per frame (m), shape (T,).
 
     Uses the trajectory's recorded ``min_clearance`` when present; otherwise computes it:
-    all pairs for small robots, else candidate pairs from a k-d tree of actuator
-    midpoints whose radius grows until it provably contains the closest pair. Frames of
+    all pairs for small robots, else the candidate pairs of the constraint layer's broad
+    phase (:func:`larkit.constraints.broadphase.candidate_pairs`). Frames of
     a robot with no non-adjacent pair give ``inf``.
     """
     if tv.min_clearance is not None:
@@ -288,29 +288,27 @@ def min_clearance_history(tv: TrajectoryView) -> np.ndarray:
             sl = slice(t0, t0 + chunk)
             out[sl] = segment_distances(P[sl, a], Q[sl, a], P[sl, b], Q[sl, b]).min(axis=1)
         return out
-    from scipy.spatial import cKDTree
+    from ..constraints.broadphase import candidate_pairs
 
-    edges = tv.edges
     for t in range(T):
-        p, q = P[t], Q[t]
-        mid = 0.5 * (p + q)
-        half = 0.5 * float(np.max(tv.lengths[t]))
-        # Two segments whose midpoints are r apart are at least r - (La + Lb)/2 >= r - 2*half
-        # apart, so every pair left out of a query of radius 2*half + c is farther than c.
-        c = max(tv.diameter, 1e-3 * half, 1e-9)
+        pos = tv.positions[t]
+        # The broad phase returns a superset of the pairs closer than its threshold: start
+        # at the diameter, and if nothing that close exists, ask again with the best found
+        # so far, which then provably holds the closest pair.
+        c = max(tv.diameter, 1e-9)
         while True:
-            cand = cKDTree(mid).query_pairs(2 * half + c, output_type="ndarray")
-            if len(cand):
-                ea, eb = edges[cand[:, 0]], edges[cand[:, 1]]
-                keep = ~((ea[:, :1] == eb).any(axis=1) | (ea[:, 1:] == eb).any(axis=1))
-                cand = cand[keep]
-            best = (
-                segment_distances(p[cand[:, 0]], q[cand[:, 0]], p[cand[:, 1]], q[cand[:, 1]]).min()
-                if len(cand)
-                else np.inf
-            )
+            cand = candidate_pairs(pos, tv.edges, c)
+            best = _closest(P[t], Q[t], cand)
             if best <= c:
-                out[t] = best
                 break
-            c *= 4.0
+            c = best * (1 + 1e-9) + 1e-12 if np.isfinite(best) else 4 * c  # "< threshold": a hair above
+        out[t] = best
     return out
+
+
+def _closest(p: np.ndarray, q: np.ndarray, pairs: np.ndarray) -> float:
+    """Smallest distance between segments ``p[a] q[a]`` and ``p[b] q[b]`` over ``pairs``, inf if none."""
+    if not len(pairs):
+        return float("inf")
+    a, b = pairs[:, 0], pairs[:, 1]
+    return float(segment_distances(p[a], q[a], p[b], q[b]).min())
