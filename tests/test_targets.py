@@ -7,6 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from larkit.errors import InputError
 from larkit.morphing.projection import closest_points
@@ -168,3 +170,22 @@ def test_default_placement_centres_scales_and_grounds() -> None:
 def test_area_centroid_of_cube() -> None:
     v, f = builtin_mesh("cube")
     assert np.allclose(mesh_area_centroid(v, f), [0.5, 0.5, 0.5])
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(
+    data=st.one_of(
+        st.binary(max_size=300),
+        st.text(alphabet="0123456789.-+eE ,\n\tnaif#xyz", max_size=300).map(lambda s: s.encode()),
+    ),
+    suffix=st.sampled_from([".xyz", ".csv", ".npy", ".stl", ".obj", ".ply", ".off", ".txt"]),
+)
+def test_fuzz_loaders_give_points_or_input_error(tmp_path: Path, data: bytes, suffix: str) -> None:
+    path = tmp_path / f"fuzz{suffix}"
+    path.write_bytes(data)
+    try:
+        q = load_target(path, n_points=50)
+    except InputError as exc:
+        assert str(path) in str(exc)
+        return
+    assert q.ndim == 2 and q.shape[1] == 3 and len(q) >= 4 and np.all(np.isfinite(q))
