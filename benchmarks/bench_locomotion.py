@@ -23,7 +23,7 @@ from larkit.locomotion.rundir import run_locomotion
 from larkit.robots import get_robot
 
 ROBOT = "pyramid34"
-SPEED, DT = 0.3, 0.1
+SPEED, DT = 0.2, 0.1
 
 
 def runs(only: str) -> list[tuple[str, dict, str]]:

@@ -270,10 +270,20 @@ def test_pyramid34_completes_the_s_with_recovery(tmp_path, cost):
     from larkit.locomotion.paths import resolve_path
 
     robot = get_robot("pyramid34")
-    options = LocomotionOptions(cost=cost, speed=0.3, dt=0.1)
+    options = LocomotionOptions(cost=cost, speed=0.2, dt=0.1)
     s = run_locomotion(robot, lambda c: resolve_path("s-curve", c), options, tmp_path, figures=False)
     assert s["completed"] and s["waypoints_reached"] == 5 and s["check_ok"]
     assert s["rolls"] > 5  # it travels by rolling
+
+
+@pytest.mark.slow
+def test_pyramid34_completes_the_s_with_formation_without_recovery_as_in_the_paper(tmp_path):
+    from larkit.locomotion.paths import resolve_path
+
+    robot = get_robot("pyramid34")
+    options = LocomotionOptions(cost="formation", speed=0.2, dt=0.1, recovery=False)
+    s = run_locomotion(robot, lambda c: resolve_path("s-curve", c), options, tmp_path, figures=False)
+    assert s["completed"] and s["recoveries"] == 0 and s["check_ok"]
 
 
 @pytest.mark.slow
@@ -281,7 +291,7 @@ def test_pyramid34_min_rate_without_recovery_gets_stuck_as_in_the_paper(tmp_path
     from larkit.locomotion.paths import resolve_path
 
     robot = get_robot("pyramid34")
-    options = LocomotionOptions(cost="min-rate", speed=0.3, dt=0.1, recovery=False)
+    options = LocomotionOptions(cost="min-rate", speed=0.2, dt=0.1, recovery=False)
     s = run_locomotion(robot, lambda c: resolve_path("s-curve", c), options, tmp_path, figures=False)
     assert not s["completed"] and s["stop_reason"] == "infeasible" and s["check_ok"]
     assert s["stop"]["constraints"]

@@ -19,7 +19,7 @@ DEFAULTS: dict[str, Any] = {
     "path": "s-curve",
     "cost": "formation",
     "dt": 0.1,
-    "speed": 0.3,
+    "speed": 0.2,
     "max_steps": 3000,
     "waypoint_tol": 0.02,
     "terrain": "flat",

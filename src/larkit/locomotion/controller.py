@@ -78,7 +78,7 @@ class LocomotionOptions:
 
     cost: str = "formation"
     dt: float = 0.1
-    speed: float = 0.1
+    speed: float = 0.2
     max_steps: int = 3000
     waypoint_tol: float = 0.02
     recovery: bool = True

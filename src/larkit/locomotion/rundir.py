@@ -139,7 +139,7 @@ def summarize(
         "com_path_rms_error_m": float(np.sqrt(np.mean(err**2))),
         "com_path_max_error_m": float(np.max(err)),
         "final_com": traj.com[-1].tolist(),
-        "min_clearance_m": float(np.min(x["min_clearance"])) if "min_clearance" in x else None,
+        "min_clearance_bound_m": float(np.min(x["clearance_bound"])) if "clearance_bound" in x else None,
         "max_constraint_violation": None,
         "check_ok": None,
         "step_time_median_ms": float(np.median(step_times) * 1e3) if step_times else None,
@@ -167,7 +167,13 @@ def _figures(traj: Any, run: dict[str, Any], out: Path) -> None:
 
 def _frame_state(waypoint: int, rstate: RecoveryState, rolls: int, level: int, clearance: float) -> dict[str, Any]:
     """The controller state stored with a frame (what the loop needs to go on from it), and
-    the smallest clearance (left out for a robot without two actuators sharing no joint)."""
+    a lower bound of the smallest clearance over the step into it (left out for a robot
+    without two actuators sharing no joint).
+
+    The bound is the step's certified one, tight when actuators come close but loose when
+    they are far apart; it is stored as ``clearance_bound``, not ``min_clearance``, so
+    that Fig. 5 (``plot_constraint_history``) draws the exact clearance of every frame.
+    """
     out: dict[str, Any] = {
         "ctl_waypoint": np.int64(waypoint),
         "ctl_level": np.int64(rstate.level),
@@ -177,7 +183,7 @@ def _frame_state(waypoint: int, rstate: RecoveryState, rolls: int, level: int, c
         "step_level": np.int64(level),
     }
     if math.isfinite(clearance):
-        out["min_clearance"] = np.float64(clearance)
+        out["clearance_bound"] = np.float64(clearance)
     return out
 
 
