@@ -191,7 +191,7 @@ def _json_array(a: np.ndarray) -> str:
     fmt = f"%.{_DIGITS}g"  # finite values only (checked by view), so valid JSON numbers
     if a.ndim == 1:
         return "[" + ",".join(fmt % v for v in a) + "]"
-    return "[" + ",".join(_json_array(row) for row in a) + "]"
+    return "[\n  " + ",\n  ".join(_json_array(row) for row in a) + "\n ]"
 
 
 def _json_text(table: CommandTable, max_violations: int = 10_000) -> str:
@@ -210,12 +210,15 @@ def _json_text(table: CommandTable, max_violations: int = 10_000) -> str:
         "n_violations": len(table.violations),
         "violations": [v.__dict__ for v in table.violations[:max_violations]],
     }
-    body = json.dumps(head, indent=1)[:-2]  # drop the closing "\n}" to append the arrays
-    arrays = ",\n".join(
+    # One key per line, one violation per line, one time step per line: readable and diffable.
+    lines = [f" {json.dumps(k)}: {json.dumps(v)}" for k, v in head.items() if k != "violations"]
+    shown = [json.dumps(v) for v in head["violations"]]
+    lines.append(' "violations": [' + ("\n  " + ",\n  ".join(shown) + "\n ]" if shown else "]"))
+    lines += [
         f' "{key}": {_json_array(a)}'
         for key, a in (("time", table.time), ("lengths", table.lengths), ("length_rates", table.length_rates))
-    )
-    return f"{body},\n{arrays}\n}}\n"
+    ]
+    return "{\n" + ",\n".join(lines) + "\n}\n"
 
 
 def write_commands(table: CommandTable, out: str | os.PathLike[str]) -> Path:
