@@ -25,7 +25,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.optimize
 
 from ..errors import LarkitError
 from ..kinematics import centre_of_mass
@@ -216,6 +215,8 @@ def landing_angle_numeric(
     vertex : int
         The vertex landing first (-1 if none).
     """
+    import scipy.optimize  # only for non-planar terrain
+
     pos = np.asarray(positions, dtype=np.float64)
     r = pos - pivot.point
     radius = np.linalg.norm(r - np.outer(r @ pivot.axis, pivot.axis), axis=1)
