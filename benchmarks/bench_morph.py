@@ -131,37 +131,47 @@ def bench_morphs() -> None:
     from larkit.robots import get_robot
 
     robot = get_robot("pyramid34")
+    # (label, placement, fixed scale, options)
     runs = [
-        ("paper", "paper", MorphOptions()),
-        ("aligned", "aligned", MorphOptions()),
-        ("aligned + anneal", "aligned", MorphOptions(kappa=1.0, kappa_final=0.01)),
+        ("paper", "paper", None, MorphOptions()),
+        ("paper, scaled", "paper", None, MorphOptions(scaled=True)),
+        ("aligned", "aligned", None, MorphOptions()),
+        ("aligned, scaled", "aligned", None, MorphOptions(scaled=True)),
+        ("pose only, scaled", "aligned", 1.0, MorphOptions(scaled=True)),
+        ("aligned, sc., anneal", "aligned", None, MorphOptions(scaled=True, kappa=1.0, kappa_final=0.01)),
     ]
     print("\n## Paper morphs: pyramid34 (34 vertices, 108 actuators), 2,000 target points, default options")
     print(
-        f"{'target':<9}{'placement':<18}{'stop':<16}{'iters':>6}{'Chamfer m':>11}{'(start)':>9}{'Hausdorff m':>13}"
+        f"{'target':<9}{'method':<22}{'stop':<16}{'iters':>6}{'Chamfer m':>11}{'(start)':>9}{'Hausdorff m':>13}"
         f"{'(start)':>9}{'viol m':>9}{'wall s':>8}"
     )
     rows = {}
     with tempfile.TemporaryDirectory() as tmp:
         for target in ("cube", "l-shape"):
-            for label, placement, opts in runs:
-                s = run_morph(robot, target, opts, Path(tmp) / f"{target}-{label}", placement=placement, figures=False)
+            for label, placement, scale, opts in runs:
+                where = Path(tmp) / f"{target}-{label}"
+                s = run_morph(robot, target, opts, where, placement=placement, scale=scale, figures=False)
                 rows[(target, label)] = s
                 print(
-                    f"{target:<9}{label:<18}{s['stop_reason']:<16}{s['iterations']:>6}{s['chamfer_distance']:>11.4f}"
+                    f"{target:<9}{label:<22}{s['stop_reason']:<16}{s['iterations']:>6}{s['chamfer_distance']:>11.4f}"
                     f"{s['chamfer_initial']:>9.3f}{s['hausdorff_distance']:>13.4f}{s['hausdorff_initial']:>9.3f}"
                     f"{s['max_constraint_violation']:>9.1e}{s['wall_time_s']:>8.1f}"
                 )
     print("\n## Improvement over the paper placement (final distances, same target points)")
-    print(f"{'target':<9}{'method':<18}{'Chamfer':>10}{'Hausdorff':>11}")
+    print(f"{'target':<9}{'method':<22}{'Chamfer':>10}{'Hausdorff':>11}{'target size':>13}")
     for target in ("cube", "l-shape"):
         base = rows[(target, "paper")]
-        for label, _, _ in runs[1:]:
+        for label, _, _, _ in runs[1:]:
             s = rows[(target, label)]
             dc = 1 - s["chamfer_distance"] / base["chamfer_distance"]
             dh = 1 - s["hausdorff_distance"] / base["hausdorff_distance"]
-            print(f"{target:<9}{label:<18}{dc:>+10.0%}{dh:>+11.0%}")
-    print("(positive: smaller final distance than the paper placement; the aligned target is resized by the ICP)")
+            size = s["target_info"].get("similarity", {}).get("scale", 1.0)
+            print(f"{target:<9}{label:<22}{dc:>+10.0%}{dh:>+11.0%}{size:>13.2f}")
+    print(
+        "(positive: smaller final distance than the paper run; 'target size' is the ICP's scale relative to the\n"
+        " paper placement, which sizes the target's bounding diagonal to the robot's; 'pose only' keeps that size;\n"
+        " 'scaled' is the per-vertex Gershgorin-scaled descent, 'anneal' kappa 1 -> 0.01 over 100 iterations)"
+    )
 
 
 def main() -> None:

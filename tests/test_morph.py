@@ -160,6 +160,11 @@ def test_cli_writes_the_run_directory(tmp_path: Path, capsys: pytest.CaptureFixt
     assert s["wall_time_s"] > 0 and s["complete"] is True
     assert (out / "fig7_snapshots.png").stat().st_size > 0 and (out / "morph_history.png").stat().st_size > 0
     assert "Chamfer" in capsys.readouterr().out
+    out2 = tmp_path / "run2"
+    argv = ["morph", "pyramid34", "--target", "l-shape", "--placement", "aligned", "--descent", "scaled"]
+    assert main([*argv, "--iterations", "2", "--points", "100", "--no-figures", "--quiet", "--out", str(out2)]) == 0
+    s2 = json.loads((out2 / "summary.json").read_text())
+    assert s2["options"]["scaled"] is True and s2["placement"] == "aligned" and s2["check_ok"]
 
 
 @pytest.mark.parametrize(

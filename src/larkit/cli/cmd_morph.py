@@ -15,7 +15,19 @@ from typing import Any
 from ..errors import InputError
 
 #: Run options given on the command line (None in argparse, so --resume can tell).
-_RUN_OPTIONS = ("target", "placement", "scale", "iterations", "dt", "kappa", "kappa_final", "points", "seed", "out")
+_RUN_OPTIONS = (
+    "target",
+    "placement",
+    "scale",
+    "iterations",
+    "dt",
+    "kappa",
+    "kappa_final",
+    "descent",
+    "points",
+    "seed",
+    "out",
+)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -39,6 +51,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--dt", type=float, help="time step of Algorithm 1, s (default 0.1)")
     p.add_argument("--kappa", type=float, help="spring weight of eq. 20 (default 0.05)")
     p.add_argument("--kappa-final", type=float, help="anneal kappa geometrically to this over 100 iterations")
+    p.add_argument(
+        "--descent",
+        choices=("gradient", "scaled"),
+        help="gradient: the paper's -grad E with one safe step size (default); scaled: each vertex's gradient "
+        "scaled by its own Gershgorin bound (converges faster, reaches sparsely covered corners)",
+    )
     p.add_argument("--points", type=int, help="points sampled from a mesh target (default 2000)")
     p.add_argument("--seed", type=int, help="seed of the surface sampling (default 0)")
     p.add_argument("--out", metavar="DIR", help="run directory (default morph-ROBOT-TARGET)")
@@ -69,6 +87,7 @@ def run_morph_cmd(args: argparse.Namespace) -> int:
 
         robot = resolve_robot(args.robot)
         kw: dict[str, Any] = {k: getattr(args, k) for k in ("iterations", "dt", "kappa", "kappa_final")}
+        kw["scaled"] = args.descent == "scaled"
         options = MorphOptions(**{k: v for k, v in kw.items() if v is not None}).check()
         if args.points is not None and args.points < 4:
             raise InputError(f"--points: must be at least 4, got {args.points}")
