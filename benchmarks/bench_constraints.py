@@ -14,6 +14,9 @@ repeats, wall clock):
   check that both keep the same constraints;
 * ``certify``: ``certify_motion`` of a 1 cm random step.
 
+Times are CPU seconds of this process (``--wall`` for wall clock), so that other jobs on
+a shared machine disturb them less.
+
 and prints the log-log slope of time against the number of actuators.
 """
 
@@ -34,13 +37,16 @@ ROBOTS = ["pyramid34", "octet-4x3x3", "octet-5x5x5", "octet-8x8x6"]
 ALL_PAIRS_MAX = 5_000
 
 
+CLOCK = time.process_time  # CPU time of this process: robust to other jobs on a shared machine
+
+
 def median_time(fn, repeats: int) -> float:
     fn()  # warm up
     times = []
     for _ in range(repeats):
-        t = time.perf_counter()
+        t = CLOCK()
         fn()
-        times.append(time.perf_counter() - t)
+        times.append(CLOCK() - t)
     return statistics.median(times)
 
 
@@ -53,7 +59,11 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--quick", action="store_true", help="skip the 10,000-actuator lattice")
     ap.add_argument("--within", type=float, default=0.25, help="keep constraints with g < within (m)")
+    ap.add_argument("--wall", action="store_true", help="time wall clock instead of process CPU time")
     args = ap.parse_args()
+    if args.wall:
+        global CLOCK
+        CLOCK = time.perf_counter
     names = ROBOTS[:-1] if args.quick else ROBOTS
     rng = np.random.default_rng(0)
     rows = []
