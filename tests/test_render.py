@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import re
 import shutil
 import subprocess
@@ -193,3 +194,24 @@ def test_cli_render_errors(tmp_path, files, capsys):
     with pytest.raises(SystemExit) as exc:
         main(["render", str(files["morph"]), "--to", str(tmp_path / "a.gif"), "--max-frames", "0"])
     assert exc.value.code == 2
+
+
+def test_terrain_is_drawn_and_embedded(tmp_path):
+    from larkit.terrain import Step, terrain_from_spec
+
+    d = synthetic_trajectory(n_frames=6)
+    spec = Step(height_m=0.2, position=1.0, ramp=0.05).to_spec()
+    d["terrain"] = json.dumps(spec)
+    d["positions"][:, :, 2] += 0.2 * (d["positions"][:, :, 0] > 0.9)  # lift what is past the step
+    with Image.open(render(d, tmp_path / "s.png", max_frames=2)) as im:
+        assert im.size[0] > 200
+    g = read_viewer_data(render(d, tmp_path / "s.html"))["terrain"]
+    X, Y = np.meshgrid(np.linspace(g["x0"], g["x1"], g["n"]), np.linspace(g["y0"], g["y1"], g["n"]))
+    want = terrain_from_spec(spec).height(np.column_stack([X.ravel(), Y.ravel()])).reshape(X.shape)
+    np.testing.assert_allclose(g["heights"], want, atol=5e-7)
+    assert g["x0"] < d["positions"][..., 0].min() and g["x1"] > d["positions"][..., 0].max()
+    d["terrain"] = json.dumps({"type": "flat"})
+    assert read_viewer_data(render(d, tmp_path / "f.html"))["terrain"] is None
+    d["terrain"] = json.dumps({"type": "volcano"})
+    with pytest.raises(InputError, match="trajectory field 'terrain'"):
+        render(d, tmp_path / "v.html")

@@ -82,25 +82,36 @@ def draw_robot_3d(
     ax.tick_params(labelsize=6, pad=-2)
     for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
         axis.set_pane_color((1.0, 1.0, 1.0, 0.0))
-    # Ground plane z = 0: a light grid, at fixed world coordinates so motion shows.
+    # The ground (z = 0, or the recorded terrain): a light grid at fixed world
+    # coordinates, so motion shows against it.
     step = _nice_step(span / 6)
-    gx = np.arange(np.floor((c[0] - h) / step), np.ceil((c[0] + h) / step) + 1) * step
-    gy = np.arange(np.floor((c[1] - h) / step), np.ceil((c[1] + h) / step) + 1) * step
-    gx, gy = gx[(gx >= c[0] - h) & (gx <= c[0] + h)], gy[(gy >= c[1] - h) & (gy <= c[1] + h)]
-    grid = [[(x, c[1] - h, 0), (x, c[1] + h, 0)] for x in gx] + [[(c[0] - h, y, 0), (c[0] + h, y, 0)] for y in gy]
-    if c[2] - h <= 0:
-        lo_x, hi_x, lo_y, hi_y = c[0] - h, c[0] + h, c[1] - h, c[1] + h
-        plane = [[(lo_x, lo_y, 0), (hi_x, lo_y, 0), (hi_x, hi_y, 0), (lo_x, hi_y, 0)]]
-        ax.add_collection3d(Poly3DCollection(plane, facecolors="#d9cfb8", edgecolors="none", alpha=0.45, zorder=0))
+    lo_x, hi_x, lo_y, hi_y = c[0] - h, c[0] + h, c[1] - h, c[1] + h
+    gx = np.arange(np.ceil(lo_x / step), np.floor(hi_x / step) + 1) * step
+    gy = np.arange(np.ceil(lo_y / step), np.floor(hi_y / step) + 1) * step
+    s = np.linspace(0.0, 1.0, 2 if tv.terrain is None else 41)  # samples along each grid line
+    lines_x = [np.column_stack([np.full_like(s, x), lo_y + s * (hi_y - lo_y)]) for x in gx]
+    lines_y = [np.column_stack([lo_x + s * (hi_x - lo_x), np.full_like(s, y)]) for y in gy]
+    grid = [np.column_stack([xy, tv.ground_height(xy)]) for xy in lines_x + lines_y]
+    if tv.terrain is None:
+        if c[2] - h <= 0:
+            plane = [[(lo_x, lo_y, 0), (hi_x, lo_y, 0), (hi_x, hi_y, 0), (lo_x, hi_y, 0)]]
+            ax.add_collection3d(Poly3DCollection(plane, facecolors="#d9cfb8", edgecolors="none", alpha=0.45, zorder=0))
+            ax.add_collection3d(Line3DCollection(grid, colors="#8a8170", linewidths=0.5, alpha=0.7, zorder=0))
+    else:
+        X, Y = np.meshgrid(np.linspace(lo_x, hi_x, 31), np.linspace(lo_y, hi_y, 31))
+        Z = tv.ground_height(np.column_stack([X.ravel(), Y.ravel()])).reshape(X.shape)
+        ax.plot_surface(X, Y, Z, color="#d9cfb8", alpha=0.45, shade=False, linewidth=0, zorder=0)
         ax.add_collection3d(Line3DCollection(grid, colors="#8a8170", linewidths=0.5, alpha=0.7, zorder=0))
     if com_path:
         path = tv.com[: k + 1, :2].copy()
         outside = np.any(np.abs(path - c[:2]) > h, axis=1)  # mplot3d does not clip lines to the box
         path[outside] = np.nan
-        ax.plot(path[:, 0], path[:, 1], np.zeros(k + 1), color="#e07b00", lw=1.2, label="CoM path", zorder=1)
+        z = np.where(outside, np.nan, tv.ground_height(np.nan_to_num(path)))
+        ax.plot(path[:, 0], path[:, 1], z, color="#e07b00", lw=1.2, label="CoM path", zorder=1)
     if tv.target_points is not None and len(tv.target_points):
         q = tv.target_points
-        ax.scatter(q[:, 0], q[:, 1], q[:, 2], s=2, color="#d62728", alpha=0.35, depthshade=False, zorder=1)
+        alpha = 0.35 * min(1.0, 500 / len(q)) ** 0.7  # a dense cloud must not hide the robot
+        ax.scatter(q[:, 0], q[:, 1], q[:, 2], s=2, color="#d62728", alpha=alpha, depthshade=False, zorder=1)
     segs = np.stack([pos[tv.edges[:, 0]], pos[tv.edges[:, 1]]], axis=1)
     lines = Line3DCollection(segs, linewidths=1.2, zorder=2)
     if color is None:

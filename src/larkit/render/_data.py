@@ -104,7 +104,16 @@ class TrajectoryView:
     target_points, faces, waypoints : ndarray or None
         Morph target cloud ``(k, 3)``, outer mesh ``(f, 3)``, locomotion waypoints ``(w, 2)``.
     task, robot_name : str or None
+    terrain : larkit.terrain.Terrain or None
+        The ground ``z = h(x, y)``; ``None`` is the flat plane ``z = 0``.
     """
+
+    def ground_height(self, xy: np.ndarray) -> np.ndarray:
+        """Ground height (m) under points ``xy`` of shape (k, 2): shape (k,)."""
+        xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+        if self.terrain is None:
+            return np.zeros(len(xy))
+        return np.asarray(self.terrain.height(xy), dtype=np.float64)
 
     positions: np.ndarray
     edges: np.ndarray
@@ -123,6 +132,7 @@ class TrajectoryView:
     contacts: np.ndarray | None
     task: str | None
     robot_name: str | None
+    terrain: Any = None
 
     @property
     def n_frames(self) -> int:
@@ -185,6 +195,7 @@ def view(traj: Any) -> TrajectoryView:
     clearance = _array(traj, "min_clearance", (T,), required=False)
     task = _get(traj, "task")
     name = _get(traj, "robot_name")
+    terrain = _terrain(_get(traj, "terrain"))
     return TrajectoryView(
         positions=positions,
         edges=edges,
@@ -203,7 +214,27 @@ def view(traj: Any) -> TrajectoryView:
         contacts=contacts,
         task=None if task is None else str(task),
         robot_name=None if name is None else str(name),
+        terrain=terrain,
     )
+
+
+def _terrain(value: Any) -> Any:
+    """The recorded terrain (a spec dict, its JSON string, or a Terrain); None when flat or absent."""
+    if value is None:
+        return None
+    if hasattr(value, "height"):
+        terrain = value
+    else:
+        from ..terrain import terrain_from_spec
+
+        try:
+            terrain = terrain_from_spec(value)
+        except InputError as exc:
+            raise InputError(f"trajectory field 'terrain': {exc}") from None
+    spec = terrain.to_spec() if hasattr(terrain, "to_spec") else {}
+    if spec.get("type") == "flat" and not spec.get("z0"):
+        return None  # the default ground: keep the plain z = 0 drawing
+    return terrain
 
 
 def segment_distances(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarray) -> np.ndarray:

@@ -78,6 +78,16 @@ def viewer_data(
     centre = 0.5 * (lo + hi)
     centre[2] = max(centre[2], span / 3)
     travel = float(np.max(np.ptp(tv.com[frames, :2], axis=0))) if len(frames) > 1 else 0.0
+    terrain = None
+    if tv.terrain is not None:
+        # Heights on a grid over everything the camera can look at (the frames' extent
+        # plus the ground grid's reach), bilinearly interpolated by the viewer.
+        n_grid = 129
+        x0, y0 = lo[:2] - 1.3 * span
+        x1, y1 = hi[:2] + 1.3 * span
+        X, Y = np.meshgrid(np.linspace(x0, x1, n_grid), np.linspace(y0, y1, n_grid))
+        H = tv.ground_height(np.column_stack([X.ravel(), Y.ravel()])).reshape(X.shape)
+        terrain = {"x0": float(x0), "y0": float(y0), "x1": float(x1), "y1": float(y1), "n": n_grid, "heights": _r(H)}
     colours = {}
     for mode in ("length", "rate"):
         _, vmin, vmax, cmap_name, label = colour_values(tv, mode)
@@ -109,6 +119,7 @@ def viewer_data(
         "target_points": None if tv.target_points is None else _r(tv.target_points),
         "faces": None if tv.faces is None else tv.faces.tolist(),
         "waypoints": None if tv.waypoints is None else _r(tv.waypoints),
+        "terrain": terrain,
         "span": span,
         "scene_centre": _r(centre),
         "follow": bool(travel > 0.5 * span),

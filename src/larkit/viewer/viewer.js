@@ -70,9 +70,23 @@
     return best;
   }
 
-  function line(P, a, b) {
-    var p = P(a[0], a[1], a[2]), q = P(b[0], b[1], b[2]);
-    ctx.moveTo(p[0], p[1]); ctx.lineTo(q[0], q[1]);
+  // Ground height: 0, or bilinear in the embedded terrain grid (clamped at its border).
+  function groundZ(x, y) {
+    var g = data.terrain;
+    if (!g) return 0;
+    var fx = (x - g.x0) / (g.x1 - g.x0) * (g.n - 1), fy = (y - g.y0) / (g.y1 - g.y0) * (g.n - 1);
+    fx = Math.max(0, Math.min(g.n - 1, fx)); fy = Math.max(0, Math.min(g.n - 1, fy));
+    var i = Math.min(g.n - 2, Math.floor(fx)), j = Math.min(g.n - 2, Math.floor(fy)), u = fx - i, v = fy - j, H = g.heights;
+    return (1 - v) * ((1 - u) * H[j][i] + u * H[j][i + 1]) + v * ((1 - u) * H[j + 1][i] + u * H[j + 1][i + 1]);
+  }
+
+  // A straight line on the ground from (x0, y0) to (x1, y1), bent over the terrain.
+  function groundLine(P, x0, y0, x1, y1) {
+    var steps = data.terrain ? 32 : 1;
+    for (var s = 0; s <= steps; s++) {
+      var x = x0 + (x1 - x0) * s / steps, y = y0 + (y1 - y0) * s / steps, p = P(x, y, groundZ(x, y));
+      if (s === 0) ctx.moveTo(p[0], p[1]); else ctx.lineTo(p[0], p[1]);
+    }
   }
 
   function draw() {
@@ -83,26 +97,26 @@
     var c = state.follow ? centre(k) : data.scene_centre, h = 1.2 * span, step = niceStep(span / 5);
     ctx.strokeStyle = "#cfc8b6"; ctx.lineWidth = 1 * dpr; ctx.beginPath();
     var x0 = Math.floor((c[0] - h) / step) * step, y0 = Math.floor((c[1] - h) / step) * step;
-    for (var gx = x0; gx <= c[0] + h; gx += step) line(P, [gx, c[1] - h, 0], [gx, c[1] + h, 0]);
-    for (var gy = y0; gy <= c[1] + h; gy += step) line(P, [c[0] - h, gy, 0], [c[0] + h, gy, 0]);
+    for (var gx = x0; gx <= c[0] + h; gx += step) groundLine(P, gx, c[1] - h, gx, c[1] + h);
+    for (var gy = y0; gy <= c[1] + h; gy += step) groundLine(P, c[0] - h, gy, c[0] + h, gy);
     ctx.stroke();
     // Waypoints and the CoM path on the ground, the CoM itself at its height.
     if (data.waypoints) {
       ctx.strokeStyle = "#555"; ctx.setLineDash([6 * dpr, 4 * dpr]); ctx.beginPath();
       data.waypoints.forEach(function (w, i) {
-        var p = P(w[0], w[1], 0); if (i === 0) ctx.moveTo(p[0], p[1]); else ctx.lineTo(p[0], p[1]);
+        var p = P(w[0], w[1], groundZ(w[0], w[1])); if (i === 0) ctx.moveTo(p[0], p[1]); else ctx.lineTo(p[0], p[1]);
       });
       ctx.stroke(); ctx.setLineDash([]); ctx.fillStyle = "#111";
-      data.waypoints.forEach(function (w) { var p = P(w[0], w[1], 0); ctx.fillRect(p[0] - 3 * dpr, p[1] - 3 * dpr, 6 * dpr, 6 * dpr); });
+      data.waypoints.forEach(function (w) { var p = P(w[0], w[1], groundZ(w[0], w[1])); ctx.fillRect(p[0] - 3 * dpr, p[1] - 3 * dpr, 6 * dpr, 6 * dpr); });
     }
     if (data.com) {
       ctx.strokeStyle = "#e07b00"; ctx.lineWidth = 2 * dpr; ctx.beginPath();
       for (var t = 0; t <= k; t++) {
-        var q = P(data.com[t][0], data.com[t][1], 0);
+        var q = P(data.com[t][0], data.com[t][1], groundZ(data.com[t][0], data.com[t][1]));
         if (t === 0) ctx.moveTo(q[0], q[1]); else ctx.lineTo(q[0], q[1]);
       }
       ctx.stroke();
-      var cm = data.com[k], g = P(cm[0], cm[1], 0), a = P(cm[0], cm[1], cm[2]);
+      var cm = data.com[k], g = P(cm[0], cm[1], groundZ(cm[0], cm[1])), a = P(cm[0], cm[1], cm[2]);
       ctx.strokeStyle = "rgba(224,123,0,0.5)"; ctx.lineWidth = 1 * dpr; ctx.beginPath();
       ctx.moveTo(g[0], g[1]); ctx.lineTo(a[0], a[1]); ctx.stroke();
       ctx.fillStyle = "#e07b00"; ctx.beginPath(); ctx.arc(a[0], a[1], 4 * dpr, 0, 2 * Math.PI); ctx.fill();
