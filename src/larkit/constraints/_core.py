@@ -199,7 +199,7 @@ def evaluate_constraints(
     if not (np.isfinite(min_angle) and 0 <= min_angle < np.pi):
         raise InputError(f"min_angle: must be in [0, pi) rad, got {min_angle}")
     if min_angle > 0:
-        blocks.append((ConstraintKind.ANGLE, angle_block(pos, edges, min_angle)))
+        blocks.append((ConstraintKind.ANGLE, angle_block(pos, edges, min_angle, within)))
     if np.isfinite(within):
         blocks = [(k, b.take(np.flatnonzero(b.values < within))) for k, b in blocks]
     return _assemble(blocks, 3 * robot.n_vertices, edges)

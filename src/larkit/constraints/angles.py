@@ -38,6 +38,21 @@ def incident_pairs(edges: np.ndarray, n_vertices: int | None = None) -> np.ndarr
     return np.stack([vs[first], es[first], es[second]], axis=1)
 
 
+_CACHE: dict[bytes, np.ndarray] = {}
+
+
+def _cached_incident_pairs(edges: np.ndarray) -> np.ndarray:
+    """:func:`incident_pairs`, remembered for the last few graphs (a robot's edges never change)."""
+    key = edges.shape[0].to_bytes(8, "little") + np.ascontiguousarray(edges, dtype=np.int64).tobytes()
+    hit = _CACHE.get(key)
+    if hit is None:
+        if len(_CACHE) >= 8:
+            _CACHE.pop(next(iter(_CACHE)))
+        hit = _CACHE[key] = incident_pairs(edges)
+        hit.setflags(write=False)
+    return hit
+
+
 def _other_end(edges: np.ndarray, e: np.ndarray, v: np.ndarray) -> np.ndarray:
     return np.where(edges[e, 0] == v, edges[e, 1], edges[e, 0])
 
@@ -50,8 +65,8 @@ def joint_angles(positions: np.ndarray, edges: np.ndarray, triples: np.ndarray) 
     return np.arctan2(np.linalg.norm(np.cross(u, w), axis=1), np.einsum("ij,ij->i", u, w))
 
 
-def angle_block(positions: np.ndarray, edges: np.ndarray, min_angle: float) -> Block:
-    """Joint angle constraints ``theta - min_angle`` with their gradients.
+def angle_block(positions: np.ndarray, edges: np.ndarray, min_angle: float, within: float = np.inf) -> Block:
+    """Joint angle constraints ``theta - min_angle`` (those ``< within``) with their gradients.
 
     With ``u``, ``w`` the actuators' vectors from the joint and ``theta = atan2(|u x w|,
     u . w)``: ``dtheta/du = -e_u / |u|`` where ``e_u`` is the unit vector normal to ``u``
@@ -62,19 +77,23 @@ def angle_block(positions: np.ndarray, edges: np.ndarray, min_angle: float) -> B
     zero-length actuator gives ``theta = 0`` with zero gradient (its length constraint
     is the one that can fix it).
     """
-    triples = incident_pairs(edges)
+    triples = _cached_incident_pairs(edges)
     v = triples[:, 0]
     oa = _other_end(edges, triples[:, 1], v)
     ob = _other_end(edges, triples[:, 2], v)
+    theta = joint_angles(positions, edges, triples)
+    if np.isfinite(within):  # gradients only for the rows kept
+        keep = np.flatnonzero(theta - min_angle < within)
+        triples, v, oa, ob, theta = triples[keep], v[keep], oa[keep], ob[keep], theta[keep]
     u = positions[oa] - positions[v]
     w = positions[ob] - positions[v]
     lu = np.linalg.norm(u, axis=1)
     lw = np.linalg.norm(w, axis=1)
     good = (lu > 0) & (lw > 0)
+    theta = np.where(good, theta, 0.0)
     uh = u / np.where(good, lu, 1.0)[:, None]
     wh = w / np.where(good, lw, 1.0)[:, None]
     cos = np.einsum("ij,ij->i", uh, wh)
-    theta = np.where(good, np.arctan2(np.linalg.norm(np.cross(uh, wh), axis=1), cos), 0.0)
     eu = wh - cos[:, None] * uh
     ew = uh - cos[:, None] * wh
     nu = np.linalg.norm(eu, axis=1)
