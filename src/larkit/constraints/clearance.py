@@ -6,27 +6,34 @@ import numpy as np
 
 from ._block import Block, vertex_cols
 from .broadphase import candidate_pairs, iter_all_pairs
-from .segments import segment_distance
+from .segments import SegmentDistance, segment_distance
 
 __all__ = ["clearance_block", "pair_block"]
 
 
-def pair_block(positions: np.ndarray, edges: np.ndarray, pairs: np.ndarray, diameter: float) -> Block:
-    """Clearance constraints for the given actuator pairs ``(k, 2)``.
+def pair_block(
+    positions: np.ndarray, edges: np.ndarray, pairs: np.ndarray, diameter: float, within: float = np.inf
+) -> Block:
+    """Clearance constraints for the given actuator pairs ``(k, 2)``, those ``< within``.
 
     Returns
     -------
     Block
         values ``d - diameter`` (m); members ``(a, b, -1)``; gradient of the segment
-        distance w.r.t. the 4 endpoints (see :mod:`.segments`).
+        distance w.r.t. the 4 endpoints (see :mod:`.segments`), computed for the rows kept.
     """
     ea = np.take(edges, pairs[:, 0], axis=0)
     eb = np.take(edges, pairs[:, 1], axis=0)
     sd = segment_distance(*(np.take(positions, v, axis=0) for v in (ea[:, 0], ea[:, 1], eb[:, 0], eb[:, 1])))
+    values = sd.distance - diameter
+    if np.isfinite(within):
+        keep = np.flatnonzero(values < within)
+        pairs, ea, eb, values = pairs[keep], ea[keep], eb[keep], values[keep]
+        sd = SegmentDistance(sd.distance[keep], sd.s[keep], sd.t[keep], sd.normal[keep])
     members = np.full((pairs.shape[0], 3), -1, dtype=np.int64)
     members[:, :2] = pairs
     cols = vertex_cols(np.concatenate([ea, eb], axis=1))
-    return Block(sd.distance - diameter, members, cols, sd.gradient())
+    return Block(values, members, cols, sd.gradient())
 
 
 def clearance_block(
@@ -47,12 +54,10 @@ def clearance_block(
     """
     if broadphase and np.isfinite(within):
         pairs = candidate_pairs(positions, edges, diameter + within)
-        block = pair_block(positions, edges, pairs, diameter)
-        return block.take(np.flatnonzero(block.values < within))
+        return pair_block(positions, edges, pairs, diameter, within)
     parts = []  # all pairs, in chunks to bound memory
     for pairs in iter_all_pairs(edges, chunk=200_000):
-        b = pair_block(positions, edges, pairs, diameter)
-        parts.append(b.take(np.flatnonzero(b.values < within)))
+        parts.append(pair_block(positions, edges, pairs, diameter, within))
     if not parts:
         return pair_block(positions, edges, np.zeros((0, 2), dtype=np.int64), diameter)
     return Block(
