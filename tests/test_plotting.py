@@ -259,3 +259,9 @@ def test_import_larkit_does_not_import_matplotlib():
     code = "import sys, larkit, larkit.plotting, larkit.render; print('matplotlib' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_recorded_clearance_may_hold_nan_and_inf(tmp_path):
+    tr = synthetic_trajectory(n_frames=6)
+    tr["min_clearance"] = np.array([0.1, np.nan, 0.2, np.inf, 0.1, 0.1])
+    _is_png(plotting.plot_constraint_history(tr, tmp_path / "f5.png"))

@@ -56,7 +56,9 @@ def _scalar(traj: Any, name: str, *, required: bool) -> float | None:
     return out
 
 
-def _array(traj: Any, name: str, shape: tuple[int | None, ...], *, required: bool, dtype: Any = np.float64) -> Any:
+def _array(
+    traj: Any, name: str, shape: tuple[int | None, ...], *, required: bool, dtype: Any = np.float64, finite: bool = True
+) -> Any:
     value = _get(traj, name)
     if value is None:
         if required:
@@ -69,7 +71,7 @@ def _array(traj: Any, name: str, shape: tuple[int | None, ...], *, required: boo
     want = tuple("*" if s is None else s for s in shape)
     if arr.ndim != len(shape) or any(s is not None and s != a for s, a in zip(shape, arr.shape, strict=True)):
         raise InputError(f"trajectory field '{name}': expected shape {want}, got {arr.shape}")
-    if arr.dtype.kind == "f":
+    if arr.dtype.kind == "f" and finite:
         bad = np.argwhere(~np.isfinite(arr))
         if bad.size:
             raise InputError(f"trajectory field '{name}'{list(bad[0])}: value is not finite")
@@ -192,7 +194,8 @@ def view(traj: Any) -> TrajectoryView:
     faces = _array(traj, "faces", (None, 3), required=False, dtype=np.int64)
     waypoints = _array(traj, "waypoints", (None, 2), required=False)
     contacts = _array(traj, "contacts", (T, n), required=False, dtype=bool)
-    clearance = _array(traj, "min_clearance", (T,), required=False)
+    # inf (no pair sharing no joint) and NaN (not measured at that frame) are legitimate here.
+    clearance = _array(traj, "min_clearance", (T,), required=False, finite=False)
     task = _get(traj, "task")
     name = _get(traj, "robot_name")
     terrain = _terrain(_get(traj, "terrain"))
