@@ -6,7 +6,9 @@ actuator rate limit) from a trajectory's positions alone, sharing no code with
 coordinates, clearance from its own segment distance (the minimum of the four
 endpoint-to-segment distances and, when both lines' closest points are interior, the
 line-to-line distance; a different route from the constraint layer's), joint angles by
-``arccos``. Small robots check every pair of actuators in every frame; large ones use
+``arccos``. Small robots check every pair of actuators in every frame (computing the
+exact distance only for pairs whose midpoint bound ``|c_a - c_b| - h_a - h_b`` could make
+them the frame's closest pair or a violation); large ones use
 their own broad phase (a k-d tree over points sampled along the actuators, see
 :func:`_near_pairs`), which never drops a pair closer than its threshold.
 
@@ -248,21 +250,26 @@ def _clearance(traj: Trajectory, atol: float, notes: list[str]) -> ClassResult:
         worst, frame, pair, count = math.inf, 0, (0, 0), 0
         for f0 in range(0, P.shape[0], per):  # batches of frames
             X = P[f0 : f0 + per]
-            F = X.shape[0]
+            # Exact distances only where they can matter. With c, h the midpoints and half
+            # lengths, |c_a - c_b| - h_a - h_b <= d <= |c_a - c_b|: a pair whose lower bound
+            # exceeds both the frame's smallest |c_a - c_b| and the diameter is neither the
+            # frame's closest pair nor a violation.
+            c = 0.5 * (X[:, edges[:, 0]] + X[:, edges[:, 1]])
+            h = 0.5 * np.linalg.norm(X[:, edges[:, 0]] - X[:, edges[:, 1]], axis=2)
+            cd = np.linalg.norm(c[:, a] - c[:, b], axis=2)
+            upper = cd.min(axis=1, keepdims=True)
+            need_f, need_k = np.nonzero(cd - h[:, a] - h[:, b] <= np.maximum(upper, diam) + 1e-9)
+            ia, ib = a[need_k], b[need_k]
             g = (
                 segment_pair_distance(
-                    *(X[:, edges[idx, c]].reshape(-1, 3) for idx, c in ((a, 0), (a, 1), (b, 0), (b, 1)))
-                ).reshape(F, -1)
+                    X[need_f, edges[ia, 0]], X[need_f, edges[ia, 1]], X[need_f, edges[ib, 0]], X[need_f, edges[ib, 1]]
+                )
                 - diam
             )
             count += int(np.sum(g < -atol))
             i = int(np.argmin(g))
-            if g.flat[i] < worst:
-                worst, frame, pair = (
-                    float(g.flat[i]),
-                    f0 + i // g.shape[1],
-                    (int(a[i % g.shape[1]]), int(b[i % g.shape[1]])),
-                )
+            if g[i] < worst:
+                worst, frame, pair = float(g[i]), f0 + int(need_f[i]), (int(ia[i]), int(ib[i]))
         return ClassResult("clearance", worst, frame, pair, describe(pair), worst >= -atol, count)
     # large robot: per frame, pairs within a search radius (grown until one is found)
     worst, frame, pair, count = math.inf, 0, (0, 0), 0
