@@ -173,11 +173,16 @@ class SchurQP:
             Y = Y - self._YE @ scipy.linalg.cho_solve(self._SEE, self._Ar @ Y, check_finite=False)
         return Y
 
-    def _columns(self, G: sp.csr_matrix, rows: np.ndarray, keys: np.ndarray) -> np.ndarray:
-        """``Y`` columns (N, len(rows)) for the given rows of G, cached under ``keys``."""
+    def _columns(
+        self, G: sp.csr_matrix, rows: np.ndarray, keys: np.ndarray, Gd: np.ndarray | None = None
+    ) -> np.ndarray:
+        """``Y`` columns (N, len(rows)) for the given rows of G, cached under ``keys``.
+
+        ``Gd`` is G as a dense array when the caller has it (small problems)."""
         missing = [i for i, k in enumerate(keys) if int(k) not in self._Y]
         if missing:
-            Gf = G[rows[missing]][:, self.free].toarray().T
+            sel = rows[missing]
+            Gf = (Gd[np.ix_(sel, self.free)] if Gd is not None else G[sel][:, self.free].toarray()).T
             Ynew = self._project(Gf)
             for c, i in enumerate(missing):
                 full = np.zeros(self.N)
@@ -216,16 +221,31 @@ class SchurQP:
         """
         r = G.shape[0]
         keys = np.arange(r) if keys is None else np.asarray(keys)
-        pos = {int(k): i for i, k in enumerate(keys)}
-        F: list[int] = [pos[k] for k in (warm or {}) if k in pos]
-        lam = np.array([warm[int(keys[i])] for i in F]) if warm else np.zeros(0)
+        F: list[int] = []
+        if warm:  # rows of the previous working set that are still present
+            wk = np.fromiter(warm.keys(), dtype=np.int64, count=len(warm))
+            F = [int(i) for i in np.flatnonzero(np.isin(keys, wk))]
+        lam = np.array([warm[int(keys[i])] for i in F]) if (F and warm) else np.zeros(0)
         max_iter = max_iter or 3 * r + 20
+        Gd = G.toarray() if self.free.size <= DENSE_MAX and r * self.N <= 2_000_000 else None
         Gx0 = G @ self.x0
-        x = self.x0
-        if F:
-            x = self.x0 - self._columns(G, np.array(F), keys[F]) @ lam
+        GY: dict[int, np.ndarray] = {}  # key -> G @ Y_key for this call's G: slacks and S by indexing
+
+        def gy(Fa: np.ndarray) -> np.ndarray:
+            ks = keys[Fa]
+            miss = [i for i, k in enumerate(ks) if int(k) not in GY]
+            if miss:
+                Yk = self._columns(G, Fa[miss], ks[miss], Gd)
+                cols = Gd @ Yk if Gd is not None else G @ Yk
+                for c, i in enumerate(miss):
+                    GY[int(ks[i])] = cols[:, c]
+            return np.stack([GY[int(k)] for k in ks], axis=1)
+
+        def slack_of(F: list[int], lam: np.ndarray) -> np.ndarray:
+            return h - Gx0 + (gy(np.array(F)) @ lam if F else 0.0)
+
         for _ in range(max_iter):
-            slack = h - G @ x
+            slack = slack_of(F, lam)
             if F:
                 slack[F] = np.inf  # rows of the working set are held at equality
             j = int(np.argmin(slack)) if r else -1
@@ -233,23 +253,28 @@ class SchurQP:
                 z = np.zeros(r)
                 z[F] = lam
                 # Verify the optimum: every multiplier non-negative, every row satisfied.
+                x = self.x0 - (self._columns(G, np.array(F), keys[np.array(F)], Gd) @ lam if F else 0.0)
                 if np.all(lam >= -1e-12) and (r == 0 or np.max(G @ x - h) <= tol):
                     return x, z, {int(keys[i]): float(v) for i, v in zip(F, lam, strict=True)}
                 return None
-            F.append(j)
-            lam = np.append(lam, 0.0)
+            # Add the most violated rows, several at once when many are violated (new
+            # multipliers start at 0, which keeps the dual feasible; the inner loop below
+            # restores lam >= 0 whatever the batch).
+            viol = np.flatnonzero(slack < -tol)
+            batch = max(1, min(viol.size, 1 + len(F) // 2, 32))
+            add = viol[np.argsort(slack[viol])[:batch]]
+            F.extend(int(a) for a in add)
+            lam = np.append(lam, np.zeros(add.size))
             # Lawson-Hanson inner loop on the dual: keep lam >= 0 while solving S_FF lam = c_F.
             for _inner in range(len(F) + 5):
                 Fa = np.array(F)
-                Y = self._columns(G, Fa, keys[Fa])
-                S = G[Fa] @ Y
+                S = gy(Fa)[Fa]
                 S = 0.5 * (S + S.T)
                 c = Gx0[Fa] - h[Fa]
-                try:
-                    cf = scipy.linalg.cho_factor(S + 1e-14 * max(1.0, float(np.max(np.diag(S)))) * np.eye(len(F)))
+                try:  # np.linalg.solve: far less call overhead than scipy's cho_factor at these sizes
+                    znew = np.linalg.solve(S + 1e-14 * max(1.0, float(np.max(np.diag(S)))) * np.eye(len(F)), c)
                 except np.linalg.LinAlgError:
                     return None  # dependent working set: let a general solver decide
-                znew = scipy.linalg.cho_solve(cf, c)
                 if np.all(znew > 0):
                     lam = znew
                     break
@@ -258,7 +283,9 @@ class SchurQP:
                     ratio = np.where(neg, lam / (lam - znew), np.inf)
                 alpha = float(np.min(ratio))
                 lam = lam + alpha * (znew - lam)
-                keep = lam > 1e-14 * max(1.0, float(np.max(lam, initial=0.0)))
+                # Drop the rows the ratio test stopped at (driven to zero from the negative side);
+                # rows heading positive stay, even at lam = 0 (a batch just added).
+                keep = ~(neg & (lam <= 1e-14 * max(1.0, float(np.max(lam, initial=0.0)))))
                 keep[int(np.argmin(ratio))] = False
                 F = [f for f, k in zip(F, keep, strict=True) if k]
                 lam = lam[keep]
@@ -268,7 +295,6 @@ class SchurQP:
                 return None
             if not np.all(np.isfinite(lam)):
                 return None
-            x = self.x0 - (self._columns(G, np.array(F), keys[np.array(F)]) @ lam if F else 0.0)
         return None
 
 
