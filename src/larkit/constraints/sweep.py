@@ -39,7 +39,7 @@ from ..model import Robot, check_positions
 from ..terrain import FlatGround, Slope
 from ..tolerances import TOL
 from ._core import ConstraintOptions
-from .angles import incident_pairs
+from .angles import _cached_incident_pairs
 from .broadphase import candidate_pairs
 from .segments import segment_distance
 
@@ -346,7 +346,7 @@ def certify_motion(
 
     min_angle = lim.min_angle if options.min_angle is None else float(options.min_angle)
     if min_angle > 0:
-        tri = incident_pairs(edges)
+        tri = _cached_incident_pairs(edges)
         v = tri[:, 0]
         oa = np.where(edges[tri[:, 1], 0] == v, edges[tri[:, 1], 1], edges[tri[:, 1], 0])
         ob = np.where(edges[tri[:, 2], 0] == v, edges[tri[:, 2], 1], edges[tri[:, 2], 0])
