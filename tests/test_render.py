@@ -215,3 +215,13 @@ def test_terrain_is_drawn_and_embedded(tmp_path):
     d["terrain"] = json.dumps({"type": "volcano"})
     with pytest.raises(InputError, match="trajectory field 'terrain'"):
         render(d, tmp_path / "v.html")
+
+
+def test_html_frame_budget_for_large_robots(tmp_path, monkeypatch):
+    import larkit.render as R
+
+    tr = synthetic_trajectory(n_frames=40)
+    per_frame = 3 * 6 + 2 * 12 + 3
+    monkeypatch.setattr(R, "HTML_NUMBER_BUDGET", 10 * per_frame)
+    assert read_viewer_data(render(tr, tmp_path / "a.html"))["n_frames"] == 10
+    assert read_viewer_data(render(tr, tmp_path / "b.html", max_frames=25))["n_frames"] == 25  # explicit wins
