@@ -156,3 +156,23 @@ def test_octet_random_motions_match_sampling() -> None:
             assert c.lower_bound <= sampled[name] + 1e-12
         if not cert.ok:
             assert certify_motion(robot, P0, P0 + cert.t_safe * (P1 - P0)).ok
+
+
+def test_relative_to_start_accepts_restoring_motions_only() -> None:
+    # two actuators overlapping by 2 cm (clearance g = -0.02) and a vertex 1 cm under the ground
+    P0 = np.array([[0, 0, 1], [1, 0, 1], [0.5, -0.5, 1.08], [0.5, 0.5, 1.08], [3, 0, -0.01], [4, 0, 0.5]], float)
+    robot = Robot("restore", P0, np.array([[0, 1], [2, 3], [4, 5]]), ActuatorLimits(0.5, 2.0, 0.1))
+    apart = P0.copy()
+    apart[2:4, 2] += 0.05  # actuator 1 moves away
+    apart[4, 2] = 0.01  # the vertex comes up out of the ground
+    assert not certify_motion(robot, P0, apart).ok
+    cert = certify_motion(robot, P0, apart, relative_to_start=True)
+    assert cert.ok, cert.failures
+    closer = P0.copy()
+    closer[2:4, 2] -= 0.03  # worse than at the start
+    worse = certify_motion(robot, P0, closer, relative_to_start=True)
+    assert not worse.ok and worse.classes["clearance"].members == (0, 1)
+    assert worse.classes["ground"].certified
+    deeper = P0.copy()
+    deeper[4, 2] = -0.02
+    assert not certify_motion(robot, P0, deeper, relative_to_start=True).classes["ground"].certified

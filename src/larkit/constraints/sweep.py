@@ -69,7 +69,8 @@ class ClassBound:
     members : tuple of int
         Actuator(s), vertex, or (vertex, actuator, actuator) of the worst constraint.
     certified : bool
-        ``lower_bound >= -atol`` was proven.
+        Every constraint of the class was proven ``>= -atol`` (``>= min(g(0), 0) - atol``
+        with ``relative_to_start``) along the whole motion.
     """
 
     name: str
@@ -86,7 +87,8 @@ class MotionCertificate:
     Attributes
     ----------
     ok : bool
-        Every constraint is proven ``>= -atol`` on the whole motion.
+        Every constraint is proven ``>= -atol`` (or not worse than at the start, see
+        ``relative_to_start``) on the whole motion.
     classes : dict of str to ClassBound
     t_safe : float
         ``[0, t_safe]`` is certified (1.0 when ``ok``): a step shortened by this factor
@@ -129,28 +131,30 @@ def _refine(
     lip: np.ndarray,
     g0: np.ndarray,
     g1: np.ndarray,
-    atol: float,
+    floor: np.ndarray,
     resolution: float,
     max_depth: int,
 ) -> _Refined:
     """Adaptive Lipschitz bisection, vectorised over all open intervals of all items.
 
     ``g(items, t)`` evaluates items at parameters (both ``(j,)``). An interval is closed
-    when its bound proves ``g >= -atol`` and is within ``resolution`` of the smallest
-    sample of the class (so the reported minimum is tight where it matters).
+    when its bound proves ``g >= floor`` (per item, usually ``-atol``) and is within
+    ``resolution`` of the smallest sample of the class (so the reported minimum is tight
+    where it matters).
     """
     k = g0.shape[0]
     best = np.minimum(g0, g1)
     t_min = np.where(g0 <= g1, 0.0, 1.0)
     lower = np.full(k, np.inf)
     t_bad = np.full(k, np.inf)  # start of the first interval left unproven
-    t_viol = np.where(g0 < -atol, 0.0, np.where(g1 < -atol, 1.0, np.inf))  # first violating sample
+    t_viol = np.where(g0 < floor, 0.0, np.where(g1 < floor, 1.0, np.inf))  # first violating sample
     item = np.arange(k)
     t0, t1, ga, gb = np.zeros(k), np.ones(k), g0.copy(), g1.copy()
     for depth in range(max_depth + 1):
         lb = np.minimum(0.5 * (ga + gb - lip[item] * (t1 - t0)), np.minimum(ga, gb))
         target = float(best.min()) if best.size else 0.0
-        proven = lb >= -atol
+        fl = floor[item]
+        proven = lb >= fl
         done = proven & (lb >= target - resolution)
         if np.count_nonzero(~done) > _MAX_INTERVALS:  # tightening the minimum costs too much: only prove
             done = proven
@@ -158,7 +162,7 @@ def _refine(
         # intervals after a known violation of their item need no proof
         live = ~done & (t0 < t_viol[item])
         if depth == max_depth or np.count_nonzero(live) > _HARD_MAX_INTERVALS:
-            proven = live & (lb >= -atol)  # resolution not met, but the bound holds
+            proven = live & (lb >= fl)  # resolution not met, but the bound holds
             np.minimum.at(lower, item[proven], lb[proven])
             failing = live & ~proven
             np.minimum.at(t_bad, item[failing], t0[failing])
@@ -171,7 +175,7 @@ def _refine(
         np.minimum.at(best, item, gm)
         hit = gm <= best[item]
         t_min[item[hit]] = tm[hit]
-        bad = gm < -atol
+        bad = gm < floor[item]
         np.minimum.at(t_viol, item[bad], tm[bad])
         item = np.concatenate([item, item])
         t0, t1 = np.concatenate([t0, tm]), np.concatenate([tm, t1])
@@ -182,7 +186,15 @@ def _refine(
     return _Refined(lower, t_min, np.minimum(t_bad, t_viol), violated, uncertified)
 
 
-def _length_bounds(P0: np.ndarray, V: np.ndarray, edges: np.ndarray, lo: float, hi: float, atol: float):
+def _floor(g0: np.ndarray, atol: float, relative: bool) -> np.ndarray:
+    """Smallest acceptable ``g`` along the motion: ``-atol``, or ``min(g0, 0) - atol``
+    relative to the start (a violated constraint may not get worse)."""
+    return (np.minimum(g0, 0.0) if relative else np.zeros_like(g0)) - atol
+
+
+def _length_bounds(P0: np.ndarray, V: np.ndarray, edges: np.ndarray, lo: float, hi: float, atol: float, relative: bool):
+    """Exact minimum of ``L - lo`` and ``hi - L`` along the motion, their ``t``, floors and
+    the first ``t`` where each reaches halfway between its floor and the tolerance."""
     d0 = P0[edges[:, 0]] - P0[edges[:, 1]]
     dd = V[edges[:, 0]] - V[edges[:, 1]]
     a = np.einsum("ij,ij->i", dd, dd)
@@ -195,7 +207,7 @@ def _length_bounds(P0: np.ndarray, V: np.ndarray, edges: np.ndarray, lo: float, 
     tmax = np.where(L1 > L0, 1.0, 0.0)
     Lmax = np.maximum(L0, L1)
 
-    def first_cross(bound: float, inside_at_0: np.ndarray, larger_root: bool) -> np.ndarray:
+    def first_cross(bound: np.ndarray, inside_at_0: np.ndarray, larger_root: bool) -> np.ndarray:
         # roots of a t^2 + 2 b t + c - bound^2 = 0; 0 if already outside at t = 0
         disc = np.maximum(b * b - a * (c - bound * bound), 0.0)
         sgn = 1.0 if larger_root else -1.0
@@ -203,10 +215,13 @@ def _length_bounds(P0: np.ndarray, V: np.ndarray, edges: np.ndarray, lo: float, 
             root = np.where(a > 0, (-b + sgn * np.sqrt(disc)) / np.where(a > 0, a, 1.0), 0.0)
         return np.where(inside_at_0, np.clip(root, 0.0, 1.0), 0.0)
 
-    # t_safe: where g first reaches -atol/2 (inside the tolerance, with room for round-off)
-    bad_lo = first_cross(max(lo - 0.5 * atol, 0.0), L0 >= lo - 0.5 * atol, larger_root=False)
-    bad_hi = first_cross(hi + 0.5 * atol, L0 <= hi + 0.5 * atol, larger_root=True)
-    return (Lmin - lo, ts, bad_lo), (hi - Lmax, tmax, bad_hi)
+    # t_safe: where g first reaches floor + atol/2 (inside the tolerance, room for round-off)
+    f_lo, f_hi = _floor(L0 - lo, atol, relative), _floor(hi - L0, atol, relative)
+    b_lo = np.maximum(lo + f_lo + 0.5 * atol, 0.0)  # L where g = floor + atol/2
+    b_hi = hi - f_hi - 0.5 * atol
+    bad_lo = first_cross(b_lo, L0 >= b_lo, larger_root=False)
+    bad_hi = first_cross(b_hi, L0 <= b_hi, larger_root=True)
+    return (Lmin - lo, ts, f_lo, bad_lo), (hi - Lmax, tmax, f_hi, bad_hi)
 
 
 def _class(name: str, values: np.ndarray, ts: np.ndarray, members: np.ndarray, ok: np.ndarray) -> ClassBound:
@@ -226,6 +241,7 @@ def certify_motion(
     resolution: float = 1e-4,
     clearance_within: float = 0.05,
     max_depth: int = 24,
+    relative_to_start: bool = False,
 ) -> MotionCertificate:
     """Certify every constraint along ``x(t) = x0 + t (x1 - x0)``, ``t in [0, 1]``.
 
@@ -244,6 +260,10 @@ def certify_motion(
         certified by the displacement bound alone (their bound is ``clearance_within``).
     max_depth : int
         Most bisections of one interval (``2^-24`` of the step by default).
+    relative_to_start : bool
+        Accept ``g(t) >= min(g(0), 0) - atol`` instead of ``g(t) >= -atol``: a constraint
+        already violated at the start may not get worse (a step that restores it is
+        certified), the others must hold as usual.
 
     Returns
     -------
@@ -281,11 +301,9 @@ def certify_motion(
     def edge_name(k: int) -> str:
         return f"{k} ({edges[k, 0]}-{edges[k, 1]})"
 
-    (glo, tlo, blo), (ghi, thi, bhi) = _length_bounds(P0, V, edges, lim.min_length, lim.max_length, atol)
-    for name, g, ts, bad in (("min_length", glo, tlo, blo), ("max_length", ghi, thi, bhi)):
-        record(
-            name, g, ts, edge_members, bad, g < -atol, np.zeros_like(g, bool), lambda m: f"actuator {edge_name(m[0])}"
-        )
+    lengths = _length_bounds(P0, V, edges, lim.min_length, lim.max_length, atol, relative_to_start)
+    for name, (g, ts, fl, bad) in zip(("min_length", "max_length"), lengths, strict=True):
+        record(name, g, ts, edge_members, bad, g < fl, np.zeros_like(g, bool), lambda m: f"actuator {edge_name(m[0])}")
 
     if options.ground:
         terrain = options.terrain
@@ -295,10 +313,11 @@ def certify_motion(
         if terrain is None or isinstance(terrain, (FlatGround, Slope)):  # linear in t: exact
             gmin = np.minimum(z0, z1)
             ts = np.where(z0 <= z1, 0.0, 1.0)
+            fl = _floor(z0, atol, relative_to_start)
             with np.errstate(invalid="ignore", divide="ignore"):
-                level = z0 + 0.5 * atol
+                level = z0 - (fl + 0.5 * atol)  # how far g may fall before reaching floor + atol/2
                 bad = np.where(level < 0, 0.0, np.clip(level / np.where(z0 > z1, z0 - z1, 1.0), 0.0, 1.0))
-            record("ground", gmin, ts, verts, bad, gmin < -atol, np.zeros(n, bool), lambda m: f"vertex {m[0]}")
+            record("ground", gmin, ts, verts, bad, gmin < fl, np.zeros(n, bool), lambda m: f"vertex {m[0]}")
         else:
             lip = np.abs(V[:, 2]) + terrain.lipschitz * np.linalg.norm(V[:, :2], axis=1)
 
@@ -306,7 +325,7 @@ def certify_motion(
                 p = P0[i] + t[:, None] * V[i]
                 return p[:, 2] - terrain.height(p[:, :2])
 
-            r = _refine(g_ground, lip, z0, z1, atol, resolution, max_depth)
+            r = _refine(g_ground, lip, z0, z1, _floor(z0, atol, relative_to_start), resolution, max_depth)
             record("ground", r.lower, r.t_min, verts, r.t_bad, r.violated, r.uncertified, lambda m: f"vertex {m[0]}")
 
     n_cand = 0
@@ -328,8 +347,9 @@ def certify_motion(
         rel = Ve[:, :2, None, :] - Ve[:, None, 2:, :]
         lip = np.linalg.norm(rel, axis=3).reshape(-1, 4).max(axis=1) if n_cand else np.zeros(0)
         k = np.arange(n_cand)
+        c0 = g_clear(k, np.zeros(n_cand))
         r = _refine(
-            g_clear, lip, g_clear(k, np.zeros(n_cand)), g_clear(k, np.ones(n_cand)), atol, resolution, max_depth
+            g_clear, lip, c0, g_clear(k, np.ones(n_cand)), _floor(c0, atol, relative_to_start), resolution, max_depth
         )
         far = np.array([[clearance_within]])
         values = np.concatenate([r.lower, far[0]])
@@ -367,8 +387,9 @@ def certify_motion(
             return _angles_at(P0, V, tri[i], oa[i], ob[i], t) - min_angle
 
         kk = np.arange(tri.shape[0])
+        a0 = g_angle(kk, np.zeros(len(kk)))
         r = _refine(
-            g_angle, lip, g_angle(kk, np.zeros(len(kk))), g_angle(kk, np.ones(len(kk))), atol, resolution, max_depth
+            g_angle, lip, a0, g_angle(kk, np.ones(len(kk))), _floor(a0, atol, relative_to_start), resolution, max_depth
         )
         record(
             "angle",
