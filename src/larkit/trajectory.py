@@ -570,7 +570,8 @@ class TrajectoryWriter:
 
         The frames already on disk are kept bit for bit; the caller continues from
         ``writer.trajectory().positions[-1]`` at time ``time[-1]``. ``robot`` defaults to
-        the one recorded in the file. The static keys are taken from the file.
+        the one recorded in the file. The static keys are taken from the file; an extra
+        key whose first dimension is the number of frames counts as a per-frame record.
         """
         traj = load_trajectory(path)
         robot = robot if robot is not None else traj.robot(-1)
