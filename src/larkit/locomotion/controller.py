@@ -258,7 +258,7 @@ class Controller:
         Returns the new frame (``None`` when the run must stop), the recovery state after
         it, and why the run stops (``None`` to go on).
         """
-        from ..step import next_config
+        from ..step import StepOptions, next_config
 
         t0 = time.perf_counter()
         contacts = contact_vertices(positions, self.terrain)
@@ -274,6 +274,7 @@ class Controller:
                 A_eq=A_eq,
                 b_eq=b_eq,
                 constraints=self.constraints,
+                options=StepOptions() if attempt.margin is None else StepOptions(margin=attempt.margin),
             )
             if res.ok:
                 break

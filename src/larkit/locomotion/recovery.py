@@ -5,17 +5,23 @@ The paper's greedy controller has no persistent feasibility: with the least-rate
 of mass velocity without violating a constraint. Recovery is a ladder of fallbacks tried
 in order within the same step, from the current level up:
 
-====== ========================================= ============ ==================
-level  objective                                 CoM speed    CoM rows in A_eq
-====== ========================================= ============ ==================
-0      the chosen cost                           1            yes
-1      formation (eq. 17, mean nominal length)   1/2          yes
-2      formation                                 1/4          yes
-3      back to the nominal shape (Tracking of    0 (held)     yes
+====== ========================================= ============ ============ ========
+level  objective                                 CoM speed    CoM rows     margin
+====== ========================================= ============ ============ ========
+0      the chosen cost                           1            yes          default
+1      formation (eq. 17, mean nominal length)   1/2          yes          default
+2      formation                                 1/4          yes          default
+3      back to the nominal shape (Tracking of    0 (held)     yes          default
        eq. 15 toward every actuator's initial
        length)
-4      back to the nominal shape                 free         no
-====== ========================================= ============ ==================
+4      back to the nominal shape                 0 (held)     yes          1e-5 m
+5      back to the nominal shape                 free         no           1e-5 m
+====== ========================================= ============ ============ ========
+
+Levels 4 and 5 shrink the motion step's safety margin (``TOL.step_margin``, 1e-4 m) to
+1e-5 m: when several constraints already sit inside the margin band the margin form of
+eq. 12 cannot be met and the step may not converge, while a smaller margin lets it move
+away from them (still ten times the checker's tolerance).
 
 The first level whose step is feasible is taken and held for :data:`HOLD_STEPS` steps,
 then the level decays one rung at a time back to 0. Without recovery only level 0 is
@@ -44,12 +50,15 @@ class Attempt:
         Multiplies the commanded centre of mass speed.
     hold_com : bool
         Whether the centre of mass rows ``M_xy x_dot = v`` are imposed.
+    margin : float or None
+        The motion step's margin (m); ``None``: its default.
     """
 
     level: int
     objective: str
     speed_scale: float
     hold_com: bool
+    margin: float | None = None
 
 
 LEVELS: tuple[Attempt, ...] = (
@@ -57,11 +66,12 @@ LEVELS: tuple[Attempt, ...] = (
     Attempt(1, "formation", 0.5, True),
     Attempt(2, "formation", 0.25, True),
     Attempt(3, "nominal", 0.0, True),
-    Attempt(4, "nominal", 0.0, False),
+    Attempt(4, "nominal", 0.0, True, 1e-5),
+    Attempt(5, "nominal", 0.0, False, 1e-5),
 )
 
-#: Steps a recovery level is held before decaying one rung (levels 1..4).
-HOLD_STEPS: tuple[int, ...] = (0, 30, 30, 10, 5)
+#: Steps a recovery level is held before decaying one rung (levels 1..5).
+HOLD_STEPS: tuple[int, ...] = (0, 30, 30, 10, 10, 5)
 
 
 @dataclass(frozen=True)
