@@ -126,3 +126,5 @@ def test_bad_positions() -> None:
         evaluate_constraints(robot, np.full((4, 3), np.nan))
     with pytest.raises(InputError, match="within"):
         evaluate_constraints(robot, TET_POS, within=float("nan"))
+    with pytest.raises(InputError, match=r"options\.terrain"):
+        evaluate_constraints(robot, TET_POS, ConstraintOptions(terrain="flat"))  # type: ignore[arg-type]

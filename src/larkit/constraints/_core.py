@@ -183,6 +183,8 @@ def evaluate_constraints(
     pos = check_positions(positions, "positions")
     if pos.shape[0] != robot.n_vertices:
         raise InputError(f"positions: expected {robot.n_vertices} vertices, got {pos.shape[0]}")
+    if options.terrain is not None and not isinstance(options.terrain, Terrain):
+        raise InputError(f"options.terrain: expected a larkit.terrain.Terrain, got {type(options.terrain).__name__}")
     within = float(within)
     if np.isnan(within):
         raise InputError("within: must be a number or inf, got nan")

@@ -36,7 +36,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..model import Robot, check_positions
-from ..terrain import FlatGround, Slope
+from ..terrain import FlatGround, Slope, Terrain
 from ..tolerances import TOL
 from ._core import ConstraintOptions
 from .angles import _cached_incident_pairs
@@ -281,6 +281,8 @@ def certify_motion(
         raise InputError(f"positions0/positions1: expected {n} vertices, got {P0.shape[0]} and {P1.shape[0]}")
     if not (atol >= 0 and resolution > 0 and clearance_within >= 0 and max_depth >= 0):
         raise InputError("certify_motion: atol, clearance_within must be >= 0, resolution > 0, max_depth >= 0")
+    if options.terrain is not None and not isinstance(options.terrain, Terrain):
+        raise InputError(f"options.terrain: expected a larkit.terrain.Terrain, got {type(options.terrain).__name__}")
     lim, edges = robot.limits, robot.edges
     V = P1 - P0
     classes: dict[str, ClassBound] = {}
