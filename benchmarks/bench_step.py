@@ -13,6 +13,8 @@ configuration a few steps into the motion (so length constraints are active).
 from __future__ import annotations
 
 import argparse
+import os
+import resource
 import time
 import tracemalloc
 
@@ -115,13 +117,15 @@ def warm_configuration(robot: Robot, A: sp.csr_matrix, b: np.ndarray, steps: int
     return pos
 
 
-def median_time(fn, repeats: int) -> tuple[float, object]:
-    ts, out = [], None
+def median_time(fn, repeats: int) -> tuple[float, float, object]:
+    """Median wall and process-CPU seconds (CPU time is the steadier figure on a shared machine)."""
+    ts, cs, out = [], [], None
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         out = fn()
         ts.append(time.perf_counter() - t0)
-    return float(np.median(ts)), out
+        cs.append(time.process_time() - c0)
+    return float(np.median(ts)), float(np.median(cs)), out
 
 
 def main() -> None:
@@ -130,45 +134,56 @@ def main() -> None:
     args = ap.parse_args()
     dt = 0.1
     cases = [("pyramid34", get_robot("pyramid34"))]
-    sizes = [(3, 3, 3), (4, 4, 3), (5, 5, 4)] if args.quick else [(3, 3, 3), (4, 4, 4), (5, 5, 5), (6, 6, 6), (7, 6, 6)]
+    sizes = [(3, 3, 3), (4, 4, 3), (5, 5, 4)] if args.quick else [(3, 3, 3), (4, 4, 4), (5, 5, 5), (6, 6, 6), (8, 7, 7)]
     for nx, ny, nz in sizes:
         cases.append((f"octet-{nx}x{ny}x{nz}", octet_lattice(nx, ny, nz)))
     rows = []
     print(
-        f"{'robot':>14} {'m':>6} {'3n':>6} {'larkit ms':>10} {'rounds':>6} {'cvxpy ms':>9} {'ratio':>6} "
+        f"load average at start: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores; "
+        f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', 'unset')}"
+    )
+    print(
+        f"{'robot':>14} {'m':>6} {'3n':>6} {'wall ms':>8} {'cpu ms':>7} {'rounds':>6} {'cvxpy ms':>9} {'ratio':>6} "
         f"{'constr':>7} {'qp':>6} {'cert':>6} {'setup':>6} {'peak MB':>8} {'|dx| cvxpy':>10}"
     )
     for name, robot in cases:
         A, b = task(robot)
         pos = warm_configuration(robot, A, b, 5, dt)
-        reps = 21 if robot.n_edges < 2000 else (7 if robot.n_edges < 6000 else 3)
+        reps = 21 if robot.n_edges < 2000 else (7 if robot.n_edges < 6000 else 5)
         if args.quick:
             reps = max(3, reps // 3)
         next_config(robot, pos, MinRate(), dt, A_eq=A, b_eq=b)  # warm caches
-        t_lar, res = median_time(
-            lambda r=robot, p=pos, A=A, b=b: next_config(r, p, MinRate(), dt, A_eq=A, b_eq=b), reps
-        )
+        results = []
+
+        def one(r=robot, p=pos, A=A, b=b, results=results):
+            out = next_config(r, p, MinRate(), dt, A_eq=A, b_eq=b)
+            results.append(out)
+            return out
+
+        t_lar, c_lar, res = median_time(one, reps)
+        # where the time goes: median over the repeats of each part (wall ms)
+        tm = {k: float(np.median([x.timings[k] for x in results])) for k in res.timings}
         tracemalloc.start()
         next_config(robot, pos, MinRate(), dt, A_eq=A, b_eq=b)
         peak = tracemalloc.get_traced_memory()[1] / 2**20
         tracemalloc.stop()
         cv_reps = 3 if robot.n_edges < 6000 else 1
-        t_cv, (xd_cv, _) = median_time(
+        t_cv, _, (xd_cv, _) = median_time(
             lambda r=robot, p=pos, A=A, b=b: plain_cvxpy_step(r, p, MinRate(), dt, A, b), cv_reps
         )
         diff = float(np.max(np.abs(xd_cv - res.x_dot))) if xd_cv is not None and res.ok else float("nan")
-        tm = res.timings
-        rows.append((robot.n_edges, t_lar))
-        print(
-            f"{name:>14} {robot.n_edges:>6} {3 * robot.n_vertices:>6} {t_lar * 1e3:>10.2f} {res.rounds:>6} "
-            f"{t_cv * 1e3:>9.1f} {t_cv / t_lar:>6.1f} {tm['constraints'] * 1e3:>7.2f} {tm['qp'] * 1e3:>6.2f} "
-            f"{tm['certify'] * 1e3:>6.2f} {tm['setup'] * 1e3:>6.2f} {peak:>8.1f} {diff:>10.1e}",
+        rows.append((robot.n_edges, c_lar))
+        print(  # the ratio is of wall times, both measured in this run under the same load
+            f"{name:>14} {robot.n_edges:>6} {3 * robot.n_vertices:>6} {t_lar * 1e3:>8.2f} {c_lar * 1e3:>7.2f} "
+            f"{res.rounds:>6} {t_cv * 1e3:>9.1f} {t_cv / t_lar:>6.1f} {tm['constraints'] * 1e3:>7.2f} "
+            f"{tm['qp'] * 1e3:>6.2f} {tm['certify'] * 1e3:>6.2f} {tm['setup'] * 1e3:>6.2f} {peak:>8.1f} {diff:>10.1e}",
             flush=True,
         )
     m = np.array([r[0] for r in rows[1:]], float)
     t = np.array([r[1] for r in rows[1:]])
     slope = np.polyfit(np.log(m), np.log(t), 1)[0]
-    print(f"log-log slope of larkit step time vs actuators over {len(m)} lattices: {slope:.2f}")
+    print(f"log-log slope of larkit step CPU time vs actuators over {len(m)} lattices: {slope:.2f}")
+    print(f"peak RSS of the whole run: {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")
 
 
 if __name__ == "__main__":

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from larkit.constraints import ConstraintOptions, evaluate_constraints
+from larkit.constraints import ConstraintKind, ConstraintOptions, evaluate_constraints
 from larkit.errors import InputError, SolverError
 from larkit.kinematics import com_matrix, contact_matrix, rigidity_matrix
 from larkit.objectives import Formation, MinRate, SparseRate, Tracking
@@ -145,6 +145,30 @@ def test_ok_steps_feasible_at_end_and_along(pyramid, seed, objective) -> None:
     )
     report = check_trajectory(traj)
     assert report.ok, [r for r in report.results if not r.ok]
+
+
+@pytest.mark.parametrize("seed", range(2))
+def test_sweep_certifier_agrees(pyramid, seed) -> None:
+    """certify="sweep" (the constraint layer's certifier) accepts the same steps; both bounds
+    on the clearance are lower bounds of the sampled minimum distance."""
+    pos, A, b = instance(pyramid, seed)
+    robot = tight(pyramid, pos, slack=0.01)
+    for p0, res in walk(robot, pos, A, b, MinRate(), 3):
+        assert res.ok
+        sw = next_config(robot, p0, MinRate(), 0.1, A_eq=A, b_eq=b, options=StepOptions(certify="sweep"))
+        assert sw.ok and np.allclose(sw.x_dot, res.x_dot, atol=1e-9)
+        d = (
+            min(
+                float(
+                    evaluate_constraints(robot, p0 + t * (res.positions - p0), within=1.0).min_by_kind()[
+                        ConstraintKind.CLEARANCE
+                    ][0]
+                )
+                for t in np.linspace(0, 1, 11)
+            )
+            + robot.limits.diameter
+        )
+        assert res.min_clearance <= d + 1e-9 and sw.min_clearance <= d + 1e-6
 
 
 def test_rounds_add_violated_constraints(pyramid) -> None:

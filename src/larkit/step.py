@@ -70,8 +70,10 @@ class StepOptions:
     max_halvings : int
         How often ``dt`` may be halved when rounds or certification do not converge.
     certify : str
-        ``"auto"`` (``larkit.constraints.sweep.certify_motion`` when installed, else the
-        step's own certifier), ``"own"`` (:mod:`larkit.step_certify`), ``"off"``.
+        ``"own"`` (:mod:`larkit.step_certify`: reuses the step's candidate set and trial
+        values, about 1 ms), ``"sweep"`` (:func:`larkit.constraints.sweep.certify_motion`,
+        the project's stand-alone certifier: its own broad phase, 4-70 ms per step),
+        ``"auto"`` (``"sweep"`` when importable, else ``"own"``), or ``"off"``.
     exhaustive : bool
         Re-evaluate every constraint with ``evaluate_constraints`` at each trial point
         (the paper's loop, slower) instead of the start's candidate set plus a motion bound.
@@ -92,7 +94,7 @@ class StepOptions:
     activation: float | None = None
     max_rounds: int = 25
     max_halvings: int = 4
-    certify: str = "auto"
+    certify: str = "own"
     exhaustive: bool = False
     min_singular_value: float | None = None
     keep_singular_value: bool = False
@@ -230,8 +232,8 @@ def _check_args(robot, positions, objective, dt, A_eq, b_eq, options):
             raise InputError("A_eq, b_eq: hold a non-finite value")
     if not isinstance(options, StepOptions):
         raise InputError(f"next_config: options must be StepOptions, got {type(options).__name__}")
-    if options.certify not in ("auto", "own", "off"):
-        raise InputError(f"StepOptions.certify: expected 'auto', 'own' or 'off', got {options.certify!r}")
+    if options.certify not in ("auto", "own", "sweep", "off"):
+        raise InputError(f"StepOptions.certify: expected 'own', 'sweep', 'auto' or 'off', got {options.certify!r}")
     return pos, A, b
 
 
@@ -408,7 +410,9 @@ def next_config(
     cand: ConstraintSet | None = None
     W = activation
     linearised: set[tuple] = set()
-    certifier = _sweep_certifier() if options.certify == "auto" else None
+    certifier = _sweep_certifier() if options.certify in ("auto", "sweep") else None
+    if options.certify == "sweep" and certifier is None:
+        raise InputError("StepOptions.certify='sweep': larkit.constraints.sweep is not available")
     last_fail = "rounds did not converge"
     for halving in range(options.max_halvings + 1):
         for _ in range(options.max_rounds):
