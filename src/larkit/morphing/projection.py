@@ -37,8 +37,9 @@ __all__ = ["B_matrix", "Projection", "barycentric_matrix", "closest_points", "cl
 #: ``"auto"`` uses the brute-force path up to this many faces (a robot's small hull), the
 #: grid path beyond.
 BRUTE_MAX_FACES = 128
-#: Point-face pairs evaluated at once by the brute-force path (memory ~ 40 x this bytes x 8).
-_CHUNK_PAIRS = 1 << 16
+#: Point-face pairs evaluated at once: the kernel's ~30 temporaries then stay in cache
+#: (and below malloc's mmap threshold); 8k pairs measured 2-5x faster than 64k.
+_CHUNK_PAIRS = 1 << 13
 
 
 @dataclass(frozen=True)
@@ -192,6 +193,14 @@ class _Faces:
 
     def sqdist_pairs(self, q: np.ndarray, face: np.ndarray) -> np.ndarray:
         """Squared distances ``(P,)`` of points ``q (P, 3)`` to faces ``face (P,)``."""
+        if len(face) > _CHUNK_PAIRS:
+            out = np.empty(len(face))
+            for s in range(0, len(face), _CHUNK_PAIRS):  # cache-sized chunks of pairs
+                out[s : s + _CHUNK_PAIRS] = self._pairs(q[s : s + _CHUNK_PAIRS], face[s : s + _CHUNK_PAIRS])
+            return out
+        return self._pairs(q, face)
+
+    def _pairs(self, q: np.ndarray, face: np.ndarray) -> np.ndarray:
         V = self.vec[:, :, face]  # (4, 3, P)
         qT = np.ascontiguousarray(q.T)
         D = V[:, 0] * qT[0] + V[:, 1] * qT[1] + V[:, 2] * qT[2]  # (4, P)
@@ -260,7 +269,7 @@ def _prune(q: np.ndarray, tri: np.ndarray, fd: _Faces, corners: np.ndarray) -> n
     qq = np.einsum("ij,ij->i", q, q)
     scale = float(np.max(cc)) + float(np.max(qq)) + 1e-300
     f = len(tri)
-    step = max(1, 4 * _CHUNK_PAIRS // max(f, 1))
+    step = max(1, _CHUNK_PAIRS // max(f, 1))
     pts, fcs = [], []
     for s in range(0, k, step):  # chunks of points
         d2 = qq[s : s + step, None] - 2.0 * (q[s : s + step] @ centroid.T) + cc[None, :]
