@@ -295,3 +295,16 @@ def test_pyramid34_min_rate_without_recovery_gets_stuck_as_in_the_paper(tmp_path
     s = run_locomotion(robot, lambda c: resolve_path("s-curve", c), options, tmp_path, figures=False)
     assert not s["completed"] and s["stop_reason"] == "infeasible" and s["check_ok"]
     assert s["stop"]["constraints"]
+
+
+def test_recovery_slows_down_where_the_paper_would_stop(tmp_path):
+    # At 3 m/s the first step needs actuator rates above the 0.87 m/s limit; slower
+    # (a recovery level) it does not.
+    path = _short_path(((0.6, 0.0),))
+    paper, _ = _run(tmp_path, "paper", path=path, speed=3.0, recovery=False)
+    assert paper["stop_reason"] == "infeasible" and "rate limit" in paper["stop"]["why"]
+    s, traj = _run(tmp_path, "recovered", path=path, speed=3.0)
+    assert s["completed"] and s["recoveries"] >= 1 and s["recovery_steps"] >= 1
+    levels = traj.extra["step_level"]
+    assert levels[0] == -1 and levels[1] >= 1  # the very first step needed a recovery
+    assert check_trajectory(traj).ok
