@@ -128,6 +128,44 @@ def median_time(fn, repeats: int) -> tuple[float, float, object]:
     return float(np.median(ts)), float(np.median(cs)), out
 
 
+def rounds_table(steps: int = 40) -> None:
+    """Rounds per step over a run in which length constraints are active, by activation distance."""
+    from larkit.kinematics import lengths
+    from larkit.step import StepOptions
+
+    base = get_robot("pyramid34")
+    rng = np.random.default_rng(0)
+    start = base.positions.copy()
+    up = start[:, 2] > 1e-9
+    start[up] += 0.04 * rng.normal(size=(int(up.sum()), 3))
+    start[up, 2] = np.maximum(start[up, 2], 0.05)
+    robot = base.with_limits(max_length=float(lengths(start, base.edges).max()) + 0.02)
+    A, b = task(robot, v_cm=(0.15, 0.05, 0.0))
+    print(
+        f"\nrounds per step: pyramid34 (perturbed start, max_length = longest + 2 cm), v_cm = (0.15, 0.05, 0), "
+        f"dt = 0.1 s, up to {steps} steps"
+    )
+    print(
+        f"{'activation (m)':>15} {'ok steps':>8} {'mean rounds':>11} {'max':>4} {'active/step':>11} {'cpu ms/step':>11}"
+    )
+    for act in (0.0, 1e-3, 1e-2, 5e-2):
+        pos, rounds, active, cpu, ok = start.copy(), [], [], [], 0
+        for _ in range(steps):
+            c0 = time.process_time()
+            res = next_config(robot, pos, MinRate(), 0.1, A_eq=A, b_eq=b, options=StepOptions(activation=act))
+            cpu.append(time.process_time() - c0)
+            rounds.append(res.rounds)
+            if not res.ok:
+                break
+            ok += 1
+            active.append(len(res.active))
+            pos = res.positions
+        print(
+            f"{act:>15g} {ok:>8} {np.mean(rounds):>11.2f} {max(rounds):>4} {np.mean(active):>11.1f} "
+            f"{np.median(cpu) * 1e3:>11.2f}"
+        )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="smaller lattices, fewer repeats")
@@ -183,6 +221,7 @@ def main() -> None:
     t = np.array([r[1] for r in rows[1:]])
     slope = np.polyfit(np.log(m), np.log(t), 1)[0]
     print(f"log-log slope of larkit step CPU time vs actuators over {len(m)} lattices: {slope:.2f}")
+    rounds_table()
     print(f"peak RSS of the whole run: {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")
 
 
