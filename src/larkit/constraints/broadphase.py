@@ -3,8 +3,9 @@
 Each actuator ``k`` lies in the ball of centre ``c_k`` (its midpoint) and radius ``h_k``
 (half its length). For two actuators, every pair of points is at least
 ``|c_a - c_b| - h_a - h_b`` apart, so a pair whose segment distance is below ``thr`` has
-``|c_a - c_b| < h_a + h_b + thr``. We ask a k-d tree (scipy's ``cKDTree``) for all
-midpoint pairs within ``2 max(h) + thr`` and keep those passing the per-pair test. No pair
+``|c_a - c_b| < h_a + h_b + thr``. We ask k-d trees (scipy's ``cKDTree``, one per class
+of half-lengths, see :func:`_sphere_pairs`) for all midpoint pairs within
+``max(h_a) + max(h_b) + thr`` and keep those passing the per-pair test. No pair
 closer than ``thr`` is dropped (the test, and a second one on axis-aligned bounding boxes,
 are proven lower bounds of the distance, with a round-off slack added). On a lattice of
 bounded density the number of candidates and the cost grow linearly with the number of
@@ -53,6 +54,32 @@ def all_pairs(edges: np.ndarray) -> np.ndarray:
     return np.concatenate(chunks) if chunks else np.zeros((0, 2), dtype=np.int64)
 
 
+def _sphere_pairs(centre: np.ndarray, half: np.ndarray, thr: float, n_classes: int = 4) -> np.ndarray:
+    """All pairs ``(k, 2)`` with ``|c_a - c_b| <= h_a + h_b + thr`` (and some more).
+
+    Actuators are grouped by half-length in classes ``(hmax/2, hmax]``, ``(hmax/4,
+    hmax/2]``, ... (the last one takes the rest), one k-d tree per class; classes ``i, j``
+    are paired within ``hmax_i + hmax_j + thr``. When lengths vary (a morphing robot, long
+    actuators beside short ones) the short ones are not searched with the longest one's
+    radius; on a uniform lattice this is one ``query_pairs``.
+    """
+    hmax = float(half.max())
+    level = np.zeros(half.shape[0], dtype=np.int64)
+    if hmax > 0:
+        with np.errstate(divide="ignore"):
+            level = np.clip(np.floor(-np.log2(np.maximum(half, 1e-300) / hmax)), 0, n_classes - 1).astype(np.int64)
+    members = [np.flatnonzero(level == c) for c in range(n_classes)]
+    classes = [(idx, cKDTree(centre[idx]), float(half[idx].max())) for idx in members if idx.size]
+    out = []
+    for i, (idx_i, tree_i, h_i) in enumerate(classes):
+        p = tree_i.query_pairs(2.0 * h_i + thr, output_type="ndarray")
+        out.append(np.stack([idx_i[p[:, 0]], idx_i[p[:, 1]]], axis=1))
+        for idx_j, tree_j, h_j in classes[i + 1 :]:
+            sdm = tree_i.sparse_distance_matrix(tree_j, h_i + h_j + thr, output_type="ndarray")
+            out.append(np.stack([idx_i[sdm["i"]], idx_j[sdm["j"]]], axis=1))
+    return np.concatenate(out).astype(np.int64) if out else np.zeros((0, 2), dtype=np.int64)
+
+
 def candidate_pairs(positions: np.ndarray, edges: np.ndarray, threshold: float) -> np.ndarray:
     """Pairs of actuators sharing no joint whose distance may be below ``threshold``.
 
@@ -79,9 +106,7 @@ def candidate_pairs(positions: np.ndarray, edges: np.ndarray, threshold: float) 
     # Round-off slack: the computed midpoints, half-lengths and the tree's distances are
     # each off by a few ulps of the coordinates' magnitude.
     slack = 1e-12 * (1.0 + float(np.max(np.abs(positions))))
-    radius = 2.0 * float(half.max()) + threshold + slack
-    tree = cKDTree(centre)
-    pairs = tree.query_pairs(radius, output_type="ndarray").astype(np.int64)
+    pairs = _sphere_pairs(centre, half, threshold + slack)
     if pairs.shape[0] == 0:
         return pairs.reshape(0, 2)
     a, b = np.minimum(pairs[:, 0], pairs[:, 1]), np.maximum(pairs[:, 0], pairs[:, 1])
