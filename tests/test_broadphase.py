@@ -91,3 +91,21 @@ def test_evaluate_constraints_clearance_uses_the_same_threshold() -> None:
     n = near.of_kind(ConstraintKind.CLEARANCE)
     keep = f[full.values[f] < 0.3]
     assert {tuple(r) for r in full.members[keep].tolist()} == {tuple(r) for r in near.members[n].tolist()}
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_mixed_lengths_across_classes(seed: int) -> None:
+    # long, medium, short and zero-length actuators side by side: every class pairing is used
+    rng = np.random.default_rng(100 + seed)
+    n = 60
+    start = rng.uniform(0, 4, size=(n // 2, 3))
+    scale = rng.choice([0.0, 0.05, 0.3, 1.0, 3.0], size=(n // 2, 1))
+    end = start + scale * rng.normal(size=(n // 2, 3))
+    pos = np.concatenate([start, end])
+    edges = np.stack([np.arange(n // 2), np.arange(n // 2, n)], axis=1)
+    for threshold in (0.0, 0.1, 0.5):
+        cand = {tuple(p) for p in candidate_pairs(pos, edges, threshold).tolist()}
+        pairs = all_pairs(edges)
+        d = pair_block(pos, edges, pairs, 0.0).values
+        near = {tuple(p) for p in pairs[d < threshold].tolist()}
+        assert near <= cand
