@@ -212,9 +212,9 @@ def test_options_are_checked_and_kappa_anneals() -> None:
 def test_aligned_placement_recovers_a_known_similarity() -> None:
     robot = get_robot("pyramid34")
     mesh = outer_mesh(robot.positions)
-    # 2,000 samples: the same points as align_target's own robot-surface sample, so the
+    # 1,000 samples: the same points as align_target's own robot-surface sample, so the
     # known similarity is the exact optimum (other counts differ by the sample spacing)
-    q = surface_samples(robot.positions, mesh.faces, 2000)
+    q = surface_samples(robot.positions, mesh.faces, 1000)
     c, s = np.cos(0.3), np.sin(0.3)
     R = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
     moved = (q @ R.T) * 1.3 + [5.0, 2.0, 0.0]

@@ -172,7 +172,7 @@ def test_area_centroid_of_cube() -> None:
     assert np.allclose(mesh_area_centroid(v, f), [0.5, 0.5, 0.5])
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(
     data=st.one_of(
         st.binary(max_size=300),

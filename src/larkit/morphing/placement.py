@@ -28,6 +28,9 @@ from .projection import closest_points
 
 __all__ = ["Similarity", "align_target", "upright_similarity_fit"]
 
+#: Points spread over the robot's outer mesh for the robot -> target pairs of the ICP.
+_ROBOT_SAMPLES = 1000
+
 
 @dataclass(frozen=True)
 class Similarity:
@@ -149,7 +152,7 @@ def align_target(
     """
     q = np.array(target, dtype=np.float64)
     q[:, 2] -= q[:, 2].min()  # rest on the ground; the fit keeps it there (t_z = 0, Rz keeps z)
-    samples = surface_samples(positions, faces, max(500, min(len(q), 2000)))
+    samples = surface_samples(positions, faces, _ROBOT_SAMPLES)
     coarse_idx = np.linspace(0, len(q) - 1, min(n_coarse, len(q))).astype(np.int64)
     qc = q[coarse_idx]
 
