@@ -368,3 +368,24 @@ def test_sigma_min_reported_and_kept() -> None:
     # linearised constraint: holds to first order in the step (second-order error ~ dt^2)
     assert sig(kept.positions)[0] >= floor - 10 * dt**2 * (s0 - s_free)
     assert sig(kept.positions)[0] > s_free
+
+
+def test_joint_angles_and_stepped_terrain(pyramid) -> None:
+    """The exhaustive path (angle constraints on) and a non-linear terrain (a smoothed step):
+    ok steps satisfy every constraint at the end and along the motion."""
+    from larkit.terrain import Step
+
+    terrain = Step(height_m=0.02, position=0.5, direction=(1.0, 0.0), ramp=0.2)
+    robot = pyramid.with_limits(min_angle=0.3)
+    pos = robot.positions.copy()
+    pos[:, 2] += terrain.height(pos[:, :2]) + 1e-3  # everything just above the terrain
+    cons = ConstraintOptions(terrain=terrain)
+    assert len(evaluate_constraints(robot, pos, cons, within=0.0)) == 0
+    x_star = np.tile([0.0, 0.0, -0.2], robot.n_vertices)  # press down onto the terrain
+    p0 = pos
+    for _ in range(3):
+        res = next_config(robot, p0, Tracking(x_star), 0.05, constraints=cons)
+        assert res.ok, res.message
+        assert any("ground" in a for a in res.active)
+        assert_feasible_along(robot, p0, res.positions, cons, samples=21)
+        p0 = res.positions
