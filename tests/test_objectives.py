@@ -65,6 +65,13 @@ def test_minrate_quadratic_form(pyramid) -> None:
     assert data.simple and np.all(data.q == 0)
 
 
+def test_minrate_gram_assembly_matches_product(pyramid) -> None:
+    robot, pos, R = pyramid
+    P = MinRate(eps=1e-3).qp_data(robot, pos, R).P
+    ref = (R.T @ R + 1e-3 * sp.identity(R.shape[1])).toarray()
+    assert np.allclose(P.toarray(), ref, atol=1e-14)
+
+
 def test_sparse_rate_matches_cvxpy_l1(pyramid) -> None:
     """The slack form gives the L1 minimiser of ||R x_dot||_1 under task equalities."""
     robot, pos, R = pyramid

@@ -104,8 +104,28 @@ class MinRate:
 
     def qp_data(self, robot: Robot, positions: np.ndarray, R: sp.csr_matrix) -> ObjectiveData:
         N = R.shape[1]
-        P = (R.T @ R + self.eps * sp.identity(N, format="csr")).tocsr()
-        return ObjectiveData(P, np.zeros(N))
+        return ObjectiveData(_gram_plus_eps(R, self.eps), np.zeros(N))
+
+
+def _gram_plus_eps(R: sp.csr_matrix, eps: float) -> sp.csr_matrix:
+    """``R^T R + eps I`` assembled in one pass from R's rows (each row: ``+-u`` in the
+    columns of two vertices, so ``R^T R`` is a sum of 3x3 blocks ``+-u u^T``); faster than
+    a sparse product and a sparse sum, and the same matrix (tested)."""
+    m, N = R.shape
+    if R.nnz != 6 * m or not np.all(np.diff(R.indptr) == 6):
+        return (R.T @ R + eps * sp.identity(N, format="csr")).tocsr()  # not a rigidity matrix
+    cols = R.indices.reshape(m, 6)
+    vals = R.data.reshape(m, 6)
+    rows_b = np.broadcast_to(cols[:, :, None], (m, 6, 6))
+    cols_b = np.broadcast_to(cols[:, None, :], (m, 6, 6))
+    outer = vals[:, :, None] * vals[:, None, :]
+    diag = np.arange(N)
+    r = np.concatenate([rows_b.ravel(), diag])
+    c = np.concatenate([cols_b.ravel(), diag])
+    v = np.concatenate([outer.ravel(), np.full(N, eps)])
+    P = sp.csr_matrix((v, (r, c)), shape=(N, N))
+    P.sum_duplicates()
+    return P
 
 
 @dataclass(frozen=True)

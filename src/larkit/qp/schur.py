@@ -140,15 +140,16 @@ class SchurQP:
         self.x_held = x_h
         rest = np.setdiff1d(np.arange(A.shape[0]), one)
         P = sp.csr_matrix(P)
+        A_rest = A[rest] if rest.size < A.shape[0] else A
         if self.free.size <= DENSE_MAX:  # dense indexing: cheaper than sparse fancy indexing
             Pff = P.toarray()[np.ix_(self.free, self.free)]
-            A_r = A[rest].toarray()[:, self.free] if rest.size else np.zeros((0, self.free.size))
+            A_r = A_rest.toarray()[:, self.free]
         else:
             Pff = P[self.free][:, self.free]
-            A_r = A[rest][:, self.free]
+            A_r = A_rest[:, self.free]
         self._F = _SPDFactor(Pff)
         q_f = q[self.free] + (P @ x_h)[self.free] if col.size else q[self.free]
-        b_r = b[rest] - A[rest] @ x_h
+        b_r = b[rest] - A_rest @ x_h
         self.p = int(rest.size)
         xu = self._F.solve(-q_f)
         if self.p:
