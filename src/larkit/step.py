@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
@@ -21,13 +20,14 @@ import scipy.sparse as sp
 from .constraints import ConstraintKind, ConstraintOptions, ConstraintSet, evaluate_constraints
 from .errors import InputError, SolverError
 from .kinematics import rigidity_matrix
-from .model import Robot, check_positions
+from .model import Robot
 from .objectives import Objective
 from .qp import QPProblem, solve_qp
 from .qp.schur import SchurQP
 from .step_certify import certify_segment, motion_bounds
 from .step_local import evaluate_subset
 from .step_sigma import held_rows, sigma_min, sigma_min_gradient
+from .step_types import StepOptions, StepResult, _check_args, _Cuts, _key, _sub, _sweep_certifier
 from .tolerances import TOL
 
 __all__ = ["StepOptions", "StepResult", "next_config"]
@@ -45,206 +45,6 @@ _CLASS_KIND = {
 }
 
 
-@dataclass(frozen=True)
-class StepOptions:
-    """Options of :func:`next_config`.
-
-    Attributes
-    ----------
-    backend : str
-        ``"fast"``: the factorised dual active-set solver (:mod:`larkit.qp.schur`) when the
-        objective allows it, with ``fallback_backend`` whenever it cannot certify an
-        optimum; or any :func:`larkit.qp.solve_qp` backend name for every solve.
-    fallback_backend : str
-        General backend behind the fast path, and the one that decides infeasibility.
-    rate_limit : float or None
-        Largest ``|L_dot|`` (m/s); ``None`` takes ``robot.limits.rate_limit`` (which may
-        itself be ``None``, no limit); ``math.inf`` disables the limit.
-    margin : float or None
-        The margin of linearised constraints (m or rad); ``None``: ``TOL.step_margin``.
-    activation : float or None
-        Constraints with ``g(x) < activation`` at the start are linearised from the first
-        round; ``None``: ``10 * margin``.
-    max_rounds : int
-        QP solves per attempt before the step is shortened.
-    max_halvings : int
-        How often ``dt`` may be halved when rounds or certification do not converge.
-    certify : str
-        ``"own"`` (:mod:`larkit.step_certify`: reuses the step's candidate set and trial
-        values, about 1 ms), ``"sweep"`` (:func:`larkit.constraints.sweep.certify_motion`,
-        the project's stand-alone certifier: its own broad phase, 4-70 ms per step),
-        ``"auto"`` (``"sweep"`` when importable, else ``"own"``), or ``"off"``.
-    exhaustive : bool
-        Re-evaluate every constraint with ``evaluate_constraints`` at each trial point
-        (the paper's loop, slower) instead of the start's candidate set plus a motion bound.
-    min_singular_value : float or None
-        Report (in ``StepResult.message`` and ``sigma_min``) when the smallest singular
-        value of ``H = [R; held rows of A_eq]`` is below this; ``None``: not computed.
-    keep_singular_value : bool
-        Also keep ``sigma_min`` at or above ``min_singular_value`` after the step, via the
-        linearised constraint ``sigma + dt (u^T dH v) >= min_singular_value``.
-    tol : float
-        QP tolerance.
-    """
-
-    backend: str = "fast"
-    fallback_backend: str = "auto"
-    rate_limit: float | None = None
-    margin: float | None = None
-    activation: float | None = None
-    max_rounds: int = 25
-    max_halvings: int = 4
-    certify: str = "own"
-    exhaustive: bool = False
-    min_singular_value: float | None = None
-    keep_singular_value: bool = False
-    tol: float = 1e-9
-
-
-@dataclass(frozen=True)
-class StepResult:
-    """Outcome of one motion step.
-
-    Attributes
-    ----------
-    status : str
-        ``"ok"`` or ``"infeasible"``.
-    x_dot : ndarray (3n,)
-        Vertex velocities (m/s); zeros when infeasible.
-    L_dot : ndarray (m,)
-        Actuator commands ``R(x) x_dot`` (m/s), eq. 5.
-    positions : ndarray (n, 3)
-        ``x + dt x_dot``; the start unchanged when infeasible.
-    dt : float
-        The step actually taken (s); shorter than asked when it had to be shortened.
-    rounds : int
-        QP solves.
-    active : list of str
-        Linearised constraints and rate limits active at the solution.
-    solve_time_s : float
-        Wall time of the whole step.
-    message : str
-    min_clearance : float
-        Certified lower bound of the smallest distance between actuators sharing no joint
-        along the step (m); ``nan`` when clearance is off or the step is infeasible.
-    reason : str
-        Why the step is infeasible (empty when ok).
-    involved : list of str
-        Constraints involved in an infeasibility.
-    sigma_min : float or None
-        Smallest singular value of H at the start, when asked for.
-    timings : dict
-        Seconds spent in ``"constraints"``, ``"qp"``, ``"certify"``, ``"setup"``.
-    """
-
-    status: str
-    x_dot: np.ndarray
-    L_dot: np.ndarray
-    positions: np.ndarray
-    dt: float
-    rounds: int
-    active: list[str]
-    solve_time_s: float
-    message: str = ""
-    min_clearance: float = float("nan")
-    reason: str = ""
-    involved: list[str] = field(default_factory=list)
-    sigma_min: float | None = None
-    timings: dict = field(default_factory=dict)
-
-    @property
-    def ok(self) -> bool:
-        return self.status == "ok"
-
-
-class _Cuts:
-    """Linearised constraints ``J (x + tfac dt x_dot) >= c + margin_i`` in position space."""
-
-    def __init__(self, N: int) -> None:
-        self.N = N
-        self.J: list[sp.csr_matrix] = []
-        self.c: list[np.ndarray] = []
-        self.marg: list[np.ndarray] = []
-        self.tfac: list[np.ndarray] = []
-        self.labels: list[str] = []
-        self.count = 0
-
-    def add(
-        self, J: sp.csr_matrix, c: np.ndarray, marg: np.ndarray | float, tfac: np.ndarray | float, labels: list[str]
-    ) -> None:
-        k = J.shape[0]
-        if k == 0:
-            return
-        self.J.append(sp.csr_matrix(J))
-        self.c.append(np.asarray(c, float))
-        self.marg.append(np.broadcast_to(np.asarray(marg, float), (k,)).copy())
-        self.tfac.append(np.broadcast_to(np.asarray(tfac, float), (k,)).copy())
-        self.labels += labels
-        self.count += k
-
-    def rows(self, x: np.ndarray, dt: float, relaxed: bool, n_extra: int) -> tuple[sp.csr_matrix, np.ndarray]:
-        """``G x_dot <= h`` form: ``-(tfac dt) J x_dot <= J x - c - margin``."""
-        if not self.count:
-            return sp.csr_matrix((0, self.N + n_extra)), np.zeros(0)
-        J = sp.vstack(self.J, format="csr")
-        tf = np.concatenate(self.tfac)
-        c = np.concatenate(self.c) + (0.0 if relaxed else np.concatenate(self.marg))
-        G = sp.diags(-tf * dt) @ J
-        if n_extra:
-            G = sp.hstack([G, sp.csr_matrix((G.shape[0], n_extra))], format="csr")
-        return sp.csr_matrix(G), J @ x - c
-
-
-def _sub(cs: ConstraintSet, idx: np.ndarray) -> ConstraintSet:
-    return ConstraintSet(cs.values[idx], cs.jacobian[idx], cs.kind[idx], cs.members[idx], cs.edges)
-
-
-def _key(cs: ConstraintSet, i: int) -> tuple:
-    return (int(cs.kind[i]), *(int(v) for v in cs.members[i]))
-
-
-def _check_args(robot, positions, objective, dt, A_eq, b_eq, options):
-    if not isinstance(robot, Robot):
-        raise InputError(f"next_config: robot must be a larkit.model.Robot, got {type(robot).__name__}")
-    pos = check_positions(positions, "positions")
-    if pos.shape[0] != robot.n_vertices:
-        raise InputError(f"positions: expected {robot.n_vertices} vertices, got {pos.shape[0]}")
-    if not isinstance(objective, Objective):
-        raise InputError(f"next_config: objective {objective!r} has no qp_data method (see larkit.objectives)")
-    if isinstance(dt, bool) or not isinstance(dt, int | float | np.floating) or not (math.isfinite(dt) and dt > 0):
-        raise InputError(f"next_config: dt must be a positive number of seconds, got {dt!r}")
-    N = 3 * robot.n_vertices
-    if A_eq is None:
-        if b_eq is not None:
-            raise InputError("next_config: b_eq given without A_eq")
-        A, b = sp.csr_matrix((0, N)), np.zeros(0)
-    else:
-        try:
-            A = sp.csr_matrix(A_eq, dtype=np.float64)
-        except (TypeError, ValueError) as exc:
-            raise InputError(f"A_eq: expected a (p, {N}) matrix ({exc})") from None
-        if A.shape[1] != N:
-            raise InputError(f"A_eq: expected {N} columns (3 per vertex), got shape {A.shape}")
-        b = np.zeros(A.shape[0]) if b_eq is None else np.asarray(b_eq, dtype=np.float64).reshape(-1)
-        if b.shape != (A.shape[0],):
-            raise InputError(f"b_eq: expected {A.shape[0]} values, got shape {np.shape(b_eq)}")
-        if not (np.all(np.isfinite(A.data)) and np.all(np.isfinite(b))):
-            raise InputError("A_eq, b_eq: hold a non-finite value")
-    if not isinstance(options, StepOptions):
-        raise InputError(f"next_config: options must be StepOptions, got {type(options).__name__}")
-    if options.certify not in ("auto", "own", "sweep", "off"):
-        raise InputError(f"StepOptions.certify: expected 'own', 'sweep', 'auto' or 'off', got {options.certify!r}")
-    return pos, A, b
-
-
-def _sweep_certifier():
-    try:
-        from .constraints.sweep import certify_motion  # type: ignore[import-not-found]
-    except ImportError:
-        return None
-    return certify_motion
-
-
 def next_config(
     robot: Robot,
     positions: np.ndarray,
@@ -254,7 +54,7 @@ def next_config(
     A_eq: sp.spmatrix | np.ndarray | None = None,
     b_eq: np.ndarray | None = None,
     constraints: ConstraintOptions = ConstraintOptions(),  # noqa: B008 (frozen: safe default)
-    options: StepOptions = StepOptions(),
+    options: StepOptions = StepOptions(),  # noqa: B008
 ) -> StepResult:
     """One constraint-respecting motion step (Algorithm 1, eq. 12-13).
 
