@@ -389,3 +389,16 @@ def test_joint_angles_and_stepped_terrain(pyramid) -> None:
         assert any("ground" in a for a in res.active)
         assert_feasible_along(robot, p0, res.positions, cons, samples=21)
         p0 = res.positions
+
+
+@pytest.mark.parametrize("seed", range(2))
+def test_candidate_set_matches_exhaustive_checks(pyramid, seed) -> None:
+    """The start's candidate set plus the motion bound gives the same steps as re-evaluating
+    every constraint at every trial point (the paper's loop)."""
+    pos, A, b = instance(pyramid, seed)
+    robot = tight(pyramid, pos, slack=0.005)
+    for p0, res in walk(robot, pos, A, b, MinRate(), 4):
+        ex = next_config(robot, p0, MinRate(), 0.1, A_eq=A, b_eq=b, options=StepOptions(exhaustive=True))
+        assert ex.status == res.status
+        if res.ok:
+            assert np.allclose(ex.x_dot, res.x_dot, atol=1e-7)
