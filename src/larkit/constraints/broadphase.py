@@ -68,6 +68,8 @@ def _sphere_pairs(centre: np.ndarray, half: np.ndarray, thr: float, n_classes: i
     if hmax > 0:
         with np.errstate(divide="ignore"):
             level = np.clip(np.floor(-np.log2(np.maximum(half, 1e-300) / hmax)), 0, n_classes - 1).astype(np.int64)
+    if np.all(level == level[0]):  # one class (a uniform lattice): no index mapping
+        return cKDTree(centre).query_pairs(2.0 * hmax + thr, output_type="ndarray").astype(np.int64)
     members = [np.flatnonzero(level == c) for c in range(n_classes)]
     classes = [(idx, cKDTree(centre[idx]), float(half[idx].max())) for idx in members if idx.size]
     out = []
