@@ -402,3 +402,26 @@ def test_candidate_set_matches_exhaustive_checks(pyramid, seed) -> None:
         assert ex.status == res.status
         if res.ok:
             assert np.allclose(ex.x_dot, res.x_dot, atol=1e-7)
+
+
+@pytest.mark.parametrize(
+    "name", ["tetrahedron", "octahedron", "braced-cube", "fig2-nonrigid", "fig2-degenerate", "octet-2x1x1"]
+)
+def test_catalogue_random_targets_never_raise(name) -> None:
+    """Random tracking targets on the reference robots (flexible and degenerate ones too):
+    the step never raises, an ok step is feasible at its end and along it, an infeasible
+    one leaves the robot where it was."""
+    robot = get_robot(name)
+    rng = np.random.default_rng(7)
+    pos = robot.positions - np.array([0.0, 0.0, robot.positions[:, 2].min()])  # resting on z = 0
+    if len(evaluate_constraints(robot, pos, within=0.0)):
+        pytest.skip("the reference shape itself violates the default limits")
+    for _ in range(4):
+        x_star = rng.normal(size=3 * robot.n_vertices) * 0.5
+        res = next_config(robot, pos, Tracking(x_star), 0.05)
+        if res.ok:
+            assert_feasible_along(robot, pos, res.positions, samples=11)
+            pos = res.positions
+        else:
+            assert res.reason and np.array_equal(res.positions, pos)
+        assert np.all(np.isfinite(res.x_dot))
