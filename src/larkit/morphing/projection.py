@@ -17,8 +17,8 @@ recomputes the winner's barycentric coordinates and distance exactly:
   half-diagonal ``rho`` only faces within ``d_min(z) + 2 rho`` of ``z`` can be closest to
   any of its points, so each voxel's short candidate list is shared by all its points.
 
-``"auto"`` takes ``"brute"`` up to :data:`BRUTE_MAX_FACES` faces, ``"grid"`` beyond. Ties
-between faces at equal distance (a closest point on a shared edge or vertex) may pick
+``"auto"`` takes ``"brute"`` up to :data:`BRUTE_MAX_PAIRS` point-face pairs, ``"prune"``
+beyond. Ties between faces at equal distance (a closest point on a shared edge or vertex) may pick
 different faces in different paths; the closest point, the distance and ``B x`` agree.
 """
 
@@ -34,9 +34,9 @@ from ..errors import InputError
 
 __all__ = ["B_matrix", "Projection", "barycentric_matrix", "closest_points", "closest_points_on_triangles"]
 
-#: ``"auto"`` uses the brute-force path up to this many faces (a robot's small hull), the
-#: grid path beyond.
-BRUTE_MAX_FACES = 128
+#: ``"auto"`` uses the brute-force path up to this many point-face pairs, the pruned path
+#: beyond (measured: prune beats grid from about 300 faces up and matches it below).
+BRUTE_MAX_PAIRS = 100_000
 #: Point-face pairs evaluated at once: the kernel's ~30 temporaries then stay in cache
 #: (and below malloc's mmap threshold); 8k pairs measured 2-5x faster than 64k.
 _CHUNK_PAIRS = 1 << 13
@@ -356,7 +356,7 @@ def closest_points(
     q_c = q - origin
     fd = _Faces(tri_c)
     if method == "auto":
-        method = "brute" if len(F) <= BRUTE_MAX_FACES else "grid"
+        method = "brute" if len(F) * len(q) <= BRUTE_MAX_PAIRS else "prune"
     if method == "brute":
         face = _brute(q_c, fd)
     elif method == "prune":
