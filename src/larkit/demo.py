@@ -80,6 +80,11 @@ def plan_experiments(settings: DemoSettings) -> list[Experiment]:
     return plan
 
 
+# Two single-threaded processes use the two cores better than two processes whose BLAS
+# threads fight over them (a pyramid34 step measured 3x slower under oversubscription).
+_ENV = {**os.environ, "MPLBACKEND": "Agg", "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+
 def _larkit(args: list[str] | tuple[str, ...], log: Path) -> tuple[int, float]:
     t0 = time.perf_counter()
     log.parent.mkdir(parents=True, exist_ok=True)
@@ -88,7 +93,7 @@ def _larkit(args: list[str] | tuple[str, ...], log: Path) -> tuple[int, float]:
             [sys.executable, "-m", "larkit", *args],
             stdout=fh,
             stderr=subprocess.STDOUT,
-            env={**os.environ, "MPLBACKEND": "Agg"},
+            env=_ENV,
         )
     return proc.returncode, time.perf_counter() - t0
 
@@ -111,7 +116,7 @@ def _run_one(exp: Experiment, settings: DemoSettings) -> dict[str, Any]:
     if settings.render and traj.exists():
         for suffix in (".html", ".gif"):
             target = exp.out / f"animation{suffix}"
-            extra = ["--max-frames", "60"] if suffix == ".gif" else ["--max-frames", "400"]
+            extra = ["--max-frames", "40"] if suffix == ".gif" else ["--max-frames", "400"]
             rc_r, _ = _larkit(["render", str(traj), "--to", str(target), *extra], exp.out / f"render{suffix}.log")
             if rc_r == 0 and target.exists():
                 result["renders"][suffix] = str(target)
