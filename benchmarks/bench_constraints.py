@@ -2,8 +2,8 @@
 
 Run: ``.venv/bin/python benchmarks/bench_constraints.py [--repeats 5] [--quick]``.
 
-For pyramid34 and octet lattices of about 1,000, 5,000 and 10,000 actuators, in a
-perturbed configuration (5 cm normal noise on every vertex), it times (median of
+For pyramid34 and octet lattices of about 1,000, 5,000 and 10,000 actuators (996, 4,704,
+9,856), in a perturbed configuration (5 cm normal noise on every vertex), it times (median of
 repeats, wall clock):
 
 * ``evaluate``: ``evaluate_constraints`` with every constraint (lengths, clearance,
@@ -33,7 +33,7 @@ from larkit.constraints.clearance import clearance_block
 from larkit.constraints.sweep import certify_motion
 from larkit.robots import get_robot
 
-ROBOTS = ["pyramid34", "octet-4x3x3", "octet-5x5x5", "octet-8x8x6"]
+ROBOTS = ["pyramid34", "octet-4x3x3", "octet-6x6x5", "octet-8x8x6"]
 ALL_PAIRS_MAX = 5_000
 
 
