@@ -4,7 +4,7 @@ Run: ``.venv/bin/python benchmarks/bench_constraints.py [--repeats 5] [--quick]`
 
 For pyramid34 and octet lattices of about 1,000, 5,000 and 10,000 actuators (996, 4,704,
 9,856), in a perturbed configuration (5 cm normal noise on every vertex), it times (median of
-repeats, wall clock):
+repeats, CPU time of this process):
 
 * ``evaluate``: ``evaluate_constraints`` with every constraint (lengths, clearance,
   ground, joint angles at 0.2 rad) and the sparse Jacobian, keeping ``g < within``
