@@ -12,12 +12,11 @@ repeats, CPU time of this process):
 * ``clear bp`` / ``clear all``: the clearance block alone, broad phase against every
   pair computed exactly then filtered (all pairs only up to ~5,000 actuators), with the
   check that both keep the same constraints;
-* ``certify``: ``certify_motion`` of a 1 cm random step.
+* ``certify``: ``certify_motion`` of a 1 cm random step;
 
-Times are CPU seconds of this process (``--wall`` for wall clock), so that other jobs on
-a shared machine disturb them less.
-
-and prints the log-log slope of time against the number of actuators.
+and prints the log-log slope of time against the number of actuators. Times are CPU
+seconds of this process (``--wall`` for wall clock), so that other jobs on a shared
+machine disturb them less.
 """
 
 from __future__ import annotations
