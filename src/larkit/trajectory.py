@@ -44,8 +44,6 @@ FORMAT_VERSION = 1
 _REQUIRED = ("positions", "edges", "time", "min_length", "max_length", "diameter")
 _SCALARS = ("min_length", "max_length", "diameter", "rate_limit", "min_angle")
 _STRINGS = ("robot_name", "task", "terrain")
-_PER_FRAME = ("com", "lengths", "length_rates", "contacts", "rolled")
-_STATIC_ARRAYS = ("masses", "target_points", "faces", "waypoints")
 _META = ("complete", "format_version")
 
 
@@ -476,7 +474,6 @@ class TrajectoryWriter:
                 raise InputError(f"append: length_rates must be finite of shape ({self.robot.n_edges},)")
             if k == 0:
                 raise InputError("append: the first frame has no previous frame for length_rates to apply from")
-            self._rates_given = True
         diff = pos[self.robot.edges[:, 0]] - pos[self.robot.edges[:, 1]]
         rows: dict[str, np.ndarray] = {
             "time": np.array(t),
@@ -513,6 +510,7 @@ class TrajectoryWriter:
                     self._buf["length_rates"].append(np.zeros(self.robot.n_edges))
             if length_rates is not None:
                 self._buf["length_rates"].view()[k - 1] = rates
+                self._rates_given = True
         for key, row in rows.items():
             self._push(key, row)
         if "length_rates" in self._buf:
