@@ -166,6 +166,40 @@ def rounds_table(steps: int = 40) -> None:
         )
 
 
+def reuse_table(sizes) -> None:
+    """Consecutive steps with and without a FactorCache (previous factor preconditions CG)."""
+    from larkit.step import FactorCache, StepOptions
+
+    print("\nconsecutive steps (8 after a warm-up), median CPU ms per step: factorising every step vs FactorCache")
+    print(f"{'robot':>14} {'m':>6} {'refactor':>9} {'cached':>7} {'cg it/step':>10} {'max |dx|':>9}")
+    for nx, ny, nz in sizes:
+        robot = octet_lattice(nx, ny, nz)
+        A, b = task(robot)
+        cache = FactorCache()
+        pos = robot.positions.copy()
+        next_config(robot, pos, MinRate(), 0.1, A_eq=A, b_eq=b, options=StepOptions(factor_cache=cache))
+        plain_t, cached_t, diff = [], [], 0.0
+        it0 = cache.stats["cg_iterations"]
+        for _ in range(8):
+            c0 = time.process_time()
+            plain = next_config(robot, pos, MinRate(), 0.1, A_eq=A, b_eq=b)
+            c1 = time.process_time()
+            cached = next_config(robot, pos, MinRate(), 0.1, A_eq=A, b_eq=b, options=StepOptions(factor_cache=cache))
+            c2 = time.process_time()
+            plain_t.append(c1 - c0)
+            cached_t.append(c2 - c1)
+            diff = max(diff, float(np.max(np.abs(plain.x_dot - cached.x_dot))))
+            if not plain.ok:
+                break
+            pos = plain.positions
+        its = (cache.stats["cg_iterations"] - it0) / len(cached_t)
+        print(
+            f"{robot.name:>14} {robot.n_edges:>6} {np.median(plain_t) * 1e3:>9.1f} {np.median(cached_t) * 1e3:>7.1f} "
+            f"{its:>10.1f} {diff:>9.1e}",
+            flush=True,
+        )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="smaller lattices, fewer repeats")
@@ -222,6 +256,7 @@ def main() -> None:
     slope = np.polyfit(np.log(m), np.log(t), 1)[0]
     print(f"log-log slope of larkit step CPU time vs actuators over {len(m)} lattices: {slope:.2f}")
     rounds_table()
+    reuse_table([(4, 4, 4), (6, 6, 6)] if args.quick else [(4, 4, 4), (6, 6, 6), (8, 7, 7)])
     print(f"peak RSS of the whole run: {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")
 
 

@@ -148,3 +148,24 @@ def test_schur_rejects_inconsistent_holds() -> None:
         SchurQP(sp.identity(3), np.zeros(3), A, np.array([1.0, 1.0]))
     res = solve_qp(QPProblem(sp.identity(3), np.zeros(3), A, np.array([1.0, 1.0])), "schur")
     assert res.status == "infeasible"
+
+
+def test_factor_cache_reuse_and_refactor() -> None:
+    """A cached factor of a similar matrix preconditions CG; of a very different one, CG
+    stalls and the matrix is refactorised; both give the direct answer."""
+    from larkit.qp.schur import FactorCache
+
+    prob = random_qp(3, N=700, p=4, r=100, bounds=False)
+    direct = SchurQP(prob.P, prob.q, prob.A, prob.b).solve(prob.G, prob.h)
+    assert direct is not None
+    rng = np.random.default_rng(0)
+    for spread, max_iter, expect_refactor in ((1e-4, 25, False), (3.0, 3, True)):
+        cache = FactorCache(max_iter=max_iter)
+        P_old = prob.P.tolil()
+        P_old.setdiag(prob.P.diagonal() * np.exp(spread * np.abs(rng.normal(size=prob.n))))  # same pattern, SPD
+        P_old = P_old.tocsr()
+        SchurQP(P_old, prob.q, prob.A, prob.b, cache=cache)
+        out = SchurQP(prob.P, prob.q, prob.A, prob.b, cache=cache).solve(prob.G, prob.h)
+        assert out is not None and np.allclose(out[0], direct[0], atol=1e-8)
+        assert cache.stats["reuses"] == 1
+        assert (cache.stats["factorisations"] == 2) == expect_refactor

@@ -425,3 +425,24 @@ def test_catalogue_random_targets_never_raise(name) -> None:
         else:
             assert res.reason and np.array_equal(res.positions, pos)
         assert np.all(np.isfinite(res.x_dot))
+
+
+def test_factor_cache_gives_the_same_steps() -> None:
+    """Reusing the previous factorisation (CG preconditioner) changes nothing but speed."""
+    from larkit.qp.schur import DENSE_MAX
+    from larkit.robots import octet_lattice
+    from larkit.step import FactorCache
+
+    robot = octet_lattice(4, 4, 3)
+    ground = np.flatnonzero(robot.positions[:, 2] < 1e-9)
+    assert 3 * (robot.n_vertices - ground.size) > DENSE_MAX  # the sparse path
+    A, b = contacts_and_com(robot, robot.positions, np.array([0.2, 0.05, 0.0]))
+    cache = FactorCache()
+    pos = robot.positions
+    for _ in range(3):
+        plain = next_config(robot, pos, MinRate(), 0.1, A_eq=A, b_eq=b)
+        cached = next_config(robot, pos, MinRate(), 0.1, A_eq=A, b_eq=b, options=StepOptions(factor_cache=cache))
+        assert plain.ok and cached.ok
+        assert np.allclose(cached.x_dot, plain.x_dot, atol=1e-8)
+        pos = plain.positions
+    assert cache.stats["reuses"] >= 2 and cache.stats["cg_iterations"] > 0

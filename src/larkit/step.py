@@ -27,10 +27,10 @@ from .qp.schur import SchurQP
 from .step_certify import certify_segment, motion_bounds
 from .step_local import evaluate_subset
 from .step_sigma import held_rows, sigma_min, sigma_min_gradient
-from .step_types import StepOptions, StepResult, _check_args, _Cuts, _key, _sub, _sweep_certifier
+from .step_types import FactorCache, StepOptions, StepResult, _check_args, _Cuts, _key, _sub, _sweep_certifier
 from .tolerances import TOL
 
-__all__ = ["StepOptions", "StepResult", "next_config"]
+__all__ = ["FactorCache", "StepOptions", "StepResult", "next_config"]
 
 #: A constraint value below ``-_VIOLATION`` at a trial point counts as violated (m or rad):
 #: round-off only, so a contact vertex at z = 0 moving by 1e-17 m is not a violation.
@@ -141,7 +141,7 @@ def next_config(
     fast = None
     if options.backend == "fast" and data.simple:
         try:
-            fast = SchurQP(data.P, data.q, A_full, b)
+            fast = SchurQP(data.P, data.q, A_full, b, cache=options.factor_cache)
         except np.linalg.LinAlgError:
             messages.append("KKT matrix singular (dependent equalities?): general backend used")
     general = options.fallback_backend if options.backend == "fast" else options.backend

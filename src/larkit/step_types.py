@@ -12,8 +12,9 @@ from .constraints import ConstraintSet
 from .errors import InputError
 from .model import Robot, check_positions
 from .objectives import Objective
+from .qp.schur import FactorCache
 
-__all__ = ["StepOptions", "StepResult"]
+__all__ = ["FactorCache", "StepOptions", "StepResult"]
 
 
 @dataclass(frozen=True)
@@ -56,6 +57,10 @@ class StepOptions:
         linearised constraint ``sigma + dt (u^T dH v) >= min_singular_value``.
     tol : float
         QP tolerance.
+    factor_cache : larkit.qp.schur.FactorCache or None
+        Pass one cache to the consecutive steps of one robot: the previous step's
+        factorisation then preconditions CG instead of refactorising (large robots only;
+        results equal to solver tolerance). ``None``: every step factorises.
     """
 
     backend: str = "fast"
@@ -70,6 +75,7 @@ class StepOptions:
     min_singular_value: float | None = None
     keep_singular_value: bool = False
     tol: float = 1e-9
+    factor_cache: FactorCache | None = None
 
 
 @dataclass(frozen=True)
