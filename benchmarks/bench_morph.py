@@ -125,7 +125,7 @@ def bench_projection(repeats: int) -> None:
     print(line)
 
 
-def bench_morphs() -> None:
+def bench_morphs(paper_only: bool = False) -> None:
     from larkit.morphing.morph import MorphOptions
     from larkit.morphing.rundir import run_morph
     from larkit.robots import get_robot
@@ -140,6 +140,8 @@ def bench_morphs() -> None:
         ("pose only, scaled", "aligned", 1.0, MorphOptions(scaled=True)),
         ("aligned, sc., anneal", "aligned", None, MorphOptions(scaled=True, kappa=1.0, kappa_final=0.01)),
     ]
+    if paper_only:
+        runs = runs[:1]
     print("\n## Paper morphs: pyramid34 (34 vertices, 108 actuators), 2,000 target points, default options")
     print(
         f"{'target':<9}{'method':<22}{'stop':<16}{'iters':>6}{'Chamfer m':>11}{'(start)':>9}{'Hausdorff m':>13}"
@@ -157,6 +159,8 @@ def bench_morphs() -> None:
                     f"{s['chamfer_initial']:>9.3f}{s['hausdorff_distance']:>13.4f}{s['hausdorff_initial']:>9.3f}"
                     f"{s['max_constraint_violation']:>9.1e}{s['wall_time_s']:>8.1f}"
                 )
+    if paper_only:
+        return
     print("\n## Improvement over the paper placement (final distances, same target points)")
     print(f"{'target':<9}{'method':<22}{'Chamfer':>10}{'Hausdorff':>11}{'target size':>13}")
     for target in ("cube", "l-shape"):
@@ -178,12 +182,13 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer repeats")
     ap.add_argument("--skip-morphs", action="store_true", help="skip the full paper morphs")
+    ap.add_argument("--paper-only", action="store_true", help="of the morphs, only the paper placement runs")
     args = ap.parse_args()
     repeats = 3 if args.quick else 7
     bench_iteration(repeats)
     bench_projection(repeats)
     if not args.skip_morphs:
-        bench_morphs()
+        bench_morphs(args.paper_only)
 
 
 if __name__ == "__main__":
