@@ -102,7 +102,17 @@ def next_config(
     exhaustive = options.exhaustive or min_angle > 0
     A_full = sp.hstack([A, sp.csr_matrix((A.shape[0], ne))], format="csr") if ne else A
     Rp = sp.hstack([R, sp.csr_matrix((m, ne))], format="csr") if ne else R
-    G_rate = sp.vstack([Rp, -Rp], format="csr") if has_rate else sp.csr_matrix((0, N + ne))
+    if has_rate:  # [R; -R] assembled from R's arrays (a vstack costs more at this size)
+        G_rate = sp.csr_matrix(
+            (
+                np.concatenate([Rp.data, -Rp.data]),
+                np.concatenate([Rp.indices, Rp.indices]),
+                np.concatenate([Rp.indptr, Rp.indptr[1:] + Rp.nnz]),
+            ),
+            shape=(2 * m, N + ne),
+        )
+    else:
+        G_rate = sp.csr_matrix((0, N + ne))
     h_rate = np.full(G_rate.shape[0], vmax if has_rate else 0.0)
     G_extra = data.G_extra if data.G_extra is not None else sp.csr_matrix((0, N + ne))
     h_extra = data.h_extra if data.h_extra is not None else np.zeros(0)

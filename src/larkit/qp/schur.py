@@ -211,11 +211,13 @@ class SchurQP:
         self.x_held = x_h
         rest = np.setdiff1d(np.arange(A.shape[0]), one)
         P = sp.csr_matrix(P)
-        A_rest = A[rest] if rest.size < A.shape[0] else A
-        if self.free.size <= DENSE_MAX:  # dense indexing: cheaper than sparse fancy indexing
+        small = self.free.size <= DENSE_MAX
+        if small:  # dense indexing: cheaper than sparse fancy indexing at these sizes
+            A_rest = A.toarray()[rest]
             Pff = P.toarray()[np.ix_(self.free, self.free)]
-            A_r = A_rest.toarray()[:, self.free]
+            A_r = A_rest[:, self.free]
         else:
+            A_rest = A[rest] if rest.size < A.shape[0] else A
             Pff = P[self.free][:, self.free]
             A_r = A_rest[:, self.free]
         self._F: _SPDFactor | _PCGFactor
@@ -230,7 +232,7 @@ class SchurQP:
                 cache.stats["factorisations"] += 1
         else:
             self._F = _SPDFactor(Pff)
-        q_f = q[self.free] + (P @ x_h)[self.free] if col.size else q[self.free]
+        q_f = q[self.free] + (P @ x_h)[self.free] if np.any(x_h) else q[self.free]
         b_r = b[rest] - A_rest @ x_h
         self.p = int(rest.size)
         xu = self._F.solve(-q_f)
