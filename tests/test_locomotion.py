@@ -308,3 +308,11 @@ def test_recovery_slows_down_where_the_paper_would_stop(tmp_path):
     levels = traj.extra["step_level"]
     assert levels[0] == -1 and levels[1] >= 1  # the very first step needed a recovery
     assert check_trajectory(traj).ok
+
+
+def test_min_sigma_is_kept_and_recorded(tmp_path):
+    s, traj = _run(tmp_path, min_sigma=0.05)
+    sig = traj.extra["sigma_min"]
+    assert sig.shape == (traj.n_frames,) and np.all(np.isfinite(sig))
+    assert s["sigma_min_lowest"] == pytest.approx(sig.min()) and sig.min() >= 0.05 - 1e-6
+    assert s["completed"] and s["check_ok"]

@@ -25,6 +25,7 @@ DEFAULTS: dict[str, Any] = {
     "terrain": "flat",
     "fail_actuator": None,
     "no_recovery": False,
+    "min_sigma": None,
 }
 
 
@@ -47,6 +48,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-recovery", action="store_true", default=None, help="stop at the first infeasible step (paper)")
     p.add_argument("--terrain", help="flat | slope:DEG (rising along +x) | step:H (m, up at 0.25 m past the robot)")
     p.add_argument("--fail-actuator", metavar="K@T", help="actuator K locks at its length from time T (s)")
+    p.add_argument(
+        "--min-sigma",
+        type=float,
+        metavar="S",
+        help="keep the smallest singular value of H = [R; C] above S (near loss of rigidity); recorded per frame",
+    )
     p.add_argument("--out", metavar="DIR", help="run directory (default locomote-ROBOT-COST)")
     p.add_argument("--resume", metavar="DIR", help="continue the interrupted run saved in DIR")
     p.add_argument("--quiet", action="store_true", help="no progress bar, no report on stdout")
@@ -91,7 +98,7 @@ def parse_fault(spec: str) -> tuple[int, float]:
 
 
 def _given(args: argparse.Namespace) -> list[str]:
-    names = ("path", "cost", "dt", "speed", "max_steps", "waypoint_tol", "terrain", "fail_actuator", "no_recovery")
+    names = tuple(DEFAULTS)
     return [n for n in names if getattr(args, n) is not None]
 
 
@@ -127,6 +134,7 @@ def run_locomote(args: argparse.Namespace) -> int:
             recovery=not v["no_recovery"],
             fail_actuator=fault[0],
             fail_time=fault[1],
+            min_sigma=v["min_sigma"],
         )
         options.check(robot)
         terrain = parse_terrain(v["terrain"], robot.positions)

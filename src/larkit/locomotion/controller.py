@@ -74,6 +74,10 @@ class LocomotionOptions:
     fail_actuator : int or None
         An actuator that locks at its length from ``fail_time`` (s) on.
     fail_time : float
+    min_sigma : float or None
+        Keep the smallest singular value of ``H = [R; held rows]`` at or above this (the
+        motion step's ``keep_singular_value``), so the framework never comes close to
+        losing infinitesimal rigidity; its value is recorded with every frame.
     """
 
     cost: str = "formation"
@@ -84,6 +88,7 @@ class LocomotionOptions:
     recovery: bool = True
     fail_actuator: int | None = None
     fail_time: float = 0.0
+    min_sigma: float | None = None
 
     def check(self, robot: Robot) -> None:
         """Raise InputError naming the first bad option."""
@@ -95,6 +100,8 @@ class LocomotionOptions:
                 raise InputError(f"--{name.replace('_', '-')}: must be a positive number, got {value!r}")
         if not (isinstance(self.max_steps, int) and self.max_steps >= 1):
             raise InputError(f"--max-steps: must be a positive integer, got {self.max_steps!r}")
+        if self.min_sigma is not None and not (math.isfinite(self.min_sigma) and self.min_sigma > 0):
+            raise InputError(f"--min-sigma: must be a positive number, got {self.min_sigma!r}")
         if self.fail_actuator is not None:
             if not 0 <= self.fail_actuator < robot.n_edges:
                 raise InputError(
@@ -154,6 +161,7 @@ class StepRecord:
     level: int
     min_clearance: float
     step_time_s: float
+    sigma_min: float | None = None
 
 
 @dataclass(frozen=True)
@@ -274,7 +282,11 @@ class Controller:
                 A_eq=A_eq,
                 b_eq=b_eq,
                 constraints=self.constraints,
-                options=StepOptions() if attempt.margin is None else StepOptions(margin=attempt.margin),
+                options=StepOptions(
+                    margin=attempt.margin,
+                    min_singular_value=self.options.min_sigma,
+                    keep_singular_value=self.options.min_sigma is not None,
+                ),
             )
             if res.ok:
                 break
@@ -321,6 +333,7 @@ class Controller:
             level=attempt.level,
             min_clearance=clear if math.isfinite(clear := float(res.min_clearance)) else clearance_at(self.robot, new),
             step_time_s=time.perf_counter() - t0,
+            sigma_min=None if res.sigma_min is None else float(res.sigma_min),
         )
         return record, after_step(rstate, attempt), None
 

@@ -28,6 +28,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import scipy.sparse as sp
 
 from ..errors import InputError
 from ..model import Robot
@@ -140,6 +141,8 @@ def summarize(
         "com_path_max_error_m": float(np.max(err)),
         "final_com": traj.com[-1].tolist(),
         "min_clearance_bound_m": float(np.min(x["clearance_bound"])) if "clearance_bound" in x else None,
+        "min_sigma": run["options"].get("min_sigma"),
+        "sigma_min_lowest": float(np.min(x["sigma_min"])) if "sigma_min" in x else None,
         "max_constraint_violation": None,
         "check_ok": None,
         "step_time_median_ms": float(np.median(step_times) * 1e3) if step_times else None,
@@ -263,6 +266,7 @@ def _loop(
                     **_frame_state(
                         waypoint=wp, rstate=rstate, rolls=rec.n_rolls, level=rec.level, clearance=rec.min_clearance
                     ),
+                    **_sigma_record(ctl, rec.sigma_min, pos),
                 )
                 step_times.append(rec.step_time_s)
                 rolls += rec.n_rolls
@@ -291,6 +295,24 @@ def _loop(
         summary["figures_time_s"] = time.perf_counter() - t_fig
         _write_json(out / FILES["summary"], summary)
     return summary
+
+
+def _sigma_record(ctl: Controller, sigma: float | None, positions: np.ndarray) -> dict[str, Any]:
+    """``sigma_min`` of a frame (the step's, at the start of the step into it; computed at
+    the frame when the step gives none), recorded when the run keeps it above ``--min-sigma``."""
+    if ctl.options.min_sigma is None:
+        return {}
+    return {"sigma_min": np.float64(_sigma_at(ctl, positions) if sigma is None else sigma)}
+
+
+def _sigma_at(ctl: Controller, positions: np.ndarray) -> float:
+    """Smallest singular value of ``H = [R; C]`` with the contacts of ``positions`` held."""
+    from ..kinematics import rigidity_matrix
+    from ..step_sigma import held_rows, sigma_min
+
+    A_eq, _ = ctl.equalities(positions, contact_vertices(positions, ctl.terrain), None, 0.0)
+    R = rigidity_matrix(positions, ctl.robot.edges)
+    return float(sigma_min(sp.vstack([R, held_rows(A_eq, R.shape[1])], format="csr"))[0])
 
 
 def _run_config(robot: Robot, path: WaypointPath, options: LocomotionOptions, terrain: Any) -> dict[str, Any]:
@@ -370,6 +392,7 @@ def run_locomotion(
             contacts=contact_mask(robot.n_vertices, contact_vertices(start, terrain)),
             rolled=False,
             **_frame_state(waypoint=0, rstate=RecoveryState(), rolls=0, level=-1, clearance=clearance_at(robot, start)),
+            **_sigma_record(ctl, None, start),
         )
         writer.flush()
         return _loop(
