@@ -69,7 +69,7 @@ class MorphOptions:
     clearance : bool
         Keep the clearance constraint (eq. 2) in the step.
     projection : str
-        ``"auto"``, ``"brute"`` or ``"grid"`` (:func:`~larkit.morphing.projection.closest_points`).
+        ``"auto"``, ``"brute"``, ``"prune"`` or ``"grid"`` (:func:`~larkit.morphing.projection.closest_points`).
     """
 
     iterations: int = 300
@@ -114,8 +114,8 @@ class MorphOptions:
                 raise bad(name, "must be a number >= 0", v)
         if self.max_move is not None and (not number(self.max_move) or self.max_move <= 0):
             raise bad("max_move", "must be a positive length (m)", self.max_move)
-        if self.projection not in ("auto", "brute", "grid"):
-            raise bad("projection", "must be auto, brute or grid", self.projection)
+        if self.projection not in ("auto", "brute", "prune", "grid"):
+            raise bad("projection", "must be auto, brute, prune or grid", self.projection)
         return self
 
     def kappa_at(self, iteration: int) -> float:

@@ -17,9 +17,10 @@ recomputes the winner's barycentric coordinates and distance exactly:
   half-diagonal ``rho`` only faces within ``d_min(z) + 2 rho`` of ``z`` can be closest to
   any of its points, so each voxel's short candidate list is shared by all its points.
 
-``"auto"`` takes ``"brute"`` up to :data:`BRUTE_MAX_PAIRS` point-face pairs, ``"prune"``
-beyond. Ties between faces at equal distance (a closest point on a shared edge or vertex) may pick
-different faces in different paths; the closest point, the distance and ``B x`` agree.
+``"auto"`` takes ``"brute"`` up to :data:`BRUTE_MAX_PAIRS` point-face pairs, beyond that
+``"grid"`` with many points per face and ``"prune"`` otherwise. Ties between faces at equal
+distance (a closest point on a shared edge or vertex) may pick different faces in different
+paths; the closest point, the distance and ``B x`` agree.
 """
 
 from __future__ import annotations
@@ -34,9 +35,11 @@ from ..errors import InputError
 
 __all__ = ["B_matrix", "Projection", "barycentric_matrix", "closest_points", "closest_points_on_triangles"]
 
-#: ``"auto"`` uses the brute-force path up to this many point-face pairs, the pruned path
-#: beyond (measured: prune beats grid from about 300 faces up and matches it below).
+#: ``"auto"`` uses the brute-force path up to this many point-face pairs; beyond, the grid
+#: path when there are at least this many points per face (voxels then hold many points and
+#: share their candidate lists), else the pruned path (see benchmarks/bench_morph.py).
 BRUTE_MAX_PAIRS = 100_000
+GRID_MIN_POINTS_PER_FACE = 20
 #: Point-face pairs evaluated at once: the kernel's ~30 temporaries then stay in cache
 #: (and below malloc's mmap threshold); 8k pairs measured 2-5x faster than 64k.
 _CHUNK_PAIRS = 1 << 13
@@ -356,7 +359,10 @@ def closest_points(
     q_c = q - origin
     fd = _Faces(tri_c)
     if method == "auto":
-        method = "brute" if len(F) * len(q) <= BRUTE_MAX_PAIRS else "prune"
+        if len(F) * len(q) <= BRUTE_MAX_PAIRS:
+            method = "brute"
+        else:
+            method = "grid" if len(q) >= GRID_MIN_POINTS_PER_FACE * len(F) else "prune"
     if method == "brute":
         face = _brute(q_c, fd)
     elif method == "prune":
