@@ -40,6 +40,7 @@ __all__ = ["B_matrix", "Projection", "barycentric_matrix", "closest_points", "cl
 #: share their candidate lists), else the pruned path (see benchmarks/bench_morph.py).
 BRUTE_MAX_PAIRS = 100_000
 GRID_MIN_POINTS_PER_FACE = 20
+GRID_MIN_FACES = 128  # a robot's small hull (pyramid34: 62 faces) is faster pruned
 #: Point-face pairs evaluated at once: the kernel's ~30 temporaries then stay in cache
 #: (and below malloc's mmap threshold); 8k pairs measured 2-5x faster than 64k.
 _CHUNK_PAIRS = 1 << 13
@@ -362,7 +363,8 @@ def closest_points(
         if len(F) * len(q) <= BRUTE_MAX_PAIRS:
             method = "brute"
         else:
-            method = "grid" if len(q) >= GRID_MIN_POINTS_PER_FACE * len(F) else "prune"
+            many = len(F) >= GRID_MIN_FACES and len(q) >= GRID_MIN_POINTS_PER_FACE * len(F)
+            method = "grid" if many else "prune"
     if method == "brute":
         face = _brute(q_c, fd)
     elif method == "prune":
