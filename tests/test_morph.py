@@ -119,7 +119,7 @@ def test_sigterm_leaves_a_readable_run_that_resumes_to_the_same_result(tmp_path:
     """End a real ``larkit morph`` process with SIGTERM, then resume it."""
     out = tmp_path / "killed"
     cmd = [sys.executable, "-m", "larkit", "morph", "pyramid34", "--target", "cube", "--points", "200"]
-    cmd += ["--iterations", "30", "--no-figures", "--quiet", "--out", str(out)]
+    cmd += ["--iterations", "100", "--no-figures", "--quiet", "--out", str(out)]
     proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
     try:
@@ -141,10 +141,10 @@ def test_sigterm_leaves_a_readable_run_that_resumes_to_the_same_result(tmp_path:
     summary = json.loads((out / "summary.json").read_text())
     assert summary["complete"] is False and summary["stop_reason"] == "interrupted"
     part = load_trajectory(out / "trajectory.npz")
-    assert 2 <= part.n_frames < 31 and check_trajectory(part).ok
+    assert 2 <= part.n_frames < 101 and check_trajectory(part).ok
     assert main(["morph", "--resume", str(out), "--quiet", "--no-figures"]) == 0
     ref = tmp_path / "ref"
-    run_morph(get_robot("pyramid34"), "cube", MorphOptions(iterations=30), ref, n_points=200, figures=False)
+    run_morph(get_robot("pyramid34"), "cube", MorphOptions(iterations=100), ref, n_points=200, figures=False)
     a, b = _arrays(ref / "trajectory.npz"), _arrays(out / "trajectory.npz")
     for k in a:
         assert np.array_equal(a[k], b[k]), k

@@ -297,36 +297,39 @@ def run_morph(
     options = options.check()
     if not (math.isfinite(flush_every_s) and flush_every_s >= 0):
         raise InputError(f"flush_every_s: must be >= 0, got {flush_every_s}")
-    mesh = outer_mesh(robot.positions)
-    q, info = prepare_target(robot, target, mesh.faces, placement=placement, scale=scale, n_points=n_points, seed=seed)
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    for name in ("summary", "trajectory"):
-        (out / FILES[name]).unlink(missing_ok=True)
-    run = {"version": _RUN_VERSION, "robot": robot_to_dict(robot), "target": info, "options": options.to_dict()}
-    _write_json(out / FILES["run"], run)
-    morpher = Morpher(robot, q, mesh.faces, options)
-    writer = TrajectoryWriter(
-        out / FILES["trajectory"],
-        robot,
-        task="morph",
-        static={"target_points": q, "faces": mesh.faces},
-        flush_every_s=_NEVER,
-    )
-    ev = morpher.evaluate(robot.positions, 0)
-    writer.append(0.0, robot.positions, **morpher.record(ev, 0))
-    writer.flush()
-    return _go(
-        morpher,
-        writer,
-        out,
-        run,
-        progress=progress,
-        figures=figures,
-        check=check,
-        wall_before=time.perf_counter() - t0,
-        flush_every_s=flush_every_s,
-    )
+    with _sigterm_as_interrupt():  # SIGTERM anywhere in the run: the clean stop of Ctrl-C
+        mesh = outer_mesh(robot.positions)
+        q, info = prepare_target(
+            robot, target, mesh.faces, placement=placement, scale=scale, n_points=n_points, seed=seed
+        )
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        for name in ("summary", "trajectory"):
+            (out / FILES[name]).unlink(missing_ok=True)
+        run = {"version": _RUN_VERSION, "robot": robot_to_dict(robot), "target": info, "options": options.to_dict()}
+        _write_json(out / FILES["run"], run)
+        morpher = Morpher(robot, q, mesh.faces, options)
+        writer = TrajectoryWriter(
+            out / FILES["trajectory"],
+            robot,
+            task="morph",
+            static={"target_points": q, "faces": mesh.faces},
+            flush_every_s=_NEVER,
+        )
+        ev = morpher.evaluate(robot.positions, 0)
+        writer.append(0.0, robot.positions, **morpher.record(ev, 0))
+        writer.flush()
+        return _go(
+            morpher,
+            writer,
+            out,
+            run,
+            progress=progress,
+            figures=figures,
+            check=check,
+            wall_before=time.perf_counter() - t0,
+            flush_every_s=flush_every_s,
+        )
 
 
 def resume_morph(
@@ -362,16 +365,17 @@ def resume_morph(
     wall_before = 0.0
     with contextlib.suppress(OSError, ValueError, KeyError, TypeError):
         wall_before = float(json.loads((out / FILES["summary"]).read_text(encoding="utf-8"))["wall_time_s"])
-    writer = TrajectoryWriter.resume(traj_path, robot, flush_every_s=_NEVER)
-    morpher = Morpher(robot, traj.target_points, traj.faces, options)
-    return _go(
-        morpher,
-        writer,
-        out,
-        run,
-        progress=progress,
-        figures=figures,
-        check=check,
-        wall_before=wall_before,
-        flush_every_s=flush_every_s,
-    )
+    with _sigterm_as_interrupt():
+        writer = TrajectoryWriter.resume(traj_path, robot, flush_every_s=_NEVER)
+        morpher = Morpher(robot, traj.target_points, traj.faces, options)
+        return _go(
+            morpher,
+            writer,
+            out,
+            run,
+            progress=progress,
+            figures=figures,
+            check=check,
+            wall_before=wall_before,
+            flush_every_s=flush_every_s,
+        )
