@@ -224,3 +224,17 @@ def test_outer_mesh_of_a_flat_robot_is_an_input_error() -> None:
     flat = np.c_[np.random.default_rng(0).normal(size=(8, 2)), np.zeros(8)]
     with pytest.raises(InputError, match="no volume"):
         outer_mesh(flat)
+
+
+def test_coincident_robot_vertices_and_collapsed_faces_give_no_nan() -> None:
+    g = np.array(list(itertools.product(range(3), repeat=3)), float)
+    pos = np.vstack([g, g[[0, 5, 26]]])  # three vertices duplicated
+    m = outer_mesh(pos)
+    assert is_closed_manifold(m.faces) and len(m.vertices) == 26
+    q = np.random.default_rng(0).normal(size=(100, 3)) + 1.0
+    moved = pos.copy()
+    moved[1] = 0.5 * (moved[0] + moved[2])  # faces through vertices 0, 1, 2 become segments
+    for p in (pos, moved):
+        pr = closest_points(q, p, m.faces)
+        assert np.all(np.isfinite(pr.sqdist)) and np.all(np.isfinite(pr.bary))
+        assert np.allclose(pr.sqdist, loop_reference(q, p, np.asarray(m.faces)), rtol=1e-9, atol=1e-12)
