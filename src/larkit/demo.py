@@ -76,6 +76,8 @@ def plan_experiments(settings: DemoSettings) -> list[Experiment]:
         for method in ("paper", "aligned"):
             d = out / "morph" / f"{target}-{method}"
             args = ["morph", settings.robot, "--target", target, "--placement", method, "--out", str(d), "--quiet"]
+            if method == "aligned":  # larkit's improvement: aligned placement and per-vertex scaled descent
+                args += ["--descent", "scaled"]
             plan.append(Experiment(f"morph/{target}-{method}", "morph", target, method, (*args, *morph_limit), d))
     return plan
 
