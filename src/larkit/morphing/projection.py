@@ -292,7 +292,10 @@ def _grid(q: np.ndarray, tri: np.ndarray, fd: _Faces, cell: float | None = None)
 
     For a cell with centre z and half-diagonal rho, every point q of the cell has
     ``d(q, f*) <= d(z, f_z) + rho`` for its best face f*, hence ``d(z, f*) <= d_min(z) + 2 rho``:
-    the faces within that distance of the centre are the cell's only candidates.
+    the faces within that distance of the centre are the cell's only candidates. Each point
+    then tightens its own list: with ``u = d(q, f_z)`` (an upper bound of ``d(q, f*)``) and
+    ``r = |q - z|``, a face with ``d(z, f) - r > u`` is farther than ``f_z`` (triangle
+    inequality), so it is dropped before the exact pair kernel (about 3x fewer pairs).
     """
     k = len(q)
     if cell is None:
@@ -309,23 +312,32 @@ def _grid(q: np.ndarray, tri: np.ndarray, fd: _Faces, cell: float | None = None)
     rho = 0.5 * np.sqrt(3.0) * cell
     nc, f = len(centre), fd.n_faces
     step = max(1, _CHUNK_PAIRS // max(f, 1))
-    cand_rows, cand_cols = [], []
+    cand_rows, cand_cols, cand_d = [], [], []
+    best = np.empty(nc, dtype=np.int64)
     for s in range(0, nc, step):  # chunks of cells
         d = np.sqrt(np.maximum(fd.sqdist_all(centre[s : s + step]), 0.0))
+        best[s : s + step] = np.argmin(d, axis=1)
         # slack for the kernel's round-off (~eps |z|^2, centred coordinates)
         lim = d.min(axis=1, keepdims=True) + 2.0 * rho * (1.0 + 1e-9) + 1e-9 * cell
         r, c = np.nonzero(d <= lim)
         cand_rows.append(r + s)
         cand_cols.append(c)
+        cand_d.append(d[r, c])
     crow = np.concatenate(cand_rows)
     ccol = np.concatenate(cand_cols)
+    cdist = np.concatenate(cand_d)
     counts = np.bincount(crow, minlength=nc)
     start = np.concatenate([[0], np.cumsum(counts)[:-1]])
     # pairs (point, candidate face): each point takes its cell's list
     per_point = counts[inv]
     pt = np.repeat(np.arange(k), per_point)
     offs = np.arange(len(pt)) - np.repeat(np.cumsum(per_point) - per_point, per_point)
-    fc = ccol[start[inv][pt] + offs]
+    j = start[inv][pt] + offs
+    # per-point pruning; the slack (1e-6 cell) exceeds the kernel's round-off in the distances
+    u = np.sqrt(np.maximum(fd.sqdist_pairs(q, best[inv]), 0.0))
+    r_pt = np.sqrt(np.einsum("ij,ij->i", q - centre[inv], q - centre[inv]))
+    keep = cdist[j] <= (u + r_pt + 1e-6 * cell)[pt]
+    pt, fc = pt[keep], ccol[j[keep]]
     ss = fd.sqdist_pairs(q[pt], fc)
     return _segment_argmin(pt, fc, ss, k)
 
