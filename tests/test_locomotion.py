@@ -208,7 +208,7 @@ def test_cli_run_and_resume_flags(tmp_path, capsys):
 
 def test_sigterm_leaves_a_readable_run_that_resumes_to_the_same_end(tmp_path):
     """End a real run with SIGTERM, then resume it: same trajectory as an uninterrupted run."""
-    args = [sys.executable, "-m", "larkit", "locomote", ROBOT, "--speed", "0.1", "--max-steps", "120", "--quiet"]
+    args = [sys.executable, "-m", "larkit", "locomote", ROBOT, "--speed", "0.1", "--max-steps", "400", "--quiet"]
     env = {**os.environ, "MPLBACKEND": "Agg"}
     ref = tmp_path / "ref"
     subprocess.run([*args, "--out", str(ref)], env=env, check=False, timeout=300)
@@ -228,7 +228,7 @@ def test_sigterm_leaves_a_readable_run_that_resumes_to_the_same_end(tmp_path):
     s = json.loads(summary.read_text())
     assert s["complete"] is False and s["stop_reason"] == "interrupted"
     part = load_trajectory(killed / FILES["trajectory"])
-    assert not part.complete and 1 <= part.n_frames <= 121
+    assert not part.complete and 1 <= part.n_frames <= 401
     assert check_trajectory(part).ok
     assert main(["locomote", "--resume", str(killed), "--quiet"]) in (0, 1)
     a, b = load_trajectory(ref / FILES["trajectory"]), load_trajectory(killed / FILES["trajectory"])
