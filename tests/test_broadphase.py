@@ -32,16 +32,30 @@ def near_pairs_all(robot: Robot, positions: np.ndarray, threshold: float) -> set
     return {tuple(p) for p in pairs[d < threshold].tolist()}
 
 
+@pytest.mark.parametrize("method", ["tree", "all"])
 @pytest.mark.parametrize("seed", range(6))
 @pytest.mark.parametrize("threshold", [0.0, 0.05, 0.2, 0.7, 3.0])
-def test_candidates_contain_every_near_pair(seed: int, threshold: float) -> None:
+def test_candidates_contain_every_near_pair(seed: int, threshold: float, method: str) -> None:
     robot = random_robot(seed, n=40, m=120, spread=[1.0, 3.0, 10.0][seed % 3])
-    cand = candidate_pairs(robot.positions, robot.edges, threshold)
+    cand = candidate_pairs(robot.positions, robot.edges, threshold, method=method)
     cset = {tuple(p) for p in cand.tolist()}
     assert len(cset) == len(cand) and np.all(cand[:, 0] < cand[:, 1])
     assert np.all(disjoint_mask(robot.edges, cand))
     missing = near_pairs_all(robot, robot.positions, threshold) - cset
     assert not missing
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_all_pairs_path_equals_tree_path(seed: int) -> None:
+    """The cached all-pairs path (small robots) returns exactly the tree path's pairs, in order."""
+    rng = np.random.default_rng(100 + seed)
+    robot = random_robot(seed, n=30 + 5 * seed, m=60 + 20 * seed, spread=[0.5, 2.0, 8.0][seed % 3])
+    for threshold in (0.0, 0.01, 0.3, 1.0, 5.0):
+        for _ in range(2):  # the second call hits the cache
+            pos = robot.positions + 0.1 * rng.normal(size=robot.positions.shape)
+            a = candidate_pairs(pos, robot.edges, threshold, method="all")
+            b = candidate_pairs(pos, robot.edges, threshold, method="tree")
+            np.testing.assert_array_equal(a, b)
 
 
 @pytest.mark.parametrize("name", ["pyramid34", "octet-3x3x2"])

@@ -82,7 +82,28 @@ def _sphere_pairs(centre: np.ndarray, half: np.ndarray, thr: float, n_classes: i
     return np.concatenate(out).astype(np.int64) if out else np.zeros((0, 2), dtype=np.int64)
 
 
-def candidate_pairs(positions: np.ndarray, edges: np.ndarray, threshold: float) -> np.ndarray:
+#: Up to this many disjoint pairs the broad phase tests every pair (a cached list, one
+#: vectorised pass) instead of building k-d trees: pyramid34's 5,778 pairs take ~0.1 ms
+#: this way against ~0.7 ms through the trees.
+SMALL_PAIRS = 20_000
+
+_PAIR_CACHE: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _cached_all_pairs(edges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``all_pairs(edges)`` as two contiguous columns, cached per graph (robot-static)."""
+    key = np.ascontiguousarray(edges, dtype=np.int64).tobytes()
+    hit = _PAIR_CACHE.get(key)
+    if hit is None:
+        pairs = all_pairs(edges)
+        hit = (np.ascontiguousarray(pairs[:, 0]), np.ascontiguousarray(pairs[:, 1]))
+        if len(_PAIR_CACHE) >= 16:  # a few robots per process; keep it bounded
+            _PAIR_CACHE.pop(next(iter(_PAIR_CACHE)))
+        _PAIR_CACHE[key] = hit
+    return hit
+
+
+def candidate_pairs(positions: np.ndarray, edges: np.ndarray, threshold: float, *, method: str = "auto") -> np.ndarray:
     """Pairs of actuators sharing no joint whose distance may be below ``threshold``.
 
     Parameters
@@ -91,6 +112,10 @@ def candidate_pairs(positions: np.ndarray, edges: np.ndarray, threshold: float) 
     edges : ndarray (m, 2) int
     threshold : float, metres
         ``inf`` returns every pair sharing no joint.
+    method : {"auto", "tree", "all"}
+        ``"tree"``: k-d trees over the midpoints; ``"all"``: the bounds below on every
+        disjoint pair (cached list); ``"auto"``: ``"all"`` up to :data:`SMALL_PAIRS` pairs.
+        All give the same pairs.
 
     Returns
     -------
@@ -108,10 +133,16 @@ def candidate_pairs(positions: np.ndarray, edges: np.ndarray, threshold: float) 
     # Round-off slack: the computed midpoints, half-lengths and the tree's distances are
     # each off by a few ulps of the coordinates' magnitude.
     slack = 1e-12 * (1.0 + float(np.max(np.abs(positions))))
-    pairs = _sphere_pairs(centre, half, threshold + slack)
-    if pairs.shape[0] == 0:
-        return pairs.reshape(0, 2)
-    a, b = np.minimum(pairs[:, 0], pairs[:, 1]), np.maximum(pairs[:, 0], pairs[:, 1])
+    m = edges.shape[0]
+    if method == "auto":
+        method = "all" if m * (m - 1) // 2 <= SMALL_PAIRS else "tree"
+    if method == "all":
+        a, b = _cached_all_pairs(edges)  # disjoint and sorted already
+    else:
+        pairs = _sphere_pairs(centre, half, threshold + slack)
+        if pairs.shape[0] == 0:
+            return pairs.reshape(0, 2)
+        a, b = np.minimum(pairs[:, 0], pairs[:, 1]), np.maximum(pairs[:, 0], pairs[:, 1])
     # Two more lower bounds of the segment distance, cheaper than the exact one: the
     # bounding spheres' gap, then the axis-aligned bounding boxes' gap. Per-coordinate
     # 1-D gathers (a struct of arrays) are several times faster than gathering rows.
@@ -129,5 +160,7 @@ def candidate_pairs(positions: np.ndarray, edges: np.ndarray, threshold: float) 
         sq += np.maximum(np.maximum(lo.take(b) - hi.take(a), lo.take(a) - hi.take(b)), 0.0) ** 2
     keep = sq <= lim * lim
     pairs = np.stack([a[keep], b[keep]], axis=1)
+    if method == "all":
+        return pairs
     pairs = pairs[disjoint_mask(edges, pairs)]
     return pairs[np.argsort(pairs[:, 0] * edges.shape[0] + pairs[:, 1])]

@@ -186,6 +186,9 @@ class _Faces:
             )
         )
         self.ok = ok
+        # the pair kernel's per-face inputs (ab, ac, n, a, the twelve scalars) as contiguous
+        # 1-D rows: 24 one-dimensional gathers beat strided fancy indexing of (4, 3, f)
+        self.rows = list(np.ascontiguousarray(np.concatenate([self.vec.reshape(12, -1), self.sc])))
 
     def sqdist_all(self, q: np.ndarray) -> np.ndarray:
         """Squared distances ``(k, f)`` of points ``q (k, 3)`` to every face."""
@@ -205,11 +208,11 @@ class _Faces:
         return self._pairs(q, face)
 
     def _pairs(self, q: np.ndarray, face: np.ndarray) -> np.ndarray:
-        V = self.vec[:, :, face]  # (4, 3, P)
+        T = [row.take(face) for row in self.rows]
         qT = np.ascontiguousarray(q.T)
-        D = V[:, 0] * qT[0] + V[:, 1] * qT[1] + V[:, 2] * qT[2]  # (4, P)
+        D = [T[3 * i] * qT[0] + T[3 * i + 1] * qT[1] + T[3 * i + 2] * qT[2] for i in range(4)]
         qq = qT[0] * qT[0] + qT[1] * qT[1] + qT[2] * qT[2]
-        return self._regions(list(D), list(self.sc[:, face]), qq, self.ok[face])
+        return self._regions(D, T[12:], qq, self.ok.take(face))
 
     @staticmethod
     def _regions(d: list[np.ndarray], sc: list[np.ndarray], qq: np.ndarray, ok: np.ndarray) -> np.ndarray:
