@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+from larkit.cli import main
 from larkit.errors import InfeasibleStartError, NotRigidError
 from larkit.preflight import require_controllable, require_feasible_start
 from larkit.robot_io import load_robot
@@ -22,9 +23,17 @@ def _larkit(*args: str) -> subprocess.CompletedProcess[str]:
 
 
 def test_every_corpus_file_is_listed() -> None:
-    listed = {name for group in EXPECTED.values() for name in group}
-    on_disk = {p.name for p in (CORPUS / "robots").iterdir()}
-    assert listed == on_disk
+    robots = {name for group in ("robots", "infeasible_starts", "not_controllable") for name in EXPECTED[group]}
+    assert robots == {p.name for p in (CORPUS / "robots").iterdir()}
+    for folder in ("targets", "waypoints", "trajectories"):
+        assert set(EXPECTED[folder]) == {p.name for p in (CORPUS / folder).iterdir()}, folder
+
+
+def _one_line_error(capsys: pytest.CaptureFixture[str], argv: list[str], message: str, where: str) -> None:
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    assert where in err[0] and message in err[0], err[0]
 
 
 @pytest.mark.parametrize(("name", "message"), sorted(EXPECTED["robots"].items()))
@@ -49,3 +58,62 @@ def test_non_rigid_robot_is_refused_where_control_needs_it() -> None:
     robot = load_robot(CORPUS / "robots" / "not_rigid.json")
     with pytest.raises(NotRigidError, match=EXPECTED["not_controllable"]["not_rigid.json"]):
         require_controllable(robot)
+
+
+@pytest.mark.parametrize(
+    ("name", "message"), sorted({**EXPECTED["infeasible_starts"], **EXPECTED["not_controllable"]}.items())
+)
+@pytest.mark.parametrize("task", ["locomote", "morph"])
+def test_tasks_refuse_a_bad_start_before_writing(tmp_path: Path, capsys, task: str, name: str, message: str) -> None:
+    path = str(CORPUS / "robots" / name)
+    extra = ["--target", "cube"] if task == "morph" else []
+    out = tmp_path / "run"
+    _one_line_error(capsys, [task, path, *extra, "--out", str(out), "--quiet"], message, "robot")
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(("name", "message"), sorted(EXPECTED["targets"].items()))
+def test_malformed_target(tmp_path: Path, capsys, name: str, message: str) -> None:
+    path = str(CORPUS / "targets" / name)
+    _one_line_error(capsys, ["morph", "pyramid34", "--target", path, "--out", str(tmp_path), "--quiet"], message, path)
+
+
+@pytest.mark.parametrize(("name", "message"), sorted(EXPECTED["waypoints"].items()))
+def test_malformed_waypoints(tmp_path: Path, capsys, name: str, message: str) -> None:
+    path = str(CORPUS / "waypoints" / name)
+    _one_line_error(capsys, ["locomote", "pyramid34", "--path", path, "--out", str(tmp_path), "--quiet"], message, path)
+
+
+@pytest.mark.parametrize(("name", "message"), sorted(EXPECTED["trajectories"].items()))
+@pytest.mark.parametrize("command", [["check"], ["render", "--to", "x.png"], ["export", "--to", "x.csv"]])
+def test_malformed_trajectory(tmp_path: Path, capsys, command: list[str], name: str, message: str) -> None:
+    path = str(CORPUS / "trajectories" / name)
+    argv = [command[0], path, *[str(tmp_path / a) if a.startswith("x.") else a for a in command[1:]]]
+    _one_line_error(capsys, argv, message, path)
+
+
+OPTIONS_OUT_OF_RANGE = [
+    (["locomote", "pyramid34", "--dt", "-0.1"], "--dt"),
+    (["locomote", "pyramid34", "--speed", "0"], "--speed"),
+    (["locomote", "pyramid34", "--max-steps", "-5"], "--max-steps"),
+    (["locomote", "pyramid34", "--cost", "fastest"], "--cost"),
+    (["locomote", "pyramid34", "--terrain", "slope:95"], "slope"),
+    (["locomote", "pyramid34", "--fail-actuator", "500@1"], "500"),
+    (["morph", "pyramid34", "--target", "cube", "--iterations", "-1"], "--iterations"),
+    (["morph", "pyramid34", "--target", "cube", "--kappa", "-1"], "--kappa"),
+    (["morph", "pyramid34", "--target", "sphere"], "sphere"),
+    (["demo", "--jobs", "0"], "--jobs"),
+]
+
+
+@pytest.mark.parametrize(
+    ("argv", "where"), OPTIONS_OUT_OF_RANGE, ids=[" ".join(a[2:]) or a[0] for a, _ in OPTIONS_OUT_OF_RANGE]
+)
+def test_options_out_of_range(tmp_path: Path, capsys, argv: list[str], where: str) -> None:
+    try:
+        rc = main([*argv, "--out", str(tmp_path / "o")] + (["--quiet"] if argv[0] != "demo" else []))
+    except SystemExit as exc:  # argparse's own choices check
+        rc = int(exc.code or 0)
+    assert rc == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and where in err[0], err

@@ -368,13 +368,19 @@ def run_locomotion(
     from ..kinematics import centre_of_mass
     from ..trajectory import TrajectoryWriter
 
+    from ..constraints import ConstraintOptions
+    from ..preflight import require_controllable, require_feasible_start
+
     options.check(robot)
+    start = place_robot(robot, terrain)
+    # Refuse, before anything is written, a start the controller could not leave safely.
+    require_controllable(robot, start)
+    require_feasible_start(robot, start, ConstraintOptions(terrain=terrain))
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     for name in FILES.values():  # a previous run's files must not pass for this one's
         (out / name).unlink(missing_ok=True)
     with _sigterm_as_interrupt():
-        start = place_robot(robot, terrain)
         if callable(path):
             path = path(centre_of_mass(start, robot.masses))
         ctl = Controller(robot, path, options, terrain)

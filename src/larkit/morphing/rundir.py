@@ -293,8 +293,12 @@ def run_morph(
     from ..robot_io import robot_to_dict
     from ..trajectory import TrajectoryWriter
 
+    from ..preflight import require_controllable, require_feasible_start
+
     t0 = time.perf_counter()
     options = options.check()
+    require_controllable(robot)
+    require_feasible_start(robot)
     if not (math.isfinite(flush_every_s) and flush_every_s >= 0):
         raise InputError(f"flush_every_s: must be >= 0, got {flush_every_s}")
     with _sigterm_as_interrupt():  # SIGTERM anywhere in the run: the clean stop of Ctrl-C
