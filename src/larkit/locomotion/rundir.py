@@ -365,11 +365,10 @@ def run_locomotion(
     InputError
         A bad option. ``KeyboardInterrupt`` (SIGINT or SIGTERM) after the files are saved.
     """
-    from ..kinematics import centre_of_mass
-    from ..trajectory import TrajectoryWriter
-
     from ..constraints import ConstraintOptions
+    from ..kinematics import centre_of_mass
     from ..preflight import require_controllable, require_feasible_start
+    from ..trajectory import TrajectoryWriter
 
     options.check(robot)
     start = place_robot(robot, terrain)

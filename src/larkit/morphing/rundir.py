@@ -290,10 +290,9 @@ def run_morph(
     summary : dict
         As written to ``summary.json``.
     """
+    from ..preflight import require_controllable, require_feasible_start
     from ..robot_io import robot_to_dict
     from ..trajectory import TrajectoryWriter
-
-    from ..preflight import require_controllable, require_feasible_start
 
     t0 = time.perf_counter()
     options = options.check()
