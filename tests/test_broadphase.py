@@ -58,6 +58,29 @@ def test_all_pairs_path_equals_tree_path(seed: int) -> None:
             np.testing.assert_array_equal(a, b)
 
 
+@pytest.mark.parametrize("seed", range(6))
+def test_verlet_path_equals_tree_path(seed: int) -> None:
+    """The cached neighbour list returns exactly the tree path's pairs, through small motions
+    (list reused) and large ones (list rebuilt), on random robots and a lattice."""
+    from larkit.constraints import broadphase
+
+    rng = np.random.default_rng(200 + seed)
+    spread = [1.0, 3.0, 10.0][seed % 3]
+    robot = get_robot("octet-3x3x2") if seed == 0 else random_robot(seed, 40 + 10 * seed, 150, spread)
+    pos = robot.positions.copy()
+    hits = 0
+    for i in range(12):
+        key = robot.edges.astype(np.int64).tobytes()
+        before = broadphase._VERLET.get(key)
+        pos = pos + [0.002, 0.05, 0.3][i % 3] * rng.normal(size=pos.shape)
+        for threshold in (0.0, 0.05, 0.5):
+            a = candidate_pairs(pos, robot.edges, threshold, method="verlet")
+            b = candidate_pairs(pos, robot.edges, threshold, method="tree")
+            np.testing.assert_array_equal(a, b)
+        hits += before is not None and broadphase._VERLET.get(key) is before
+    assert hits > 0  # the reuse branch was exercised
+
+
 @pytest.mark.parametrize("name", ["pyramid34", "octet-3x3x2"])
 def test_lattices_match_all_pairs(name: str) -> None:
     robot = get_robot(name)

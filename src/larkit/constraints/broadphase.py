@@ -103,6 +103,46 @@ def _cached_all_pairs(edges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return hit
 
 
+#: Skin of the cached neighbour list (Verlet list), as a fraction of the longest half-length.
+VERLET_SKIN = 0.05
+
+_VERLET: dict[bytes, tuple[np.ndarray, float, np.ndarray, np.ndarray]] = {}
+
+
+def _verlet_pairs(
+    key: bytes, positions: np.ndarray, edges: np.ndarray, centre: np.ndarray, half: np.ndarray, lim: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Disjoint pairs, sorted, that pass the sphere test at some ``thr_ref >= lim + 4 D``.
+
+    ``D = max_i |p_i - p_ref_i|`` is the largest vertex motion since the list was built at
+    ``p_ref``: midpoints and half-lengths move by at most ``D`` each, so a pair passing the
+    sphere test ``|c_a - c_b| - h_a - h_b <= lim`` now passed it at ``lim + 4 D`` then. The
+    list is rebuilt (k-d trees, threshold ``lim + 4 skin``) when the motion outgrows it.
+    """
+    hit = _VERLET.get(key)
+    if hit is not None and hit[0].shape == positions.shape:
+        D = float(np.sqrt(np.max(np.sum((positions - hit[0]) ** 2, axis=1))))
+        # round-off slack of the tests at p_ref (as in candidate_pairs)
+        if lim + 4.0 * D * (1.0 + 1e-9) + 2e-12 * (1.0 + float(np.max(np.abs(hit[0])))) <= hit[1]:
+            return hit[2], hit[3]
+    thr_ref = lim + 4.0 * VERLET_SKIN * float(half.max())
+    pairs = _sphere_pairs(centre, half, thr_ref)
+    a, b = np.minimum(pairs[:, 0], pairs[:, 1]), np.maximum(pairs[:, 0], pairs[:, 1])
+    sq = np.zeros(a.shape[0])
+    for k in range(3):
+        ck = np.ascontiguousarray(centre[:, k])
+        sq += (ck.take(a) - ck.take(b)) ** 2
+    keep = np.sqrt(sq) - half.take(a) - half.take(b) <= thr_ref
+    pairs = np.stack([a[keep], b[keep]], axis=1)
+    pairs = pairs[disjoint_mask(edges, pairs)]
+    pairs = pairs[np.argsort(pairs[:, 0] * edges.shape[0] + pairs[:, 1])]
+    if len(_VERLET) >= 4:
+        _VERLET.pop(next(iter(_VERLET)))
+    out = (np.ascontiguousarray(pairs[:, 0]), np.ascontiguousarray(pairs[:, 1]))
+    _VERLET[key] = (positions.copy(), thr_ref, *out)
+    return out
+
+
 def candidate_pairs(positions: np.ndarray, edges: np.ndarray, threshold: float, *, method: str = "auto") -> np.ndarray:
     """Pairs of actuators sharing no joint whose distance may be below ``threshold``.
 
@@ -112,10 +152,11 @@ def candidate_pairs(positions: np.ndarray, edges: np.ndarray, threshold: float, 
     edges : ndarray (m, 2) int
     threshold : float, metres
         ``inf`` returns every pair sharing no joint.
-    method : {"auto", "tree", "all"}
+    method : {"auto", "tree", "all", "verlet"}
         ``"tree"``: k-d trees over the midpoints; ``"all"``: the bounds below on every
-        disjoint pair (cached list); ``"auto"``: ``"all"`` up to :data:`SMALL_PAIRS` pairs.
-        All give the same pairs.
+        disjoint pair (cached list); ``"verlet"``: a neighbour list cached per graph with a
+        skin, rebuilt by the trees when the vertices have moved too far; ``"auto"``:
+        ``"all"`` up to :data:`SMALL_PAIRS` pairs, ``"verlet"`` above. All give the same pairs.
 
     Returns
     -------
@@ -135,9 +176,12 @@ def candidate_pairs(positions: np.ndarray, edges: np.ndarray, threshold: float, 
     slack = 1e-12 * (1.0 + float(np.max(np.abs(positions))))
     m = edges.shape[0]
     if method == "auto":
-        method = "all" if m * (m - 1) // 2 <= SMALL_PAIRS else "tree"
+        method = "all" if m * (m - 1) // 2 <= SMALL_PAIRS else "verlet"
     if method == "all":
         a, b = _cached_all_pairs(edges)  # disjoint and sorted already
+    elif method == "verlet":
+        key = np.ascontiguousarray(edges, dtype=np.int64).tobytes()
+        a, b = _verlet_pairs(key, np.asarray(positions, dtype=np.float64), edges, centre, half, threshold + slack)
     else:
         pairs = _sphere_pairs(centre, half, threshold + slack)
         if pairs.shape[0] == 0:
@@ -160,7 +204,7 @@ def candidate_pairs(positions: np.ndarray, edges: np.ndarray, threshold: float, 
         sq += np.maximum(np.maximum(lo.take(b) - hi.take(a), lo.take(a) - hi.take(b)), 0.0) ** 2
     keep = sq <= lim * lim
     pairs = np.stack([a[keep], b[keep]], axis=1)
-    if method == "all":
-        return pairs
+    if method in ("all", "verlet"):
+        return pairs  # disjoint and sorted already
     pairs = pairs[disjoint_mask(edges, pairs)]
     return pairs[np.argsort(pairs[:, 0] * edges.shape[0] + pairs[:, 1])]

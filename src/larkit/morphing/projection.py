@@ -69,6 +69,11 @@ class Projection:
     sqdist: np.ndarray
 
 
+def _dot3(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Row-wise dot product over the last axis (3), summed in order like einsum, faster."""
+    return x[..., 0] * y[..., 0] + x[..., 1] * y[..., 1] + x[..., 2] * y[..., 2]
+
+
 def closest_points_on_triangles(
     p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -93,11 +98,11 @@ def closest_points_on_triangles(
     ab = b - a
     ac = c - a
     ap = p - a
-    d00 = np.einsum("...i,...i->...", ab, ab)
-    d01 = np.einsum("...i,...i->...", ab, ac)
-    d11 = np.einsum("...i,...i->...", ac, ac)
-    d1 = np.einsum("...i,...i->...", ab, ap)
-    d2 = np.einsum("...i,...i->...", ac, ap)
+    d00 = _dot3(ab, ab)
+    d01 = _dot3(ab, ac)
+    d11 = _dot3(ac, ac)
+    d1 = _dot3(ab, ap)
+    d2 = _dot3(ac, ap)
     denom = d00 * d11 - d01 * d01
     ok = denom > 1e-30 * (d00 * d11 + 1e-300)  # a numerically nonzero area
     safe = np.where(ok, denom, 1.0)
@@ -106,18 +111,19 @@ def closest_points_on_triangles(
     u = 1.0 - v - w
     inside = ok & (u >= 0.0) & (v >= 0.0) & (w >= 0.0)
     # segments: ab with t_ab, ac with t_ac, bc with t_bc
-    app = np.einsum("...i,...i->...", ap, ap)
+    app = _dot3(ap, ap)
     t_ab = np.clip(d1 / np.where(d00 > 0, d00, 1.0), 0.0, 1.0)
     t_ac = np.clip(d2 / np.where(d11 > 0, d11, 1.0), 0.0, 1.0)
     bc = c - b
     bp = ap - ab
-    d_bc = np.einsum("...i,...i->...", bc, bc)
-    t_bc = np.clip(np.einsum("...i,...i->...", bc, bp) / np.where(d_bc > 0, d_bc, 1.0), 0.0, 1.0)
+    d_bc = _dot3(bc, bc)
+    bcp = _dot3(bc, bp)
+    t_bc = np.clip(bcp / np.where(d_bc > 0, d_bc, 1.0), 0.0, 1.0)
     # |ap - t ab|^2 = app - 2 t d1 + t^2 d00, and likewise; clamp round-off below zero
     s_ab = app - 2.0 * t_ab * d1 + t_ab * t_ab * d00
     s_ac = app - 2.0 * t_ac * d2 + t_ac * t_ac * d11
-    bpp = np.einsum("...i,...i->...", bp, bp)
-    s_bc = bpp - 2.0 * t_bc * np.einsum("...i,...i->...", bc, bp) + t_bc * t_bc * d_bc
+    bpp = _dot3(bp, bp)
+    s_bc = bpp - 2.0 * t_bc * bcp + t_bc * t_bc * d_bc
     best = np.argmin(np.stack([s_ab, s_ac, s_bc]), axis=0)
     zero = np.zeros_like(t_ab)
     bary_edge = np.where(
@@ -134,7 +140,7 @@ def closest_points_on_triangles(
     # inside: distance to the plane, from the projected point directly (no cancellation)
     proj = a + v[..., None] * ab + w[..., None] * ac
     diff = p - proj
-    s_in = np.einsum("...i,...i->...", diff, diff)
+    s_in = _dot3(diff, diff)
     sq = np.where(inside, s_in, np.maximum(s_edge, 0.0))
     return bary, sq
 
