@@ -128,3 +128,40 @@ def test_bad_positions() -> None:
         evaluate_constraints(robot, TET_POS, within=float("nan"))
     with pytest.raises(InputError, match=r"options\.terrain"):
         evaluate_constraints(robot, TET_POS, ConstraintOptions(terrain="flat"))  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_jacobian_assembly_equals_coo_reference(seed: int) -> None:
+    """The direct CSR assembly gives exactly the matrix of the COO construction (reference)."""
+    import scipy.sparse as sp
+
+    from larkit.constraints._core import _assemble
+    from larkit.constraints.angles import angle_block
+    from larkit.constraints.clearance import clearance_block
+    from larkit.constraints.lengths import length_blocks
+
+    robot = random_robot(seed)
+    pos = robot.positions
+    lo, hi = length_blocks(pos, robot.edges, 0.3, 2.5)
+    blocks = [
+        (ConstraintKind.MIN_LENGTH, lo),
+        (ConstraintKind.MAX_LENGTH, hi),
+        (ConstraintKind.CLEARANCE, clearance_block(pos, robot.edges, 0.05)),
+        (ConstraintKind.ANGLE, angle_block(pos, robot.edges, 0.1, np.inf)),
+    ]
+    J = _assemble(blocks, pos.size, robot.edges).jacobian
+    rows = np.concatenate([np.repeat(np.arange(b.cols.shape[0]), b.cols.shape[1]) for _, b in blocks])
+    offs = np.cumsum([0] + [b.cols.shape[0] for _, b in blocks])[:-1]
+    rows = rows + np.concatenate([np.full(b.cols.size, o) for o, (_, b) in zip(offs, blocks, strict=True)])
+    ref = sp.csr_matrix(
+        (
+            np.concatenate([b.vals.ravel() for _, b in blocks]),
+            (rows, np.concatenate([b.cols.ravel() for _, b in blocks])),
+        ),
+        shape=J.shape,
+    )
+    ref.sum_duplicates()
+    assert J.has_canonical_format
+    np.testing.assert_array_equal(J.indptr, ref.indptr)
+    np.testing.assert_array_equal(J.indices, ref.indices)
+    np.testing.assert_array_equal(J.data, ref.data)

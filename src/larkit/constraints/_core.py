@@ -131,18 +131,17 @@ def _assemble(blocks: list[tuple[ConstraintKind, Block]], n_state: int, edges: n
         else np.zeros(0, np.int8)
     )
     members = np.concatenate([b.members for _, b in blocks]) if blocks else np.zeros((0, 3), np.int64)
-    rows, cols, vals = [], [], []
-    offset = 0
-    for _, b in blocks:
-        k, c = b.cols.shape
-        rows.append(np.repeat(np.arange(offset, offset + k), c))
-        cols.append(b.cols.ravel())
-        vals.append(b.vals.ravel())
-        offset += k
-    if blocks:
-        J = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(offset, n_state))
-    else:
-        J = sp.csr_matrix((0, n_state))
+    if not blocks:
+        return ConstraintSet(values, sp.csr_matrix((0, n_state)), kind, members, edges)
+    # CSR from the blocks' fixed-width rows directly (a COO detour costs more than the
+    # constraints themselves on small robots); sum_duplicates sorts the columns and adds
+    # repeated ones, as the COO conversion did.
+    counts = np.concatenate([np.full(b.cols.shape[0], b.cols.shape[1], dtype=np.int64) for _, b in blocks])
+    indptr = np.zeros(counts.size + 1, dtype=np.int64)
+    np.cumsum(counts, out=indptr[1:])
+    indices = np.concatenate([b.cols.ravel() for _, b in blocks])
+    data = np.concatenate([b.vals.ravel() for _, b in blocks]).astype(np.float64, copy=False)
+    J = sp.csr_matrix((data, indices, indptr), shape=(counts.size, n_state))
     J.sum_duplicates()
     return ConstraintSet(values, J, kind, members, edges)
 
