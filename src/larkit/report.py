@@ -101,6 +101,7 @@ def _sections(
                 f"{s.get('waypoints_reached', '–')}/{s.get('waypoints_total', '–')}",
                 _fmt(s.get("steps")),
                 _fmt(s.get("rolls")),
+                _fmt(s.get("recoveries")),
                 _fmt(s.get("com_path_rms_error_m", s.get("rms_path_error"))),
                 _fmt(s.get("com_path_max_error_m", s.get("max_path_error"))),
                 _fmt(s.get("max_constraint_violation")),
@@ -114,7 +115,8 @@ def _sections(
             "p",
             "Centre-of-mass velocity control along the paper's S (§IV) with each cost. 'paper' is Algorithm 1 as "
             "published; 'recovery' adds larkit's recovery when a step has no feasible motion. The worst constraint "
-            "value is the largest violation over every frame found by the independent checker (≤ 0 means none).",
+            "value is the largest violation over every frame found by the independent checker (`larkit check`, "
+            "tolerance 1e-6 m: values of 1e-13 are round-off, ≤ 0 means none).",
         ),
         (
             "table",
@@ -125,6 +127,7 @@ def _sections(
                 "waypoints",
                 "steps",
                 "rolls",
+                "recoveries",
                 "RMS path error (m)",
                 "max path error (m)",
                 "worst violation",
@@ -249,7 +252,8 @@ def _html(sections: list[tuple[str, list]]) -> str:
         "<!doctype html><html><head><meta charset='utf-8'><title>larkit demo report</title><style>",
         "body{font-family:system-ui,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}",
         "table{border-collapse:collapse;margin:1em 0;font-size:.9em}td,th{border:1px solid #ccc;padding:.3em .6em}",
-        "th{background:#f3f3f3}figure{margin:1.5em 0}img{max-width:100%}figcaption{color:#555;font-size:.9em}",
+        "th{background:#f3f3f3}figure{display:inline-block;vertical-align:top;width:48%;margin:1em 1% 1em 0}",
+        "img{max-width:100%}figcaption{color:#555;font-size:.9em}",
         "</style></head><body><h1>larkit demo: the paper's experiments on pyramid34</h1>",
     ]
     for title, blocks in sections:
