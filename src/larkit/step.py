@@ -19,7 +19,6 @@ import scipy.sparse as sp
 
 from .constraints import ConstraintKind, ConstraintOptions, ConstraintSet, evaluate_constraints
 from .errors import InputError, SolverError
-from .kinematics import rigidity_matrix
 from .model import Robot
 from .objectives import Objective
 from .qp import QPProblem, solve_qp
@@ -27,6 +26,7 @@ from .qp.schur import SchurQP
 from .step_certify import certify_segment, motion_bounds
 from .step_local import evaluate_subset
 from .step_sigma import held_rows, sigma_min, sigma_min_gradient
+from .step_static import static_for
 from .step_types import FactorCache, StepOptions, StepResult, _check_args, _Cuts, _key, _sub, _sweep_certifier
 from .tolerances import TOL
 
@@ -90,7 +90,8 @@ def next_config(
     n, m = robot.n_vertices, robot.n_edges
     N = 3 * n
     x = pos.reshape(-1)
-    R = rigidity_matrix(pos, robot.edges)
+    static = static_for(robot.edges, n)  # robot-static sparsity patterns, cached per graph
+    R = static.rigidity(pos)
     data = objective.qp_data(robot, pos, R)
     ne = data.n_extra
     margin = TOL.step_margin if options.margin is None else float(options.margin)
@@ -101,21 +102,10 @@ def next_config(
     min_angle = robot.limits.min_angle if constraints.min_angle is None else float(constraints.min_angle)
     exhaustive = options.exhaustive or min_angle > 0
     A_full = sp.hstack([A, sp.csr_matrix((A.shape[0], ne))], format="csr") if ne else A
-    Rp = sp.hstack([R, sp.csr_matrix((m, ne))], format="csr") if ne else R
-    if has_rate:  # [R; -R] assembled from R's arrays (a vstack costs more at this size)
-        G_rate = sp.csr_matrix(
-            (
-                np.concatenate([Rp.data, -Rp.data]),
-                np.concatenate([Rp.indices, Rp.indices]),
-                np.concatenate([Rp.indptr, Rp.indptr[1:] + Rp.nnz]),
-            ),
-            shape=(2 * m, N + ne),
-        )
-    else:
-        G_rate = sp.csr_matrix((0, N + ne))
+    # [R; -R] from R's arrays and the cached pattern (a vstack costs more at this size)
+    G_rate = static.rate_rows(R, ne) if has_rate else sp.csr_matrix((0, N + ne))
     h_rate = np.full(G_rate.shape[0], vmax if has_rate else 0.0)
-    G_extra = data.G_extra if data.G_extra is not None else sp.csr_matrix((0, N + ne))
-    h_extra = data.h_extra if data.h_extra is not None else np.zeros(0)
+    rate_keys = np.arange(G_rate.shape[0])
     cuts = _Cuts(N)
     messages: list[str] = []
     # Coordinates held fixed by single-entry equality rows (contacts): a constraint that depends
@@ -127,7 +117,10 @@ def next_config(
     free[A.indices[A.indptr[held]]] = 0.0
 
     def movable(J: sp.csr_matrix) -> np.ndarray:
-        return np.flatnonzero(abs(J) @ free > 0)
+        # rows with a nonzero entry in a free column (abs(J) @ free > 0, without the sparse copies)
+        hit = (J.data != 0) & (free[J.indices] > 0)
+        rows = np.repeat(np.arange(J.shape[0]), np.diff(J.indptr))
+        return np.unique(rows[hit])
 
     sig = None
     if options.min_singular_value is not None:
@@ -181,24 +174,28 @@ def next_config(
     def solve(dt_cur: float, salt: int, with_rate: bool = True) -> tuple[str, np.ndarray | None, np.ndarray | None]:
         nonlocal warm
         t0 = time.perf_counter()
-        Gc, hc = cuts.rows(x, dt_cur, state["relaxed"], ne)
-        parts = [G_rate] if with_rate else []
-        hparts = [h_rate] if with_rate else []
-        if Gc.shape[0] == 0 and with_rate:
-            G, h = G_rate, h_rate
+        if cuts.count == 0 and with_rate:
+            G, h, n_cut = G_rate, h_rate, 0
         else:
+            Gc, hc = cuts.rows(x, dt_cur, state["relaxed"], ne)
+            parts = [G_rate] if with_rate else []
+            hparts = [h_rate] if with_rate else []
             G = sp.vstack([*parts, Gc], format="csr")
             h = np.concatenate([*hparts, hc])
+            n_cut = Gc.shape[0]
         out = None
         if fast is not None and with_rate:
-            keys = np.concatenate([np.arange(G_rate.shape[0]), 10**9 * (salt + 1) + np.arange(Gc.shape[0])])
+            keys = np.concatenate([rate_keys, 10**9 * (salt + 1) + np.arange(n_cut)]) if n_cut else rate_keys
             out = fast.solve(G, h, keys=keys, warm=warm, tol=options.tol)
             if out is not None:
                 warm = out[2]
                 timings["qp"] += time.perf_counter() - t0
                 return "optimal", out[0], G @ out[0] - h
-        G2 = sp.vstack([G_extra, G], format="csr")
-        h2 = np.concatenate([h_extra, h])
+        if data.G_extra is not None:
+            G2 = sp.vstack([data.G_extra, G], format="csr")
+            h2 = np.concatenate([data.h_extra if data.h_extra is not None else np.zeros(0), h])
+        else:
+            G2, h2 = G, h
         try:
             res = solve_qp(QPProblem(data.P, data.q, A_full, b, G2, h2), general, tol=options.tol)
         except SolverError as exc:

@@ -1,0 +1,89 @@
+"""Robot-static structure of the motion step, computed once per graph and cached.
+
+The sparsity patterns of ``R(x)`` (eq. 5) and of the rate rows ``[R; -R]`` depend only
+on the actuators, not on the configuration: building them through a COO matrix at every
+step costs more than the step's arithmetic on small robots. :func:`static_for` returns a
+small per-graph record (keyed by the edge array's bytes, a few graphs per process) from
+which both matrices are assembled with one ``csr_matrix((data, indices, indptr))`` each.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from .kinematics import rigidity_matrix
+
+__all__ = ["StepStatic", "static_for"]
+
+
+@dataclass(frozen=True)
+class StepStatic:
+    """Index arrays of one graph (``m`` actuators, ``n`` vertices).
+
+    Attributes
+    ----------
+    e0, e1 : ndarray (m,) int64
+        The actuators' end vertices.
+    order : ndarray (m, 6) int64
+        Per row of R, the permutation of ``[u, -u]`` (columns of ``e0`` then ``e1``) into
+        ascending column order.
+    indices, indptr : ndarray
+        CSR pattern of R (``6 m`` entries, sorted columns).
+    rate_indices, rate_indptr : ndarray
+        CSR pattern of ``[R; -R]``.
+    """
+
+    n: int
+    m: int
+    e0: np.ndarray
+    e1: np.ndarray
+    order: np.ndarray
+    indices: np.ndarray
+    indptr: np.ndarray
+    rate_indices: np.ndarray
+    rate_indptr: np.ndarray
+
+    def rigidity(self, positions: np.ndarray) -> sp.csr_matrix:
+        """``R(x)`` (m, 3n), the same matrix as :func:`larkit.kinematics.rigidity_matrix`."""
+        diff = positions[self.e0] - positions[self.e1]
+        length = np.sqrt(np.einsum("ij,ij->i", diff, diff))
+        if not np.all(length > 0):
+            return rigidity_matrix(positions, np.stack([self.e0, self.e1], axis=1))  # raises its InputError
+        unit = diff / length[:, None]
+        vals = np.concatenate([unit, -unit], axis=1)
+        data = np.take_along_axis(vals, self.order, axis=1).ravel()
+        return sp.csr_matrix((data, self.indices, self.indptr), shape=(self.m, 3 * self.n))
+
+    def rate_rows(self, R: sp.csr_matrix, n_extra: int) -> sp.csr_matrix:
+        """``[R; -R]`` with ``n_extra`` empty columns appended (R from :meth:`rigidity`)."""
+        return sp.csr_matrix(
+            (np.concatenate([R.data, -R.data]), self.rate_indices, self.rate_indptr),
+            shape=(2 * self.m, 3 * self.n + n_extra),
+        )
+
+
+_CACHE: dict[tuple[int, bytes], StepStatic] = {}
+
+
+def static_for(edges: np.ndarray, n_vertices: int) -> StepStatic:
+    """The cached :class:`StepStatic` of a graph."""
+    e = np.ascontiguousarray(edges, dtype=np.int64)
+    key = (int(n_vertices), e.tobytes())
+    hit = _CACHE.get(key)
+    if hit is not None:
+        return hit
+    m = e.shape[0]
+    cols = np.concatenate([3 * e[:, :1] + np.arange(3), 3 * e[:, 1:] + np.arange(3)], axis=1)
+    order = np.argsort(cols, axis=1, kind="stable")
+    indices = np.take_along_axis(cols, order, axis=1).ravel()
+    indptr = np.arange(0, 6 * m + 1, 6, dtype=np.int64)
+    rate_indices = np.concatenate([indices, indices])
+    rate_indptr = np.concatenate([indptr, indptr[1:] + 6 * m])
+    st = StepStatic(n_vertices, m, e[:, 0].copy(), e[:, 1].copy(), order, indices, indptr, rate_indices, rate_indptr)
+    if len(_CACHE) >= 8:  # a few robots per process
+        _CACHE.pop(next(iter(_CACHE)))
+    _CACHE[key] = st
+    return st
