@@ -190,7 +190,7 @@ class SchurQP:
     ) -> None:
         N = int(P.shape[0])
         self.N = N
-        A = sp.csr_matrix(A)
+        A = A if isinstance(A, sp.csr_matrix) else sp.csr_matrix(A)
         b = np.asarray(b, dtype=np.float64)
         q = np.asarray(q, dtype=np.float64)
         one = np.flatnonzero(np.diff(A.indptr) == 1)
@@ -201,7 +201,7 @@ class SchurQP:
         x_fix = b[one] / val
         fixed = np.full(N, np.nan)
         fixed[col] = x_fix
-        if not np.allclose(fixed[col], x_fix, rtol=0, atol=1e-12):
+        if col.size and not np.max(np.abs(fixed[col] - x_fix)) <= 1e-12:  # (NaN fails too, as in allclose)
             raise np.linalg.LinAlgError("inconsistent held coordinates")
         held = np.zeros(N, dtype=bool)
         held[col] = True
@@ -209,8 +209,10 @@ class SchurQP:
         x_h = np.zeros(N)
         x_h[col] = x_fix
         self.x_held = x_h
-        rest = np.setdiff1d(np.arange(A.shape[0]), one)
-        P = sp.csr_matrix(P)
+        is_rest = np.ones(A.shape[0], dtype=bool)
+        is_rest[one] = False
+        rest = np.flatnonzero(is_rest)
+        P = P if isinstance(P, sp.csr_matrix) else sp.csr_matrix(P)
         small = self.free.size <= DENSE_MAX
         if small:  # dense indexing: cheaper than sparse fancy indexing at these sizes
             A_rest = A.toarray()[rest]
