@@ -90,6 +90,8 @@ def evaluate_subset(
         cols[clear] = (3 * verts[:, :, None] + three).reshape(-1, 12)
         vals[clear] = sd.gradient()
 
-    J = sp.csr_matrix((vals.ravel(), (np.repeat(np.arange(k), 12), cols.ravel())), shape=(k, 3 * n))
+    # CSR directly (12 entries a row); sum_duplicates merges the zero padding and sorts the
+    # columns, as the COO conversion did (tested equal)
+    J = sp.csr_matrix((vals.ravel(), cols.ravel(), np.arange(0, 12 * k + 1, 12)), shape=(k, 3 * n))
     J.sum_duplicates()
     return values, J
