@@ -63,3 +63,36 @@ def test_results_table_has_every_run(quick_demo: Path) -> None:
     # Every run is checked by the independent checker and is feasible.
     for r in results["experiments"]:
         assert r["summary"]["max_constraint_violation"] <= 1e-6, r["key"]
+
+
+def test_sigterm_then_resume_finishes_the_demo(tmp_path: Path) -> None:
+    """End a real demo with SIGTERM after two experiments; --resume reuses them and finishes."""
+    import signal
+    import time
+
+    out = tmp_path / "demo"
+    args = [sys.executable, "-m", "larkit", "demo", "--quick", "--no-render", "--jobs", "1", "--out", str(out)]
+    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline:
+        try:
+            if len(json.loads((out / "results.json").read_text())["experiments"]) >= 2:
+                break
+        except (OSError, json.JSONDecodeError, KeyError):
+            pass
+        time.sleep(0.1)
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(timeout=120) == 130
+    assert "continue with --resume" in (proc.stdout.read() if proc.stdout else "")
+    first = json.loads((out / "results.json").read_text())
+    finished = {r["key"] for r in first["experiments"]}
+    assert 2 <= len(finished) < 10
+    assert "Status: running" in (out / "report.md").read_text()
+    rc = subprocess.run([*args, "--resume"], capture_output=True, text=True, timeout=600)
+    assert rc.returncode == 0, rc.stdout + rc.stderr
+    final = json.loads((out / "results.json").read_text())
+    assert len(final["experiments"]) == 10 and not [r for r in final["experiments"] if r.get("error")]
+    reused = {r["key"] for r in final["experiments"] if r["wall_s"] == 0.0}
+    assert finished <= reused
+    assert all(r["summary"]["complete"] for r in final["experiments"])
+    assert "Status: complete" in (out / "report.md").read_text()

@@ -3,15 +3,18 @@
 Each sub-experiment runs as its own ``larkit`` process (two at a time on a 2-core
 machine), writing its own folder; a failure or crash of one is recorded in the report
 and does not end the demo. The sub-experiments save as they go, so a demo ended early
-leaves every finished result readable, and the report is rewritten after each one.
+leaves every finished result readable, and the report is rewritten after each one;
+``resume`` reuses the finished sub-experiments and resumes the interrupted ones.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import signal
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor, as_completed
@@ -55,6 +58,7 @@ class DemoSettings:
     quick: bool = False  # a reduced demo for tests: few steps and iterations
     jobs: int = 2
     render: bool = True
+    resume: bool = False  # reuse finished sub-experiments, resume interrupted ones
     robot: str = ROBOT
     extra: dict[str, Any] = field(default_factory=dict)
 
@@ -87,21 +91,61 @@ def plan_experiments(settings: DemoSettings) -> list[Experiment]:
 _ENV = {**os.environ, "MPLBACKEND": "Agg", "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 
+_RUNNING: set[subprocess.Popen] = set()
+_RUNNING_LOCK = threading.Lock()
+_STOPPING = threading.Event()  # set on interrupt: no new sub-process may start
+
+
 def _larkit(args: list[str] | tuple[str, ...], log: Path) -> tuple[int, float]:
     t0 = time.perf_counter()
     log.parent.mkdir(parents=True, exist_ok=True)
-    with log.open("w") as fh:
-        proc = subprocess.run(
-            [sys.executable, "-m", "larkit", *args],
-            stdout=fh,
-            stderr=subprocess.STDOUT,
-            env=_ENV,
-        )
-    return proc.returncode, time.perf_counter() - t0
+    with log.open("w") as fh, _RUNNING_LOCK:
+        if _STOPPING.is_set():
+            return 130, 0.0
+        proc = subprocess.Popen([sys.executable, "-m", "larkit", *args], stdout=fh, stderr=subprocess.STDOUT, env=_ENV)
+        _RUNNING.add(proc)
+    try:
+        rc = proc.wait()
+    finally:
+        with _RUNNING_LOCK:
+            _RUNNING.discard(proc)
+    return rc, time.perf_counter() - t0
+
+
+def _stop_children() -> None:
+    """SIGTERM every running sub-experiment: each saves its frames and marks itself incomplete."""
+    with _RUNNING_LOCK:
+        _STOPPING.set()
+        procs = list(_RUNNING)
+    for proc in procs:
+        proc.terminate()
+    for proc in procs:
+        try:
+            proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+
+
+def _saved_state(out: Path) -> str:
+    """``"done"``, ``"partial"`` (an interrupted run that can be resumed) or ``"none"``."""
+    try:
+        summary = json.loads((out / "summary.json").read_text())
+    except (OSError, json.JSONDecodeError):
+        summary = None
+    if summary and summary.get("complete"):
+        return "done"
+    return "partial" if (out / "trajectory.npz").exists() and (out / "run.json").exists() else "none"
 
 
 def _run_one(exp: Experiment, settings: DemoSettings) -> dict[str, Any]:
-    rc, wall = _larkit(exp.args, exp.out / "run.log")
+    state = _saved_state(exp.out) if settings.resume else "none"
+    if state == "done":
+        rc, wall = 0, 0.0
+    elif state == "partial":
+        command = "locomote" if exp.kind == "locomotion" else "morph"
+        rc, wall = _larkit([command, "--resume", str(exp.out), "--quiet"], exp.out / "resume.log")
+    else:
+        rc, wall = _larkit(exp.args, exp.out / "run.log")
     result: dict[str, Any] = {"key": exp.key, "kind": exp.kind, "variant": exp.variant, "method": exp.method}
     result.update(returncode=rc, wall_s=wall, out=str(exp.out))
     summary_path = exp.out / "summary.json"
@@ -115,13 +159,17 @@ def _run_one(exp: Experiment, settings: DemoSettings) -> dict[str, Any]:
         result["error"] = f"exit status {rc}: {tail[0]}"
     traj = exp.out / "trajectory.npz"
     result["renders"] = {}
-    if settings.render and traj.exists():
+    if settings.render and traj.exists() and state != "done":
         for suffix in (".html", ".gif"):
             target = exp.out / f"animation{suffix}"
             extra = ["--max-frames", "40"] if suffix == ".gif" else ["--max-frames", "400"]
             rc_r, _ = _larkit(["render", str(traj), "--to", str(target), *extra], exp.out / f"render{suffix}.log")
             if rc_r == 0 and target.exists():
                 result["renders"][suffix] = str(target)
+    elif state == "done":
+        result["renders"] = {
+            s: str(exp.out / f"animation{s}") for s in (".html", ".gif") if (exp.out / f"animation{s}").exists()
+        }
     return result
 
 
@@ -141,7 +189,14 @@ def run_demo(settings: DemoSettings, progress: Callable[[str], None] = print) ->
     plan = plan_experiments(settings)
     progress(f"larkit demo: {len(plan)} experiments, {settings.jobs} at a time, writing {out}")
     write_report(out, results, PAPER, complete=False)
-    with ThreadPoolExecutor(max_workers=max(1, settings.jobs)) as pool:
+    previous = (
+        signal.signal(signal.SIGTERM, _raise_interrupt)
+        if threading.current_thread() is threading.main_thread()
+        else None
+    )
+    _STOPPING.clear()
+    pool = ThreadPoolExecutor(max_workers=max(1, settings.jobs))
+    try:
         futures = {pool.submit(_run_one, exp, settings): exp for exp in plan}
         for done, fut in enumerate(as_completed(futures), start=1):
             exp = futures[fut]
@@ -159,11 +214,26 @@ def run_demo(settings: DemoSettings, progress: Callable[[str], None] = print) ->
             status = res.get("error") or _status_word(res)
             progress(f"[{done}/{len(plan)}] {exp.key}: {status} ({res.get('wall_s', 0):.1f} s)")
             write_report(out, results, PAPER, complete=False)
+    except KeyboardInterrupt:
+        pool.shutdown(wait=False, cancel_futures=True)
+        _stop_children()
+        pool.shutdown(wait=True)
+        write_report(out, results, PAPER, complete=False)
+        progress(f"larkit demo: interrupted; finished results are in {out}; continue with --resume")
+        raise
+    finally:
+        pool.shutdown(wait=True)
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
     results["experiments"].sort(key=lambda r: [e.key for e in plan].index(r["key"]))
     results["wall_time_s"] = time.perf_counter() - t0
     paths = write_report(out, results, PAPER, complete=True)
     progress(f"larkit demo: done in {results['wall_time_s']:.0f} s; report: {paths[0]}")
     return results
+
+
+def _raise_interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
 
 
 def _status_word(res: dict[str, Any]) -> str:

@@ -12,6 +12,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--quick", action="store_true", help="a reduced run (few steps and iterations), for a smoke test")
     p.add_argument("--jobs", type=int, default=2, help="experiments run at once (default 2, one per core)")
     p.add_argument("--no-render", action="store_true", help="skip the animations and HTML viewers")
+    p.add_argument(
+        "--resume", action="store_true", help="reuse the finished experiments in --out and resume the interrupted ones"
+    )
     p.set_defaults(func=run)
 
 
@@ -21,6 +24,10 @@ def run(args: argparse.Namespace) -> int:
 
     if args.jobs < 1:
         raise InputError(f"--jobs must be at least 1, got {args.jobs}")
-    results = run_demo(DemoSettings(out=Path(args.out), quick=args.quick, jobs=args.jobs, render=not args.no_render))
+    results = run_demo(
+        DemoSettings(
+            out=Path(args.out), quick=args.quick, jobs=args.jobs, render=not args.no_render, resume=args.resume
+        )
+    )
     failed = [r["key"] for r in results["experiments"] if r.get("error")]
     return 1 if failed else 0
