@@ -254,16 +254,16 @@ def _brute(q: np.ndarray, fd: _Faces) -> np.ndarray:
 def _segment_argmin(pt: np.ndarray, fc: np.ndarray, ss: np.ndarray, k: int) -> np.ndarray:
     """Per point, the face of its smallest value; ``pt`` is sorted and covers every point.
 
-    The first minimum of each run wins ties, so the answer is deterministic.
+    Ties go to the smallest face index, so the answer is deterministic and does not depend
+    on the order of a point's candidates.
     """
     starts = np.flatnonzero(np.r_[True, pt[1:] != pt[:-1]])
     if len(starts) != k:
         raise AssertionError("projection: a target point has no candidate face")  # pragma: no cover
     mins = np.minimum.reduceat(ss, starts)
     hit = np.flatnonzero(ss <= mins[pt])
-    first = hit[np.r_[True, pt[hit[1:]] != pt[hit[:-1]]]]
-    face = np.empty(k, dtype=np.int64)
-    face[pt[first]] = fc[first]
+    face = np.full(k, np.iinfo(np.int64).max, dtype=np.int64)
+    np.minimum.at(face, pt[hit], fc[hit])
     return face
 
 
@@ -335,18 +335,24 @@ def _grid(q: np.ndarray, tri: np.ndarray, fd: _Faces, cell: float | None = None)
     crow = np.concatenate(cand_rows)
     ccol = np.concatenate(cand_cols)
     cdist = np.concatenate(cand_d)
+    # each cell's list by increasing d(z, f): a point's surviving faces are then a prefix
+    order = np.lexsort((cdist, crow))
+    crow, ccol, cdist = crow[order], ccol[order], cdist[order]
     counts = np.bincount(crow, minlength=nc)
     start = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    # pairs (point, candidate face): each point takes its cell's list
-    per_point = counts[inv]
-    pt = np.repeat(np.arange(k), per_point)
-    offs = np.arange(len(pt)) - np.repeat(np.cumsum(per_point) - per_point, per_point)
-    j = start[inv][pt] + offs
     # per-point pruning; the slack (1e-6 cell) exceeds the kernel's round-off in the distances
     u = np.sqrt(np.maximum(fd.sqdist_pairs(q, best[inv]), 0.0))
     r_pt = np.sqrt(np.einsum("ij,ij->i", q - centre[inv], q - centre[inv]))
-    keep = cdist[j] <= (u + r_pt + 1e-6 * cell)[pt]
-    pt, fc = pt[keep], ccol[j[keep]]
+    thr = u + r_pt + 1e-6 * cell
+    # prefix length by one search over the keys "cell + d / scale" (d / scale <= 1/2; the
+    # search's own round-off, ~1e-16 nc scale, is far inside the slack above)
+    scale = 2.0 * float(cdist.max(initial=0.0)) + 1e-300
+    keys = crow + cdist / scale
+    n_keep = np.searchsorted(keys, inv + np.minimum(thr / scale + 1e-9, 0.75), side="right") - start[inv]
+    n_keep = np.maximum(n_keep, 1)
+    pt = np.repeat(np.arange(k), n_keep)
+    offs = np.arange(len(pt)) - np.repeat(np.cumsum(n_keep) - n_keep, n_keep)
+    fc = ccol[start[inv][pt] + offs]
     ss = fd.sqdist_pairs(q[pt], fc)
     return _segment_argmin(pt, fc, ss, k)
 

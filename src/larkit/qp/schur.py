@@ -269,7 +269,8 @@ class SchurQP:
         missing = [i for i, k in enumerate(keys) if int(k) not in self._Y]
         if missing:
             sel = rows[missing]
-            Gf = (Gd[np.ix_(sel, self.free)] if Gd is not None else G[sel][:, self.free].toarray()).T
+            # rows first, then the free columns of the dense block (sparse column indexing is slow)
+            Gf = (Gd[np.ix_(sel, self.free)] if Gd is not None else G[sel].toarray()[:, self.free]).T
             Ynew = self._project(Gf)
             for c, i in enumerate(missing):
                 full = np.zeros(self.N)
