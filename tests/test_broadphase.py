@@ -72,7 +72,7 @@ def test_verlet_path_equals_tree_path(seed: int) -> None:
     for i in range(12):
         key = robot.edges.astype(np.int64).tobytes()
         before = broadphase._VERLET.get(key)
-        pos = pos + [0.002, 0.05, 0.3][i % 3] * rng.normal(size=pos.shape)
+        pos = pos + [0.002, 0.05, 0.3][i % 3] * rng.normal(size=pos.shape) + rng.normal(size=3)  # + a translation
         for threshold in (0.0, 0.05, 0.5):
             a = candidate_pairs(pos, robot.edges, threshold, method="verlet")
             b = candidate_pairs(pos, robot.edges, threshold, method="tree")

@@ -114,14 +114,19 @@ def _verlet_pairs(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Disjoint pairs, sorted, that pass the sphere test at some ``thr_ref >= lim + 4 D``.
 
-    ``D = max_i |p_i - p_ref_i|`` is the largest vertex motion since the list was built at
-    ``p_ref``: midpoints and half-lengths move by at most ``D`` each, so a pair passing the
+    ``D = max_i |p_i - p_ref_i - c|`` is the largest vertex motion since the list was built at
+    ``p_ref``, relative to a common translation ``c`` (which changes neither midpoint
+    differences nor half-lengths): those move by at most ``2 D`` and ``D``, so a pair passing the
     sphere test ``|c_a - c_b| - h_a - h_b <= lim`` now passed it at ``lim + 4 D`` then. The
     list is rebuilt (k-d trees, threshold ``lim + 4 skin``) when the motion outgrows it.
     """
     hit = _VERLET.get(key)
     if hit is not None and hit[0].shape == positions.shape:
-        D = float(np.sqrt(np.max(np.sum((positions - hit[0]) ** 2, axis=1))))
+        # a common translation changes no midpoint difference nor half-length: measure the
+        # motion relative to the centre c of the displacements' bounding box
+        d = positions - hit[0]
+        c = 0.5 * (d.max(axis=0) + d.min(axis=0))
+        D = float(np.sqrt(np.max(np.sum((d - c) ** 2, axis=1))))
         # round-off slack of the tests at p_ref (as in candidate_pairs)
         if lim + 4.0 * D * (1.0 + 1e-9) + 2e-12 * (1.0 + float(np.max(np.abs(hit[0])))) <= hit[1]:
             return hit[2], hit[3]
