@@ -4,7 +4,8 @@ Run: ``.venv/bin/python benchmarks/bench_morph.py [--quick] [--skip-morphs]``. P
 
 1. one morph iteration with 10,000 target points on octet lattices (about 1,000 actuators is
    ``octet-3x3x4``, 996), split into projection + energy, metrics and the Algorithm 1 step,
-   median of repeats, with the log-log slope of the time against the number of actuators;
+   median of repeats at one configuration, then the median over consecutive iterations (wall
+   and CPU), with the log-log slope of the time against the number of actuators;
 2. projection time against the number of points (fixed mesh) and of faces (icospheres), with
    log-log slopes, for the ``brute``, ``prune`` and ``grid`` paths;
 3. the two paper morphs (pyramid34 to the cube and to the L): wall time, and the final Chamfer
@@ -45,7 +46,7 @@ def bench_iteration(repeats: int) -> None:
 
     print("\n## One morph iteration, 10,000 target points (cube, paper placement), median of", repeats)
     head = f"{'robot':<14}{'actuators':>10}{'faces':>7}{'project+E ms':>14}{'metrics ms':>12}"
-    print(head + f"{'step ms':>9}{'total ms':>10}")
+    print(head + f"{'step ms':>9}{'total ms':>10}{'consec ms':>11}{'consec cpu':>11}")
     sizes, totals = [], []
     for name in ("octet-2x2x2", "octet-3x3x3", "octet-3x3x4", "octet-4x4x4"):
         robot = get_robot(name)
@@ -63,11 +64,22 @@ def bench_iteration(repeats: int) -> None:
         t_metrics = median_time(lambda: mo_m.evaluate(pos, 3), repeats) - t_eval  # noqa: B023
         t_step = median_time(lambda: mo.step(pos, ev), repeats)  # noqa: B023
         total = t_eval + t_step
+        # consecutive iterations (each from the previous step's result), as in a morph: caches
+        # keyed on the configuration (the broad phase's neighbour list) are exercised honestly
+        walls, cpus, p = [], [], pos.copy()
+        for it in range(3, 3 + repeats + 3):
+            t0, c0 = time.perf_counter(), time.process_time()
+            res = mo.step(p, mo.evaluate(p, it))
+            walls.append(time.perf_counter() - t0)
+            cpus.append(time.process_time() - c0)
+            if not res.ok:
+                break
+            p = res.positions
         sizes.append(robot.n_edges)
         totals.append(total)
         print(
             f"{name:<14}{robot.n_edges:>10}{mesh.n_faces:>7}{t_eval * 1e3:>14.1f}{t_metrics * 1e3:>12.1f}"
-            f"{t_step * 1e3:>9.1f}{total * 1e3:>10.1f}"
+            f"{t_step * 1e3:>9.1f}{total * 1e3:>10.1f}{np.median(walls) * 1e3:>11.1f}{np.median(cpus) * 1e3:>11.1f}"
         )
     print(f"log-log slope of (project + energy + step) time against actuators: {slope(sizes, totals):.2f}")
     print("target (issue 9): <= 50 ms for ~1,000 actuators (octet-3x3x4), metrics excluded")
@@ -181,11 +193,14 @@ def bench_morphs(paper_only: bool = False) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer repeats")
+    ap.add_argument("--iteration-only", action="store_true", help="only the morph iteration table")
     ap.add_argument("--skip-morphs", action="store_true", help="skip the full paper morphs")
     ap.add_argument("--paper-only", action="store_true", help="of the morphs, only the paper placement runs")
     args = ap.parse_args()
     repeats = 3 if args.quick else 7
     bench_iteration(repeats)
+    if args.iteration_only:
+        return
     bench_projection(repeats)
     if not args.skip_morphs:
         bench_morphs(args.paper_only)

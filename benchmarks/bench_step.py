@@ -3,7 +3,9 @@
 Run: ``.venv/bin/python benchmarks/bench_step.py [--quick]``. Prints, for pyramid34 and
 octet lattices of about 1,000 to 10,000 actuators: the median time of one step, rounds,
 the same step in a plain cvxpy implementation (ratio), where larkit's time goes, the
-log-log slope of time against the number of actuators, and peak memory (tracemalloc).
+log-log slope of time against the number of actuators, peak memory (tracemalloc), and the
+median CPU time of consecutive steps (each from the previous result). ``--profile`` prints a
+cProfile of one pyramid34 step instead; ``--main-only`` skips the rounds and reuse tables.
 
 The task: contacts ``C x_dot = 0`` on the vertices on the ground, a centre-of-mass velocity
 ``M x_dot = v_cm``, objective eq. 14, rate limit 0.87 m/s, dt = 0.1 s, started from a
@@ -200,10 +202,61 @@ def reuse_table(sizes) -> None:
         )
 
 
+def consecutive_cpu(robot: Robot, A: sp.csr_matrix, b: np.ndarray, pos: np.ndarray, steps: int, dt: float) -> float:
+    """Median CPU seconds of ``steps`` consecutive steps from ``pos`` (each from the last one's
+    result): unlike repeating one step, caches keyed on the configuration are exercised as in a
+    simulation."""
+    cs = []
+    for _ in range(steps):
+        c0 = time.process_time()
+        res = next_config(robot, pos, MinRate(), dt, A_eq=A, b_eq=b)
+        cs.append(time.process_time() - c0)
+        if not res.ok:
+            break
+        pos = res.positions
+    return float(np.median(cs))
+
+
+def profile_step(name: str = "pyramid34", repeats: int = 300, top: int = 25) -> None:
+    """cProfile of ``repeats`` repetitions of one step: where the time goes (per step, ms)."""
+    import cProfile
+    import pstats
+
+    robot = get_robot(name) if name == "pyramid34" else octet_lattice(*(int(v) for v in name.split("-")[1].split("x")))
+    A, b = task(robot)
+    pos = warm_configuration(robot, A, b, 5, 0.1)
+    for _ in range(20):
+        next_config(robot, pos, MinRate(), 0.1, A_eq=A, b_eq=b)
+    cs = []
+    for _ in range(repeats):
+        c0 = time.process_time()
+        next_config(robot, pos, MinRate(), 0.1, A_eq=A, b_eq=b)
+        cs.append(time.process_time() - c0)
+    print(f"\nprofile of one step of {name}: median CPU {np.median(cs) * 1e3:.2f} ms without the profiler")
+    pr = cProfile.Profile()
+    pr.enable()
+    for _ in range(repeats):
+        next_config(robot, pos, MinRate(), 0.1, A_eq=A, b_eq=b)
+    pr.disable()
+    st = pstats.Stats(pr)
+    rows = []
+    for (file, line, fn), (_cc, nc, tt, ct, _) in st.stats.items():  # type: ignore[attr-defined]
+        short = file.split("site-packages/")[-1].split("src/")[-1]
+        rows.append((ct / repeats * 1e3, tt / repeats * 1e3, nc / repeats, f"{short}:{line}({fn})"))
+    print(f"{'cum ms':>8} {'self ms':>8} {'calls':>6}  function (per step, under the profiler)")
+    for ct, tt, nc, where in sorted(rows, reverse=True)[:top]:
+        print(f"{ct:>8.3f} {tt:>8.3f} {nc:>6.0f}  {where}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="smaller lattices, fewer repeats")
+    ap.add_argument("--profile", action="store_true", help="only the profile of one pyramid34 step")
+    ap.add_argument("--main-only", action="store_true", help="only the main table (no rounds / reuse tables)")
     args = ap.parse_args()
+    if args.profile:
+        profile_step()
+        return
     dt = 0.1
     cases = [("pyramid34", get_robot("pyramid34"))]
     sizes = [(3, 3, 3), (4, 4, 3), (5, 5, 4)] if args.quick else [(3, 3, 3), (4, 4, 4), (5, 5, 5), (6, 6, 6), (8, 7, 7)]
@@ -216,7 +269,7 @@ def main() -> None:
     )
     print(
         f"{'robot':>14} {'m':>6} {'3n':>6} {'wall ms':>8} {'cpu ms':>7} {'rounds':>6} {'cvxpy ms':>9} {'ratio':>6} "
-        f"{'constr':>7} {'qp':>6} {'cert':>6} {'setup':>6} {'peak MB':>8} {'|dx| cvxpy':>10}"
+        f"{'constr':>7} {'qp':>6} {'cert':>6} {'setup':>6} {'peak MB':>8} {'|dx| cvxpy':>10} {'consec cpu':>10}"
     )
     for name, robot in cases:
         A, b = task(robot)
@@ -244,17 +297,21 @@ def main() -> None:
             lambda r=robot, p=pos, A=A, b=b: plain_cvxpy_step(r, p, MinRate(), dt, A, b), cv_reps
         )
         diff = float(np.max(np.abs(xd_cv - res.x_dot))) if xd_cv is not None and res.ok else float("nan")
+        c_seq = consecutive_cpu(robot, A, b, pos, 8 if robot.n_edges < 6000 else 5, dt)
         rows.append((robot.n_edges, c_lar))
         print(  # the ratio is of wall times, both measured in this run under the same load
             f"{name:>14} {robot.n_edges:>6} {3 * robot.n_vertices:>6} {t_lar * 1e3:>8.2f} {c_lar * 1e3:>7.2f} "
             f"{res.rounds:>6} {t_cv * 1e3:>9.1f} {t_cv / t_lar:>6.1f} {tm['constraints'] * 1e3:>7.2f} "
-            f"{tm['qp'] * 1e3:>6.2f} {tm['certify'] * 1e3:>6.2f} {tm['setup'] * 1e3:>6.2f} {peak:>8.1f} {diff:>10.1e}",
+            f"{tm['qp'] * 1e3:>6.2f} {tm['certify'] * 1e3:>6.2f} {tm['setup'] * 1e3:>6.2f} {peak:>8.1f} {diff:>10.1e} "
+            f"{c_seq * 1e3:>10.2f}",
             flush=True,
         )
     m = np.array([r[0] for r in rows[1:]], float)
     t = np.array([r[1] for r in rows[1:]])
     slope = np.polyfit(np.log(m), np.log(t), 1)[0]
     print(f"log-log slope of larkit step CPU time vs actuators over {len(m)} lattices: {slope:.2f}")
+    if args.main_only:
+        return
     rounds_table()
     reuse_table([(4, 4, 4), (6, 6, 6)] if args.quick else [(4, 4, 4), (6, 6, 6), (8, 7, 7)])
     print(f"peak RSS of the whole run: {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")

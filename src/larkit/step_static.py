@@ -78,10 +78,12 @@ def static_for(edges: np.ndarray, n_vertices: int) -> StepStatic:
     m = e.shape[0]
     cols = np.concatenate([3 * e[:, :1] + np.arange(3), 3 * e[:, 1:] + np.arange(3)], axis=1)
     order = np.argsort(cols, axis=1, kind="stable")
-    indices = np.take_along_axis(cols, order, axis=1).ravel()
-    indptr = np.arange(0, 6 * m + 1, 6, dtype=np.int64)
+    # int32 index arrays when they fit (as scipy would choose): scipy then skips scanning them
+    itype = np.int32 if 3 * n_vertices < 2**31 - 1 and 12 * m < 2**31 - 1 else np.int64
+    indices = np.take_along_axis(cols, order, axis=1).ravel().astype(itype)
+    indptr = np.arange(0, 6 * m + 1, 6, dtype=itype)
     rate_indices = np.concatenate([indices, indices])
-    rate_indptr = np.concatenate([indptr, indptr[1:] + 6 * m])
+    rate_indptr = np.concatenate([indptr, indptr[1:] + itype(6 * m)])
     st = StepStatic(n_vertices, m, e[:, 0].copy(), e[:, 1].copy(), order, indices, indptr, rate_indices, rate_indptr)
     if len(_CACHE) >= 8:  # a few robots per process
         _CACHE.pop(next(iter(_CACHE)))
