@@ -238,3 +238,29 @@ def test_coincident_robot_vertices_and_collapsed_faces_give_no_nan() -> None:
         pr = closest_points(q, p, m.faces)
         assert np.all(np.isfinite(pr.sqdist)) and np.all(np.isfinite(pr.bary))
         assert np.allclose(pr.sqdist, loop_reference(q, p, np.asarray(m.faces)), rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_grid_equals_brute_on_a_lattice_hull(seed: int) -> None:
+    """The grid path's per-point pruning (a prefix of each cell's sorted list) keeps the exact
+    nearest face: same faces as the brute force wherever the nearest face is unique."""
+    from larkit.morphing.projection import _brute, _Faces, _grid
+    from larkit.morphing.targets import load_target, place_target
+
+    robot = get_robot("octet-3x3x2")
+    mesh = outer_mesh(robot.positions)
+    rng = np.random.default_rng(seed)
+    pos = robot.positions + 0.05 * rng.normal(size=robot.positions.shape)
+    q = place_target(load_target("cube", n_points=3000, seed=seed), pos)
+    q = np.concatenate([q, pos[mesh.faces[:50, 0]], 0.5 * (pos[mesh.faces[:50, 0]] + pos[mesh.faces[:50, 1]])])
+    tri = pos[mesh.faces]
+    origin = tri.reshape(-1, 3).mean(axis=0)
+    fd = _Faces(tri - origin)
+    g = _grid(q - origin, tri - origin, fd)
+    b = _brute(q - origin, fd)
+    d_all = fd.sqdist_all(q - origin)
+    two = np.sort(d_all, axis=1)[:, :2]
+    unique = two[:, 1] - two[:, 0] > 1e-9 * (1 + two[:, 1])
+    assert unique.mean() > 0.5
+    np.testing.assert_array_equal(g[unique], b[unique])
+    np.testing.assert_allclose(d_all[np.arange(len(q)), g], two[:, 0], rtol=0, atol=1e-12)
