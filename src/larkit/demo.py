@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import json
 import os
-import signal
 import subprocess
 import sys
 import threading
@@ -23,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import InputError
+from .runio import sigterm_as_interrupt
 
 __all__ = ["DemoSettings", "Experiment", "plan_experiments", "run_demo"]
 
@@ -189,51 +189,41 @@ def run_demo(settings: DemoSettings, progress: Callable[[str], None] = print) ->
     plan = plan_experiments(settings)
     progress(f"larkit demo: {len(plan)} experiments, {settings.jobs} at a time, writing {out}")
     write_report(out, results, PAPER, complete=False)
-    previous = (
-        signal.signal(signal.SIGTERM, _raise_interrupt)
-        if threading.current_thread() is threading.main_thread()
-        else None
-    )
     _STOPPING.clear()
     pool = ThreadPoolExecutor(max_workers=max(1, settings.jobs))
-    try:
-        futures = {pool.submit(_run_one, exp, settings): exp for exp in plan}
-        for done, fut in enumerate(as_completed(futures), start=1):
-            exp = futures[fut]
-            try:
-                res = fut.result()
-            except Exception as exc:  # a broken sub-experiment is reported, never ends the demo
-                res = {
-                    "key": exp.key,
-                    "kind": exp.kind,
-                    "variant": exp.variant,
-                    "method": exp.method,
-                    "error": repr(exc),
-                }
-            results["experiments"].append(res)
-            status = res.get("error") or _status_word(res)
-            progress(f"[{done}/{len(plan)}] {exp.key}: {status} ({res.get('wall_s', 0):.1f} s)")
+    with sigterm_as_interrupt():
+        try:
+            futures = {pool.submit(_run_one, exp, settings): exp for exp in plan}
+            for done, fut in enumerate(as_completed(futures), start=1):
+                exp = futures[fut]
+                try:
+                    res = fut.result()
+                except Exception as exc:  # a broken sub-experiment is reported, never ends the demo
+                    res = {
+                        "key": exp.key,
+                        "kind": exp.kind,
+                        "variant": exp.variant,
+                        "method": exp.method,
+                        "error": repr(exc),
+                    }
+                results["experiments"].append(res)
+                status = res.get("error") or _status_word(res)
+                progress(f"[{done}/{len(plan)}] {exp.key}: {status} ({res.get('wall_s', 0):.1f} s)")
+                write_report(out, results, PAPER, complete=False)
+        except KeyboardInterrupt:
+            pool.shutdown(wait=False, cancel_futures=True)
+            _stop_children()
+            pool.shutdown(wait=True)
             write_report(out, results, PAPER, complete=False)
-    except KeyboardInterrupt:
-        pool.shutdown(wait=False, cancel_futures=True)
-        _stop_children()
-        pool.shutdown(wait=True)
-        write_report(out, results, PAPER, complete=False)
-        progress(f"larkit demo: interrupted; finished results are in {out}; continue with --resume")
-        raise
-    finally:
-        pool.shutdown(wait=True)
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+            progress(f"larkit demo: interrupted; finished results are in {out}; continue with --resume")
+            raise
+        finally:
+            pool.shutdown(wait=True)
     results["experiments"].sort(key=lambda r: [e.key for e in plan].index(r["key"]))
     results["wall_time_s"] = time.perf_counter() - t0
     paths = write_report(out, results, PAPER, complete=True)
     progress(f"larkit demo: done in {results['wall_time_s']:.0f} s; report: {paths[0]}")
     return results
-
-
-def _raise_interrupt(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt
 
 
 def _status_word(res: dict[str, Any]) -> str:

@@ -12,6 +12,8 @@ import math
 from pathlib import Path
 from typing import Any
 
+from .runio import write_text_atomic
+
 __all__ = ["REPORT_SECTIONS", "write_report"]
 
 REPORT_SECTIONS = ("Robot", "Locomotion", "Shape morphing", "Animations and viewers", "Reproducibility")
@@ -286,8 +288,6 @@ def write_report(
         ("report.md", _markdown(sections)),
         ("results.json", json.dumps(results, indent=1, default=str)),
     ):
-        tmp = out / f".{name}.tmp"
-        tmp.write_text(text, encoding="utf-8")
-        tmp.replace(out / name)
+        write_text_atomic(out / name, text)
         written.append(out / name)
     return written[0], written[1]

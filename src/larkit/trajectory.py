@@ -17,7 +17,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 import time as _time
 import zipfile
 from dataclasses import dataclass, field, fields
@@ -28,6 +27,7 @@ import numpy as np
 
 from .errors import InputError
 from .model import ActuatorLimits, Robot
+from .runio import atomic_open
 from .terrain import Terrain, terrain_from_spec
 
 __all__ = [
@@ -267,17 +267,8 @@ def save_trajectory(traj: Trajectory, path: str | os.PathLike[str]) -> Path:
 
 
 def _atomic_savez(path: Path, arrays: dict[str, np.ndarray]) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            np.savez(fh, **arrays)  # type: ignore[arg-type]
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_open(path, "wb") as fh:
+        np.savez(fh, **arrays)  # type: ignore[arg-type]
 
 
 def load_trajectory(path: str | os.PathLike[str]) -> Trajectory:

@@ -17,13 +17,9 @@ from __future__ import annotations
 import contextlib
 import json
 import math
-import os
-import signal
 import sys
-import tempfile
-import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +28,7 @@ import scipy.sparse as sp
 
 from ..errors import InputError
 from ..model import Robot
+from ..runio import sigterm_as_interrupt, write_json_atomic
 from .contacts import contact_vertices
 from .controller import Controller, LocomotionOptions, Stop, clearance_at, contact_mask, place_robot
 from .paths import WaypointPath, distance_to_polyline
@@ -52,38 +49,6 @@ _RUN_VERSION = 1
 #: The writer's own timer is disabled: the loop flushes the trajectory and the summary together.
 _NEVER = 1e18
 _STATE_KEYS = ("ctl_waypoint", "ctl_level", "ctl_left", "ctl_events", "roll_count", "step_level")
-
-
-def _write_json(path: Path, data: dict[str, Any]) -> None:
-    """Atomic JSON write (temporary file, fsync, rename)."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            json.dump(data, fh, indent=1, allow_nan=False, default=float)
-            fh.write("\n")
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-@contextlib.contextmanager
-def _sigterm_as_interrupt() -> Iterator[None]:
-    """SIGTERM raises KeyboardInterrupt in the main thread for the duration (restored after)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def handler(signum: int, frame: object) -> None:
-        raise KeyboardInterrupt(f"signal {signum}")
-
-    old = signal.signal(signal.SIGTERM, handler)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, old)
 
 
 def _max_violation(traj: Any) -> tuple[float, bool, str]:
@@ -227,7 +192,7 @@ def _loop(
         s = summarize(
             tr, run, stop, complete=complete, step_times=step_times, wall_time_s=wall, check=check and complete
         )
-        _write_json(out / FILES["summary"], s)
+        write_json_atomic(out / FILES["summary"], s)
         return s
 
     bar = tqdm(
@@ -293,7 +258,7 @@ def _loop(
         t_fig = time.perf_counter()
         _figures(final, run, out)
         summary["figures_time_s"] = time.perf_counter() - t_fig
-        _write_json(out / FILES["summary"], summary)
+        write_json_atomic(out / FILES["summary"], summary)
     return summary
 
 
@@ -379,12 +344,12 @@ def run_locomotion(
     out.mkdir(parents=True, exist_ok=True)
     for name in FILES.values():  # a previous run's files must not pass for this one's
         (out / name).unlink(missing_ok=True)
-    with _sigterm_as_interrupt():
+    with sigterm_as_interrupt():
         if callable(path):
             path = path(centre_of_mass(start, robot.masses))
         ctl = Controller(robot, path, options, terrain)
         run = _run_config(robot, path, options, terrain)
-        _write_json(out / FILES["run"], run)
+        write_json_atomic(out / FILES["run"], run)
         static = {"waypoints": path.waypoints, "path_start": path.start}
         if terrain is not None:
             static["terrain"] = terrain
@@ -457,7 +422,7 @@ def resume_locomotion(
     if missing:
         raise InputError(f"{traj_file}: no controller state ({missing[0]}) in it: not written by larkit locomote")
     ctl = Controller(robot, path, options, terrain)
-    with _sigterm_as_interrupt():
+    with sigterm_as_interrupt():
         return _loop(
             ctl,
             writer,

@@ -17,13 +17,8 @@ from __future__ import annotations
 import contextlib
 import json
 import math
-import os
-import signal
 import sys
-import tempfile
-import threading
 import time
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -31,6 +26,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..model import Robot
+from ..runio import sigterm_as_interrupt, write_json_atomic
 from .morph import Morpher, MorphOptions, Stop, run_loop
 from .outer_mesh import outer_mesh
 from .placement import align_target
@@ -48,38 +44,6 @@ FILES = {
 PLACEMENTS = ("paper", "aligned")
 _RUN_VERSION = 1
 _NEVER = 1e18  # the writer's own timer is off: the loop flushes trajectory and summary together
-
-
-def _write_json(path: Path, data: dict[str, Any]) -> None:
-    """Atomic JSON write (temporary file, fsync, rename)."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            json.dump(data, fh, indent=1, allow_nan=False, default=float)
-            fh.write("\n")
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-@contextlib.contextmanager
-def _sigterm_as_interrupt() -> Iterator[None]:
-    """SIGTERM raises KeyboardInterrupt in the main thread while the run is going."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def handler(signum: int, frame: object) -> None:
-        raise KeyboardInterrupt(f"signal {signum}")
-
-    old = signal.signal(signal.SIGTERM, handler)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, old)
 
 
 def prepare_target(
@@ -198,7 +162,7 @@ def _go(
             check=check and complete,
             step_ms=step_ms,
         )
-        _write_json(out / FILES["summary"], s)
+        write_json_atomic(out / FILES["summary"], s)
         return s
 
     start = int(traj.extra["iteration"][-1])
@@ -225,7 +189,7 @@ def _go(
             last[0] = time.perf_counter()
 
     try:
-        with bar, _sigterm_as_interrupt():
+        with bar, sigterm_as_interrupt():
             stop = run_loop(morpher, writer, energies=energies, on_frame=on_frame)
     except KeyboardInterrupt:
         stop = Stop("interrupted", {"iteration": int(writer.trajectory().extra["iteration"][-1])})
@@ -246,7 +210,7 @@ def _go(
         plot_snapshots(final, out / FILES["snapshots"], n=6)
         plot_morph_history(_history(final), out / FILES["history"])
         summary["figures_time_s"] = time.perf_counter() - t_fig
-        _write_json(out / FILES["summary"], summary)
+        write_json_atomic(out / FILES["summary"], summary)
     return summary
 
 
@@ -300,7 +264,7 @@ def run_morph(
     require_feasible_start(robot)
     if not (math.isfinite(flush_every_s) and flush_every_s >= 0):
         raise InputError(f"flush_every_s: must be >= 0, got {flush_every_s}")
-    with _sigterm_as_interrupt():  # SIGTERM anywhere in the run: the clean stop of Ctrl-C
+    with sigterm_as_interrupt():  # SIGTERM anywhere in the run: the clean stop of Ctrl-C
         mesh = outer_mesh(robot.positions)
         q, info = prepare_target(
             robot, target, mesh.faces, placement=placement, scale=scale, n_points=n_points, seed=seed
@@ -310,7 +274,7 @@ def run_morph(
         for name in ("summary", "trajectory"):
             (out / FILES[name]).unlink(missing_ok=True)
         run = {"version": _RUN_VERSION, "robot": robot_to_dict(robot), "target": info, "options": options.to_dict()}
-        _write_json(out / FILES["run"], run)
+        write_json_atomic(out / FILES["run"], run)
         morpher = Morpher(robot, q, mesh.faces, options)
         writer = TrajectoryWriter(
             out / FILES["trajectory"],
@@ -368,7 +332,7 @@ def resume_morph(
     wall_before = 0.0
     with contextlib.suppress(OSError, ValueError, KeyError, TypeError):
         wall_before = float(json.loads((out / FILES["summary"]).read_text(encoding="utf-8"))["wall_time_s"])
-    with _sigterm_as_interrupt():
+    with sigterm_as_interrupt():
         writer = TrajectoryWriter.resume(traj_path, robot, flush_every_s=_NEVER)
         morpher = Morpher(robot, traj.target_points, traj.faces, options)
         return _go(
