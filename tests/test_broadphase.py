@@ -68,17 +68,21 @@ def test_verlet_path_equals_tree_path(seed: int) -> None:
     spread = [1.0, 3.0, 10.0][seed % 3]
     robot = get_robot("octet-3x3x2") if seed == 0 else random_robot(seed, 40 + 10 * seed, 150, spread)
     pos = robot.positions.copy()
-    hits = 0
-    for i in range(12):
-        key = robot.edges.astype(np.int64).tobytes()
-        before = broadphase._VERLET.get(key)
-        pos = pos + [0.002, 0.05, 0.3][i % 3] * rng.normal(size=pos.shape) + rng.normal(size=3)  # + a translation
+    key = robot.edges.astype(np.int64).tobytes()
+    reused = backed_off = False
+    for i in range(30):
+        # small motions (list reused), medium and large ones (rebuilt, or backed off), each with
+        # a common translation (which the list ignores)
+        size = [0.0002, 0.0002, 0.01, 0.1][i % 4] * float(np.ptp(robot.positions))
+        pos = pos + size * rng.normal(size=pos.shape) + rng.normal(size=3)
         for threshold in (0.0, 0.05, 0.5):
             a = candidate_pairs(pos, robot.edges, threshold, method="verlet")
             b = candidate_pairs(pos, robot.edges, threshold, method="tree")
             np.testing.assert_array_equal(a, b)
-        hits += before is not None and broadphase._VERLET.get(key) is before
-    assert hits > 0  # the reuse branch was exercised
+            st = broadphase._VERLET[key]
+            reused |= st.uses > 0
+            backed_off |= st.backoff > 0
+    assert reused and backed_off  # both branches of the policy were exercised
 
 
 @pytest.mark.parametrize("name", ["pyramid34", "octet-3x3x2"])

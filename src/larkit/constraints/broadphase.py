@@ -103,15 +103,33 @@ def _cached_all_pairs(edges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return hit
 
 
-#: Skin of the cached neighbour list (Verlet list), as a fraction of the longest half-length.
+#: Initial skin of the cached neighbour list (Verlet list), as a fraction of the longest
+#: half-length; it doubles (up to :data:`VERLET_SKIN_MAX`) when a list is outgrown at once.
 VERLET_SKIN = 0.05
+VERLET_SKIN_MAX = 0.4
+#: Calls served by the plain tree path after a list was outgrown before its first reuse.
+VERLET_BACKOFF = 8
 
-_VERLET: dict[bytes, tuple[np.ndarray, float, np.ndarray, np.ndarray]] = {}
+
+class _Verlet:
+    """One graph's neighbour list and the adaptive policy around it (performance only: the
+    pairs returned never depend on it)."""
+
+    def __init__(self) -> None:
+        self.pref: np.ndarray | None = None
+        self.thr_ref = -np.inf
+        self.a = self.b = np.zeros(0, dtype=np.int64)
+        self.uses = 0
+        self.skin = VERLET_SKIN
+        self.backoff = 0
+
+
+_VERLET: dict[bytes, _Verlet] = {}
 
 
 def _verlet_pairs(
     key: bytes, positions: np.ndarray, edges: np.ndarray, centre: np.ndarray, half: np.ndarray, lim: float
-) -> tuple[np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray] | None:
     """Disjoint pairs, sorted, that pass the sphere test at some ``thr_ref >= lim + 4 D``.
 
     ``D = max_i |p_i - p_ref_i - c|`` is the largest vertex motion since the list was built at
@@ -119,18 +137,33 @@ def _verlet_pairs(
     differences nor half-lengths): those move by at most ``2 D`` and ``D``, so a pair passing the
     sphere test ``|c_a - c_b| - h_a - h_b <= lim`` now passed it at ``lim + 4 D`` then. The
     list is rebuilt (k-d trees, threshold ``lim + 4 skin``) when the motion outgrows it.
+    Returns None when the caller should use the plain tree path: a list outgrown before its
+    first reuse (the robot moves more than the skin per call) costs more than it saves, so
+    the next :data:`VERLET_BACKOFF` calls skip it and the skin doubles for the next try.
     """
-    hit = _VERLET.get(key)
-    if hit is not None and hit[0].shape == positions.shape:
+    st = _VERLET.get(key)
+    if st is None:
+        if len(_VERLET) >= 4:
+            _VERLET.pop(next(iter(_VERLET)))
+        st = _VERLET[key] = _Verlet()
+    if st.backoff > 0:
+        st.backoff -= 1
+        return None
+    if st.pref is not None and st.pref.shape == positions.shape:
         # a common translation changes no midpoint difference nor half-length: measure the
         # motion relative to the centre c of the displacements' bounding box
-        d = positions - hit[0]
+        d = positions - st.pref
         c = 0.5 * (d.max(axis=0) + d.min(axis=0))
         D = float(np.sqrt(np.max(np.sum((d - c) ** 2, axis=1))))
         # round-off slack of the tests at p_ref (as in candidate_pairs)
-        if lim + 4.0 * D * (1.0 + 1e-9) + 2e-12 * (1.0 + float(np.max(np.abs(hit[0])))) <= hit[1]:
-            return hit[2], hit[3]
-    thr_ref = lim + 4.0 * VERLET_SKIN * float(half.max())
+        if lim + 4.0 * D * (1.0 + 1e-9) + 2e-12 * (1.0 + float(np.max(np.abs(st.pref)))) <= st.thr_ref:
+            st.uses += 1
+            return st.a, st.b
+        if st.uses == 0:  # outgrown at once: back off, then try a wider skin
+            st.pref, st.backoff = None, VERLET_BACKOFF
+            st.skin = min(2.0 * st.skin, VERLET_SKIN_MAX)
+            return None
+    thr_ref = lim + 4.0 * st.skin * float(half.max())
     pairs = _sphere_pairs(centre, half, thr_ref)
     a, b = np.minimum(pairs[:, 0], pairs[:, 1]), np.maximum(pairs[:, 0], pairs[:, 1])
     sq = np.zeros(a.shape[0])
@@ -141,11 +174,9 @@ def _verlet_pairs(
     pairs = np.stack([a[keep], b[keep]], axis=1)
     pairs = pairs[disjoint_mask(edges, pairs)]
     pairs = pairs[np.argsort(pairs[:, 0] * edges.shape[0] + pairs[:, 1])]
-    if len(_VERLET) >= 4:
-        _VERLET.pop(next(iter(_VERLET)))
-    out = (np.ascontiguousarray(pairs[:, 0]), np.ascontiguousarray(pairs[:, 1]))
-    _VERLET[key] = (positions.copy(), thr_ref, *out)
-    return out
+    st.pref, st.thr_ref, st.uses = positions.copy(), thr_ref, 0
+    st.a, st.b = np.ascontiguousarray(pairs[:, 0]), np.ascontiguousarray(pairs[:, 1])
+    return st.a, st.b
 
 
 def candidate_pairs(positions: np.ndarray, edges: np.ndarray, threshold: float, *, method: str = "auto") -> np.ndarray:
@@ -182,11 +213,15 @@ def candidate_pairs(positions: np.ndarray, edges: np.ndarray, threshold: float, 
     m = edges.shape[0]
     if method == "auto":
         method = "all" if m * (m - 1) // 2 <= SMALL_PAIRS else "verlet"
+    listed = None
+    if method == "verlet":
+        key = np.ascontiguousarray(edges, dtype=np.int64).tobytes()
+        listed = _verlet_pairs(key, np.asarray(positions, dtype=np.float64), edges, centre, half, threshold + slack)
+        method = "verlet" if listed is not None else "tree"
     if method == "all":
         a, b = _cached_all_pairs(edges)  # disjoint and sorted already
-    elif method == "verlet":
-        key = np.ascontiguousarray(edges, dtype=np.int64).tobytes()
-        a, b = _verlet_pairs(key, np.asarray(positions, dtype=np.float64), edges, centre, half, threshold + slack)
+    elif listed is not None:
+        a, b = listed
     else:
         pairs = _sphere_pairs(centre, half, threshold + slack)
         if pairs.shape[0] == 0:
