@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import scipy.sparse as sp
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from conftest import random_framework
 from larkit.kinematics import (
@@ -169,3 +171,19 @@ def test_master_slave_split_reproduces_slaves() -> None:
     full = split.complete(m_rates)
     sol = forward_kinematics(R, C, full[: robot.n_edges], full[robot.n_edges :])
     assert sol.realisable
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(2, 9), density=st.floats(0.1, 1.0))
+def test_properties_on_random_frameworks(seed: int, n: int, density: float) -> None:
+    """Rigid motions lie in null(R); R x_dot is the first-order change of every length."""
+    rng = np.random.default_rng(seed)
+    robot = random_framework(rng, n, density)
+    R = rigidity_matrix(robot.positions, robot.edges)
+    T = trivial_motions(robot.positions)
+    assert np.abs(R @ T).max() < 1e-9
+    x_dot = rng.normal(size=3 * n)
+    h = 1e-7
+    L_plus = lengths(robot.positions + h * x_dot.reshape(-1, 3), robot.edges)
+    L_minus = lengths(robot.positions - h * x_dot.reshape(-1, 3), robot.edges)
+    np.testing.assert_allclose(R @ x_dot, (L_plus - L_minus) / (2 * h), atol=1e-5)
