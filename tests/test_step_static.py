@@ -55,3 +55,13 @@ def test_lattice_and_zero_length_actuator() -> None:
     pos[j] = pos[i]
     with pytest.raises(InputError, match="zero length"):
         static_for(robot.edges, robot.n_vertices).rigidity(pos)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_take_rows_equals_fancy_indexing(seed: int) -> None:
+    from larkit.step_types import take_rows
+
+    rng = np.random.default_rng(seed)
+    J = sp.random(40, 30, density=0.2, format="csr", random_state=seed)
+    for idx in (rng.integers(0, 40, 15), np.arange(0), np.array([3, 3, 0]), np.arange(40)[::-1]):
+        _same(take_rows(J, idx), J[idx])

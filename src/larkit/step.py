@@ -27,7 +27,17 @@ from .step_certify import certify_segment, motion_bounds
 from .step_local import evaluate_subset
 from .step_sigma import held_rows, sigma_min, sigma_min_gradient
 from .step_static import static_for
-from .step_types import FactorCache, StepOptions, StepResult, _check_args, _Cuts, _key, _sub, _sweep_certifier
+from .step_types import (
+    FactorCache,
+    StepOptions,
+    StepResult,
+    _check_args,
+    _Cuts,
+    _key,
+    _sub,
+    _sweep_certifier,
+    take_rows,
+)
 from .tolerances import TOL
 
 __all__ = ["FactorCache", "StepOptions", "StepResult", "next_config"]
@@ -250,12 +260,12 @@ def next_config(
                 W = activation + 1.5 * need + margin
                 cand = evaluate(pos, W)
                 near = np.flatnonzero(cand.values < activation)
-                near = near[movable(cand.jacobian[near])]
+                near = near[movable(take_rows(cand.jacobian, near))]
                 new = [i for i in near if _key(cand, int(i)) not in linearised]
                 if new:
                     idx = np.asarray(new)
                     linearised.update(_key(cand, int(i)) for i in idx)
-                    J = cand.jacobian[idx]
+                    J = take_rows(cand.jacobian, idx)
                     cuts.add(J, -cand.values[idx] + J @ x, margin, 1.0, [cand.describe(int(i)) for i in idx])
                     # Re-solve only if the solution breaks a new row: adding rows it satisfies
                     # leaves the optimum unchanged.

@@ -172,8 +172,22 @@ class _Cuts:
         return sp.csr_matrix(G), J @ x - c
 
 
+def take_rows(J: sp.csr_matrix, idx: np.ndarray) -> sp.csr_matrix:
+    """``J[idx]`` for a CSR matrix and an integer index array, from the CSR arrays directly
+    (scipy's fancy row indexing costs ~10x more on the step's small matrices; tested equal)."""
+    idx = np.asarray(idx, dtype=np.int64)
+    start = J.indptr[idx].astype(np.int64)
+    counts = J.indptr[idx + 1].astype(np.int64) - start
+    indptr = np.zeros(idx.size + 1, dtype=np.int64)
+    np.cumsum(counts, out=indptr[1:])
+    pos = np.repeat(start - indptr[:-1], counts) + np.arange(int(indptr[-1]))
+    out = sp.csr_matrix((J.data[pos], J.indices[pos], indptr), shape=(idx.size, J.shape[1]))
+    out.has_sorted_indices = J.has_sorted_indices
+    return out
+
+
 def _sub(cs: ConstraintSet, idx: np.ndarray) -> ConstraintSet:
-    return ConstraintSet(cs.values[idx], cs.jacobian[idx], cs.kind[idx], cs.members[idx], cs.edges)
+    return ConstraintSet(cs.values[idx], take_rows(cs.jacobian, idx), cs.kind[idx], cs.members[idx], cs.edges)
 
 
 def _key(cs: ConstraintSet, i: int) -> tuple:
@@ -196,8 +210,12 @@ def _check_args(robot, positions, objective, dt, A_eq, b_eq, options):
             raise InputError("next_config: b_eq given without A_eq")
         A, b = sp.csr_matrix((0, N)), np.zeros(0)
     else:
-        try:
-            A = sp.csr_matrix(A_eq, dtype=np.float64)
+        try:  # (a CSR float matrix is used as it is: the step never modifies it)
+            A = (
+                A_eq
+                if isinstance(A_eq, sp.csr_matrix) and A_eq.dtype == np.float64
+                else sp.csr_matrix(A_eq, dtype=np.float64)
+            )
         except (TypeError, ValueError) as exc:
             raise InputError(f"A_eq: expected a (p, {N}) matrix ({exc})") from None
         if A.shape[1] != N:
