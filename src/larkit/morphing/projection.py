@@ -40,7 +40,7 @@ __all__ = ["B_matrix", "Projection", "barycentric_matrix", "closest_points", "cl
 #: share their candidate lists), else the pruned path (see benchmarks/bench_morph.py).
 BRUTE_MAX_PAIRS = 100_000
 GRID_MIN_POINTS_PER_FACE = 20
-GRID_MIN_FACES = 128  # a robot's small hull (pyramid34: 62 faces) is faster pruned
+GRID_MIN_FACES = 80  # pyramid34 (62 faces, 2,000 points) is faster pruned; octet-2x2x2 (96) by the grid
 #: Point-face pairs evaluated at once: the kernel's ~30 temporaries then stay in cache
 #: (and below malloc's mmap threshold); 8k pairs measured 2-5x faster than 64k.
 _CHUNK_PAIRS = 1 << 13
