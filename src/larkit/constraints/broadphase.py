@@ -106,8 +106,9 @@ def _cached_all_pairs(edges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 #: Initial skin of the cached neighbour list (Verlet list), as a fraction of the longest
 #: half-length; it doubles (up to :data:`VERLET_SKIN_MAX`) when a list is outgrown at once.
 VERLET_SKIN = 0.05
-VERLET_SKIN_MAX = 0.4
-#: Calls served by the plain tree path after a list was outgrown before its first reuse.
+VERLET_SKIN_MAX = 0.2
+#: Calls served by the plain tree path after a list was outgrown before its first reuse
+#: (doubling at each such failure, up to 64 times this).
 VERLET_BACKOFF = 8
 
 
@@ -122,6 +123,7 @@ class _Verlet:
         self.uses = 0
         self.skin = VERLET_SKIN
         self.backoff = 0
+        self.backoff_len = VERLET_BACKOFF
 
 
 _VERLET: dict[bytes, _Verlet] = {}
@@ -139,7 +141,8 @@ def _verlet_pairs(
     list is rebuilt (k-d trees, threshold ``lim + 4 skin``) when the motion outgrows it.
     Returns None when the caller should use the plain tree path: a list outgrown before its
     first reuse (the robot moves more than the skin per call) costs more than it saves, so
-    the next :data:`VERLET_BACKOFF` calls skip it and the skin doubles for the next try.
+    the next calls skip it (:data:`VERLET_BACKOFF`, doubling after each such failure) and
+    the skin doubles for the next try.
     """
     st = _VERLET.get(key)
     if st is None:
@@ -159,10 +162,12 @@ def _verlet_pairs(
         if lim + 4.0 * D * (1.0 + 1e-9) + 2e-12 * (1.0 + float(np.max(np.abs(st.pref)))) <= st.thr_ref:
             st.uses += 1
             return st.a, st.b
-        if st.uses == 0:  # outgrown at once: back off, then try a wider skin
-            st.pref, st.backoff = None, VERLET_BACKOFF
+        if st.uses == 0:  # outgrown at once: back off (longer each time), then try a wider skin
+            st.pref, st.backoff = None, st.backoff_len
+            st.backoff_len = min(2 * st.backoff_len, 64 * VERLET_BACKOFF)
             st.skin = min(2.0 * st.skin, VERLET_SKIN_MAX)
             return None
+        st.backoff_len = VERLET_BACKOFF  # the list was reused: the policy works here
     thr_ref = lim + 4.0 * st.skin * float(half.max())
     pairs = _sphere_pairs(centre, half, thr_ref)
     a, b = np.minimum(pairs[:, 0], pairs[:, 1]), np.maximum(pairs[:, 0], pairs[:, 1])
