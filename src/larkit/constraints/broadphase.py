@@ -119,6 +119,7 @@ class _Verlet:
     def __init__(self) -> None:
         self.pref: np.ndarray | None = None
         self.thr_ref = -np.inf
+        self.lim_build = -np.inf
         self.a = self.b = np.zeros(0, dtype=np.int64)
         self.uses = 0
         self.skin = VERLET_SKIN
@@ -162,12 +163,14 @@ def _verlet_pairs(
         if lim + 4.0 * D * (1.0 + 1e-9) + 2e-12 * (1.0 + float(np.max(np.abs(st.pref)))) <= st.thr_ref:
             st.uses += 1
             return st.a, st.b
-        if st.uses == 0:  # outgrown at once: back off (longer each time), then try a wider skin
+        moved_out = 4.0 * D > 0.5 * (st.thr_ref - st.lim_build)  # else the threshold grew: rebuild
+        if moved_out and st.uses == 0:  # outgrown at once: back off (longer each time), then try a wider skin
             st.pref, st.backoff = None, st.backoff_len
             st.backoff_len = min(2 * st.backoff_len, 64 * VERLET_BACKOFF)
             st.skin = min(2.0 * st.skin, VERLET_SKIN_MAX)
             return None
-        st.backoff_len = VERLET_BACKOFF  # the list was reused: the policy works here
+        if st.uses > 0:
+            st.backoff_len = VERLET_BACKOFF  # the list was reused: the policy works here
     thr_ref = lim + 4.0 * st.skin * float(half.max())
     pairs = _sphere_pairs(centre, half, thr_ref)
     a, b = np.minimum(pairs[:, 0], pairs[:, 1]), np.maximum(pairs[:, 0], pairs[:, 1])
@@ -179,7 +182,7 @@ def _verlet_pairs(
     pairs = np.stack([a[keep], b[keep]], axis=1)
     pairs = pairs[disjoint_mask(edges, pairs)]
     pairs = pairs[np.argsort(pairs[:, 0] * edges.shape[0] + pairs[:, 1])]
-    st.pref, st.thr_ref, st.uses = positions.copy(), thr_ref, 0
+    st.pref, st.thr_ref, st.lim_build, st.uses = positions.copy(), thr_ref, lim, 0
     st.a, st.b = np.ascontiguousarray(pairs[:, 0]), np.ascontiguousarray(pairs[:, 1])
     return st.a, st.b
 
