@@ -37,10 +37,10 @@ def _leaning_cloud(rng: np.random.Generator, terrain) -> tuple[np.ndarray, np.nd
     p[:, 2] += 0.9
     p[:, :2] += p[:, 2:3] * rng.uniform(-1.5, 1.5, size=2)  # shear: the CoM leans over
     masses = rng.uniform(0.5, 2.0, size=n)
-    res = settle(p, masses, None)  # one contact at least, not necessarily supported
-    pos = res.positions
-    pos[:, 2] += float(-np.min(height_above_ground(pos, terrain)))
-    return pos, masses
+    # Lowered onto the terrain until its lowest vertex touches: one contact, not supported,
+    # so every cloud must roll (settling it first would leave nothing to test).
+    p[:, 2] -= float(np.min(height_above_ground(p, terrain)))
+    return p, masses
 
 
 def test_rotate_about_axis_is_rigid_and_fixes_the_axis():
@@ -61,6 +61,7 @@ def test_rotate_about_axis_is_rigid_and_fixes_the_axis():
 @pytest.mark.parametrize("seed", range(20))
 def test_closed_form_landing_angle_matches_bisection(seed):
     rng = np.random.default_rng(100 + seed)
+    compared = 0
     for name in ("flat", "slope"):
         terrain = TERRAINS[name]
         pos, masses = _leaning_cloud(rng, terrain)
@@ -74,6 +75,8 @@ def test_closed_form_landing_angle_matches_bisection(seed):
         numeric, who = landing_angle_numeric(pos, pivot, terrain)
         assert np.min(angles) == pytest.approx(numeric, abs=1e-10)
         assert who == int(np.argmin(angles))
+        compared += 1
+    assert compared == 2  # both terrains compared: a cloud on one contact is never supported
 
 
 @pytest.mark.parametrize("terrain_name", sorted(TERRAINS))
@@ -92,9 +95,9 @@ def test_roll_is_rigid_lands_on_ground_and_ends_supported(terrain_name, seed):
     poly = support_polygon(q, res.contacts)
     assert poly.contains(centre_of_mass(q, masses)[:2])
     assert all(0 < a <= np.pi for a in res.angles)
-    # Each roll lowers the centre of mass (gravity does the work).
-    if res.rolled:
-        assert centre_of_mass(q, masses)[2] < centre_of_mass(pos, masses)[2]
+    # It had to roll, and each roll lowers the centre of mass (gravity does the work).
+    assert res.rolled
+    assert centre_of_mass(q, masses)[2] < centre_of_mass(pos, masses)[2]
 
 
 def _tetrahedron_leaning() -> np.ndarray:
