@@ -117,3 +117,19 @@ def test_options_out_of_range(tmp_path: Path, capsys, argv: list[str], where: st
     assert rc == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and where in err[0], err
+
+
+def test_min_sigma_above_the_start_is_refused(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "run"
+    _one_line_error(
+        capsys, ["locomote", "tetrahedron", "--min-sigma", "10", "--out", str(out), "--quiet"], "already", "--min-sigma"
+    )
+
+
+def test_resume_with_the_other_task_names_the_right_command(tmp_path: Path, capsys) -> None:
+    loco, morph = tmp_path / "loco", tmp_path / "morph"
+    assert main(["locomote", "tetrahedron", "--max-steps", "2", "--out", str(loco), "--quiet"]) in (0, 1)
+    assert main(["morph", "tetrahedron", "--target", "cube", "--iterations", "1", "--out", str(morph), "--quiet"]) == 0
+    capsys.readouterr()
+    _one_line_error(capsys, ["locomote", "--resume", str(morph)], "larkit morph --resume", str(morph))
+    _one_line_error(capsys, ["morph", "--resume", str(loco)], "larkit locomote --resume", str(loco))

@@ -295,6 +295,8 @@ def load_trajectory(path: str | os.PathLike[str]) -> Trajectory:
     except TrajectoryError:
         raise
     except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError) as exc:
+        if not zipfile.is_zipfile(path):  # numpy would suggest unpickling it: never for a trajectory
+            raise TrajectoryError(f"{where}: not a readable .npz trajectory (not a zip archive)") from None
         raise TrajectoryError(f"{where}: not a readable .npz trajectory ({exc})") from None
     missing = [k for k in _REQUIRED if k not in data]
     if missing:

@@ -39,7 +39,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the CLI; returns the exit status (0 ok, 1 a result that failed a check, 2 bad input)."""
+    """Run the CLI and return its exit status.
+
+    0: done (a locomotion run reached its last waypoint, a morph converged or ran its
+    iterations, a check or export found everything within limits); 1: the task ended
+    without completing (no feasible step, the step limit before the last waypoint) or a
+    result failed its check; 2: bad input, with one line on stderr; 130: interrupted.
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

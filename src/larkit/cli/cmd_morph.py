@@ -39,7 +39,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         "faces), DIR/summary.json, DIR/run.json and the figures as it goes.",
     )
     p.add_argument("robot", nargs="?", help="a built-in robot name or a robot JSON file (not with --resume)")
-    p.add_argument("--target", help="cube | l-shape | a point cloud (.npy .xyz .csv .ply) or mesh (.stl .obj .ply)")
+    p.add_argument(
+        "--target",
+        help="required unless --resume: cube | l-shape | a point cloud (.npy .xyz .txt .csv .ply) or a mesh "
+        "(.stl .obj .ply .off), sampled uniformly",
+    )
     p.add_argument(
         "--placement",
         choices=("paper", "aligned"),

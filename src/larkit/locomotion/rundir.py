@@ -348,6 +348,11 @@ def run_locomotion(
         if callable(path):
             path = path(centre_of_mass(start, robot.masses))
         ctl = Controller(robot, path, options, terrain)
+        if options.min_sigma is not None and (sigma0 := _sigma_at(ctl, start)) < options.min_sigma:
+            raise InputError(
+                f"--min-sigma {options.min_sigma:g}: the start's smallest singular value of H is already "
+                f"{sigma0:.4g}; give a value below it"
+            )
         run = _run_config(robot, path, options, terrain)
         write_json_atomic(out / FILES["run"], run)
         static = {"waypoints": path.waypoints, "path_start": path.start}
@@ -400,6 +405,8 @@ def resume_locomotion(
         )
     try:
         run = json.loads(run_file.read_text(encoding="utf-8"))
+        if isinstance(run, dict) and "target" in run and "path" not in run:
+            raise InputError(f"a morph run, not a locomotion run: continue it with `larkit morph --resume {out}`")
         if run.get("version") != _RUN_VERSION:
             raise InputError(f"unsupported version {run.get('version')!r}")
         robot = robot_from_dict(run["robot"])

@@ -318,9 +318,13 @@ def resume_morph(
         raise InputError(f"--resume {out}: no {FILES['run']} (not a morph run directory)")
     try:
         run = json.loads(run_path.read_text(encoding="utf-8"))
+        if isinstance(run, dict) and "path" in run and "target" not in run:
+            raise InputError(f"--resume {out}: a locomotion run: continue it with `larkit locomote --resume {out}`")
         robot = robot_from_dict(run["robot"])
         options = MorphOptions.from_dict(run["options"])
         run["target"]["spec"]
+    except InputError:
+        raise
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise InputError(f"{run_path}: unreadable run description ({type(exc).__name__}: {exc})") from None
     traj_path = out / FILES["trajectory"]
