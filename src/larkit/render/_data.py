@@ -241,7 +241,10 @@ def _terrain(value: Any) -> Any:
 
 
 def segment_distances(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarray) -> np.ndarray:
-    """Smallest distance between segments ``p1 q1`` and ``p2 q2``, eq. 2 with closed ranges.
+    """Smallest distance between segments ``p1 q1`` and ``p2 q2`` (eq. 2), broadcast.
+
+    A shape-preserving front to :func:`larkit.constraints.segment_distance` (the
+    constraint layer's exact distance) for the figures' per-frame clearance.
 
     Parameters
     ----------
@@ -251,38 +254,13 @@ def segment_distances(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.nda
     Returns
     -------
     ndarray, shape (...)
-        ``min ||p1 + a (q1 - p1) - p2 - c (q2 - p2)||`` over ``a, c`` in ``[0, 1]`` (m).
-
-    Notes
-    -----
-    The clamped closed form of Ericson, *Real-Time Collision Detection* §5.1.9:
-    minimise over ``a`` with ``c`` free, clamp, then re-solve the other parameter.
-    Degenerate (zero-length) segments are handled as points.
     """
-    d1 = q1 - p1
-    d2 = q2 - p2
-    r = p1 - p2
-    a = np.einsum("...k,...k->...", d1, d1)
-    e = np.einsum("...k,...k->...", d2, d2)
-    f = np.einsum("...k,...k->...", d2, r)
-    c = np.einsum("...k,...k->...", d1, r)
-    b = np.einsum("...k,...k->...", d1, d2)
-    tiny = 1e-300
-    denom = a * e - b * b
-    with np.errstate(divide="ignore", invalid="ignore"):
-        # Parallel (denom ~ 0) segments: any s works; 0 is then fixed by the clamps below.
-        s = np.where(denom > 1e-12 * a * e + tiny, np.clip((b * f - c * e) / np.maximum(denom, tiny), 0, 1), 0.0)
-        t = np.where(e > tiny, (b * s + f) / np.maximum(e, tiny), 0.0)
-        s = np.where(t < 0, np.where(a > tiny, np.clip(-c / np.maximum(a, tiny), 0, 1), 0.0), s)
-        s = np.where(t > 1, np.where(a > tiny, np.clip((b - c) / np.maximum(a, tiny), 0, 1), 0.0), s)
-        t = np.clip(t, 0, 1)
-        # A segment of zero length is a point: project it onto the other segment.
-        point1, point2 = a <= tiny, e <= tiny
-        s = np.where(point2, np.where(point1, 0.0, np.clip(-c / np.maximum(a, tiny), 0, 1)), s)
-        t = np.where(point2, 0.0, np.where(point1, np.clip(f / np.maximum(e, tiny), 0, 1), t))
-        s = np.where(point1, 0.0, s)
-    diff = r + s[..., None] * d1 - t[..., None] * d2
-    return np.sqrt(np.einsum("...k,...k->...", diff, diff))
+    from ..constraints import segment_distance
+
+    arrays = np.broadcast_arrays(*(np.asarray(v, dtype=np.float64) for v in (p1, q1, p2, q2)))
+    shape = arrays[0].shape[:-1]
+    flat = [v.reshape(-1, 3) for v in arrays]
+    return segment_distance(*flat).distance.reshape(shape)
 
 
 def nonadjacent_pairs(edges: np.ndarray) -> np.ndarray:
