@@ -414,8 +414,7 @@ def test_catalogue_random_targets_never_raise(name) -> None:
     robot = get_robot(name)
     rng = np.random.default_rng(7)
     pos = robot.positions - np.array([0.0, 0.0, robot.positions[:, 2].min()])  # resting on z = 0
-    if len(evaluate_constraints(robot, pos, within=0.0)):
-        pytest.skip("the reference shape itself violates the default limits")
+    assert len(evaluate_constraints(robot, pos, within=0.0)) == 0  # every reference robot starts feasible
     for _ in range(4):
         x_star = rng.normal(size=3 * robot.n_vertices) * 0.5
         res = next_config(robot, pos, Tracking(x_star), 0.05)
@@ -425,6 +424,11 @@ def test_catalogue_random_targets_never_raise(name) -> None:
         else:
             assert res.reason and np.array_equal(res.positions, pos)
         assert np.all(np.isfinite(res.x_dot))
+    # And the infeasible branch for certain: contradictory equalities on vertex 0's x.
+    A = sp.csr_matrix(([1.0, 1.0], ([0, 1], [0, 0])), shape=(2, 3 * robot.n_vertices))
+    res = next_config(robot, pos, Tracking(x_star), 0.05, A_eq=A, b_eq=np.array([0.0, 1.0]))
+    assert not res.ok and res.status == "infeasible" and res.reason
+    assert np.array_equal(res.positions, pos) and np.all(np.isfinite(res.x_dot))
 
 
 def test_factor_cache_gives_the_same_steps() -> None:

@@ -247,6 +247,8 @@ def next_config(
                 reason = "no motion satisfies the equalities and the linearised constraints"
                 if has_rate and solve(dt_cur, halving, with_rate=False)[0] == "optimal":
                     reason = f"the actuator rate limit |L_dot| <= {vmax:g} m/s cannot be met with the other constraints"
+                    if "smallest singular value of H" in involved:  # name the floor: it is usually the cause
+                        reason += f" (among them the floor sigma_min(H) >= {options.min_singular_value:g})"
                     involved.append("actuator rate limits")
                 if A.shape[0]:
                     involved.append(f"task equalities A_eq ({A.shape[0]} rows)")
@@ -338,13 +340,19 @@ def next_config(
                 min_clear = cert.min_distance
                 if not cert_ok:
                     last_fail = "motion between steps not certified"
+                    # Take the failing rows out of the current candidate set before it may be
+                    # widened: their indices refer to it, not to the rebuilt one.
+                    failing = [
+                        (_sub(cand, np.array([i])), cand.describe(int(i)), float(t))
+                        for i, t in zip(cert.failing, cert.worst_t, strict=True)
+                    ]
                     if cert.uncovered:
                         W = 2 * W
                         cand = evaluate(pos, W)
-                    for i, t in zip(cert.failing, cert.worst_t, strict=True):
+                    for sub, label, t in failing:
                         y = pos + t * dt_cur * x_dot.reshape(n, 3)
-                        gi, Ji = evaluate_subset(robot, _sub(cand, np.array([i])), y, terrain)
-                        cuts.add(Ji, -gi + Ji @ y.reshape(-1), margin, max(float(t), 1e-3), [cand.describe(int(i))])
+                        gi, Ji = evaluate_subset(robot, sub, y, terrain)
+                        cuts.add(Ji, -gi + Ji @ y.reshape(-1), margin, max(t, 1e-3), [label])
             timings["certify"] += time.perf_counter() - t0
             if not cert_ok:
                 continue
