@@ -165,3 +165,28 @@ def test_jacobian_assembly_equals_coo_reference(seed: int) -> None:
     np.testing.assert_array_equal(J.indptr, ref.indptr)
     np.testing.assert_array_equal(J.indices, ref.indices)
     np.testing.assert_array_equal(J.data, ref.data)
+
+
+def test_fast_csr_equals_scipy_constructor() -> None:
+    """fast_csr builds the matrix scipy's constructor builds (random patterns, empty rows,
+    repeated and unsorted columns, int64 input), and sum_duplicates works on it."""
+    import scipy.sparse as sp
+
+    from larkit.constraints._block import fast_csr
+
+    rng = np.random.default_rng(7)
+    for rows, cols in ((5, 7), (1, 1), (0, 4), (30, 90)):
+        counts = rng.integers(0, 6, size=rows)
+        indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+        indices = rng.integers(0, cols, size=int(indptr[-1])).astype(np.int64)
+        data = rng.normal(size=indices.size)
+        J = fast_csr(data, indices, indptr, (rows, cols))
+        ref = sp.csr_matrix((data, indices, indptr), shape=(rows, cols))
+        assert isinstance(J, sp.csr_matrix) and J.shape == ref.shape
+        assert J.indices.dtype == ref.indices.dtype and J.indptr.dtype == ref.indptr.dtype
+        assert np.array_equal(J.toarray(), ref.toarray())
+        J.sum_duplicates()
+        ref.sum_duplicates()
+        assert np.array_equal(J.indices, ref.indices) and np.array_equal(J.data, ref.data)
+        v = rng.normal(size=cols)
+        assert np.array_equal(J @ v, ref @ v)

@@ -116,3 +116,36 @@ def test_bad_input(pyramid) -> None:
         Tracking(np.zeros(6)).qp_data(robot, pos, R)
     with pytest.raises(InputError, match="shape"):
         Formation(np.ones(3)).qp_data(robot, pos, R)
+
+
+@pytest.mark.parametrize("name", ["pyramid34", "octet-2x2x2"])
+def test_minrate_cached_gram_pattern_matches_coo_build(name) -> None:
+    """P from the per-graph cached pattern (step_static) equals the COO build it replaces
+    on seeded random configurations: same pattern, entries to round-off."""
+    from larkit.objectives import _gram_plus_eps
+    from larkit.step_static import static_for
+
+    robot = get_robot(name)
+    st = static_for(robot.edges, robot.n_vertices)
+    for seed in range(5):
+        pos = robot.positions + 0.05 * np.random.default_rng(seed).normal(size=robot.positions.shape)
+        for R in (st.rigidity(pos), rigidity_matrix(pos, robot.edges)):
+            assert st.matches(R)
+            eps = 10.0 ** -np.random.default_rng(seed).integers(2, 9)
+            P = MinRate(eps=eps).qp_data(robot, pos, R).P
+            ref = _gram_plus_eps(R, eps)
+            assert np.array_equal(P.indptr, ref.indptr) and np.array_equal(P.indices, ref.indices)
+            assert np.max(np.abs(P.data - ref.data)) <= 1e-15 * max(1.0, np.max(np.abs(ref.data)))
+            assert P.has_canonical_format
+
+
+def test_minrate_other_pattern_falls_back(pyramid) -> None:
+    """An R that is not the graph's rigidity pattern takes the general assembly."""
+    robot, pos, R = pyramid
+    R2 = sp.csr_matrix(R.toarray()[::-1])  # rows permuted: another pattern, same R^T R
+    from larkit.step_static import static_for
+
+    assert not static_for(robot.edges, robot.n_vertices).matches(R2)
+    P = MinRate().qp_data(robot, pos, R2).P
+    ref = (R.T @ R + DEFAULT_EPS * sp.identity(R.shape[1])).toarray()
+    assert np.allclose(P.toarray(), ref, atol=1e-14)

@@ -169,3 +169,25 @@ def test_factor_cache_reuse_and_refactor() -> None:
         assert out is not None and np.allclose(out[0], direct[0], atol=1e-8)
         assert cache.stats["reuses"] == 1
         assert (cache.stats["factorisations"] == 2) == expect_refactor
+
+
+def test_lapack_cholesky_equals_scipy_cho_factor() -> None:
+    """The direct dpotrf/dpotrs calls give scipy.linalg.cho_factor/cho_solve's results
+    bit for bit (same LAPACK routines); not positive definite raises LinAlgError."""
+    import scipy.linalg
+
+    from larkit.qp.schur import _cho_factor, _cho_solve
+
+    rng = np.random.default_rng(3)
+    for n in (1, 3, 40, 101):
+        M = rng.normal(size=(n, n))
+        S = M @ M.T + 0.1 * np.eye(n)
+        c = _cho_factor(S)
+        ref = scipy.linalg.cho_factor(S, check_finite=False)
+        assert np.array_equal(np.triu(c), np.triu(ref[0]))
+        for B in (rng.normal(size=n), rng.normal(size=(n, 4)), np.zeros((n, 0))):
+            x = _cho_solve(c, B)
+            assert x.shape == B.shape
+            assert np.array_equal(x, scipy.linalg.cho_solve(ref, B, check_finite=False))
+    with pytest.raises(np.linalg.LinAlgError):
+        _cho_factor(-np.eye(3))

@@ -450,3 +450,27 @@ def test_factor_cache_gives_the_same_steps() -> None:
         assert np.allclose(cached.x_dot, plain.x_dot, atol=1e-8)
         pos = plain.positions
     assert cache.stats["reuses"] >= 2 and cache.stats["cg_iterations"] > 0
+
+
+class _MinRateCOO:
+    """MinRate with P from the COO build (the path the cached pattern replaced)."""
+
+    name = "min-rate-coo"
+
+    def qp_data(self, robot, positions, R):
+        from larkit.objectives import DEFAULT_EPS, ObjectiveData, _gram_plus_eps
+
+        return ObjectiveData(_gram_plus_eps(R, DEFAULT_EPS), np.zeros(R.shape[1]))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_step_fast_paths_match_coo_assembly(pyramid, seed) -> None:
+    """The step with the cached P pattern, direct CSR construction and LAPACK Cholesky gives
+    the step with P built through COO: same status, rounds and x_dot to 1e-12 (seeded random
+    starts, some with the actuator lengths active)."""
+    pos, A, b = instance(pyramid, 100 + seed)
+    robot = tight(pyramid, pos) if seed % 2 else pyramid
+    a = next_config(robot, pos, MinRate(), 0.1, A_eq=A, b_eq=b)
+    ref = next_config(robot, pos, _MinRateCOO(), 0.1, A_eq=A, b_eq=b)
+    assert a.status == ref.status and a.rounds == ref.rounds
+    assert np.max(np.abs(a.x_dot - ref.x_dot)) <= 1e-12

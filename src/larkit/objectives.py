@@ -29,6 +29,7 @@ import scipy.sparse as sp
 from .errors import InputError
 from .kinematics import lengths
 from .model import Robot
+from .step_static import static_for
 
 __all__ = [
     "DEFAULT_EPS",
@@ -104,6 +105,9 @@ class MinRate:
 
     def qp_data(self, robot: Robot, positions: np.ndarray, R: sp.csr_matrix) -> ObjectiveData:
         N = R.shape[1]
+        st = static_for(robot.edges, robot.n_vertices)
+        if isinstance(R, sp.csr_matrix) and st.matches(R):  # cached per-graph pattern of P
+            return ObjectiveData(st.gram(R, self.eps), np.zeros(N))
         return ObjectiveData(_gram_plus_eps(R, self.eps), np.zeros(N))
 
 

@@ -282,7 +282,7 @@ def next_config(
             else:
                 g_all, J_all = evaluate_subset(robot, cand, p_new, terrain)
                 bad = np.flatnonzero(g_all < -_VIOLATION)
-                J_new, g_new, labels_src = J_all[bad], g_all[bad], cand
+                J_new, g_new, labels_src = take_rows(J_all, bad), g_all[bad], cand
                 bad_labels = bad
             timings["constraints"] += time.perf_counter() - t0
             if len(bad):

@@ -13,6 +13,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .constraints import ConstraintKind, ConstraintSet, segment_distance
+from .constraints._block import fast_csr
 from .model import Robot
 from .terrain import Terrain
 
@@ -92,6 +93,6 @@ def evaluate_subset(
 
     # CSR directly (12 entries a row); sum_duplicates merges the zero padding and sorts the
     # columns, as the COO conversion did (tested equal)
-    J = sp.csr_matrix((vals.ravel(), cols.ravel(), np.arange(0, 12 * k + 1, 12)), shape=(k, 3 * n))
+    J = fast_csr(vals.ravel(), cols.ravel(), np.arange(0, 12 * k + 1, 12), (k, 3 * n))
     J.sum_duplicates()
     return values, J

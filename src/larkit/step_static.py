@@ -10,10 +10,12 @@ which both matrices are assembled with one ``csr_matrix((data, indices, indptr))
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import scipy.sparse as sp
 
+from .constraints._block import fast_csr
 from .kinematics import rigidity_matrix
 
 __all__ = ["StepStatic", "static_for"]
@@ -55,13 +57,49 @@ class StepStatic:
         unit = diff / length[:, None]
         vals = np.concatenate([unit, -unit], axis=1)
         data = np.take_along_axis(vals, self.order, axis=1).ravel()
-        return sp.csr_matrix((data, self.indices, self.indptr), shape=(self.m, 3 * self.n))
+        return fast_csr(data, self.indices, self.indptr, (self.m, 3 * self.n))
 
     def rate_rows(self, R: sp.csr_matrix, n_extra: int) -> sp.csr_matrix:
         """``[R; -R]`` with ``n_extra`` empty columns appended (R from :meth:`rigidity`)."""
-        return sp.csr_matrix(
-            (np.concatenate([R.data, -R.data]), self.rate_indices, self.rate_indptr),
-            shape=(2 * self.m, 3 * self.n + n_extra),
+        return fast_csr(
+            np.concatenate([R.data, -R.data]), self.rate_indices, self.rate_indptr, (2 * self.m, 3 * self.n + n_extra)
+        )
+
+    @cached_property
+    def _gram_pattern(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(target, indices, indptr)``: CSR pattern of ``R^T R + eps I`` and, for each of
+        its ``36 m + 3n`` terms (the 6x6 outer products of R's rows, then the diagonal), the
+        position of its entry in the CSR data (computed on first use)."""
+        m, N = self.m, 3 * self.n
+        cols = self.indices.reshape(m, 6).astype(np.int64)
+        r = np.concatenate([np.broadcast_to(cols[:, :, None], (m, 6, 6)).ravel(), np.arange(N)])
+        c = np.concatenate([np.broadcast_to(cols[:, None, :], (m, 6, 6)).ravel(), np.arange(N)])
+        keys, target = np.unique(r * N + c, return_inverse=True)
+        itype = self.indices.dtype
+        indices = (keys % N).astype(itype)
+        indptr = np.searchsorted(keys // N, np.arange(N + 1)).astype(itype)
+        return target.ravel(), indices, indptr
+
+    def gram(self, R: sp.csr_matrix, eps: float) -> sp.csr_matrix:
+        """``R^T R + eps I`` (3n, 3n) from the cached pattern (R from :meth:`rigidity`): each
+        row of R is ``+-u`` in the columns of two vertices, so ``R^T R`` is a sum of 6x6
+        outer products; the same matrix as a COO build with ``sum_duplicates`` up to the order
+        of summation (round-off)."""
+        target, indices, indptr = self._gram_pattern
+        N = 3 * self.n
+        vals = R.data.reshape(self.m, 6)
+        terms = np.concatenate([(vals[:, :, None] * vals[:, None, :]).ravel(), np.full(N, float(eps))])
+        data = np.bincount(target, weights=terms, minlength=indices.size)
+        return fast_csr(data, indices, indptr, (N, N))
+
+    def matches(self, R: sp.csr_matrix) -> bool:
+        """Whether R has this graph's rigidity pattern (so :meth:`gram` applies)."""
+        return (
+            R.shape == (self.m, 3 * self.n)
+            and R.indptr.size == self.indptr.size
+            and R.indices.size == self.indices.size
+            and (R.indptr is self.indptr or np.array_equal(R.indptr, self.indptr))
+            and (R.indices is self.indices or np.array_equal(R.indices, self.indices))
         )
 
 

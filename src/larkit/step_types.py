@@ -9,9 +9,9 @@ import numpy as np
 import scipy.sparse as sp
 
 from .constraints import ConstraintSet
+from .constraints._block import fast_csr
 from .errors import InputError
 from .model import Robot, check_positions
-from .objectives import Objective
 from .qp.schur import FactorCache
 
 __all__ = ["FactorCache", "StepOptions", "StepResult"]
@@ -181,7 +181,7 @@ def take_rows(J: sp.csr_matrix, idx: np.ndarray) -> sp.csr_matrix:
     indptr = np.zeros(idx.size + 1, dtype=np.int64)
     np.cumsum(counts, out=indptr[1:])
     pos = np.repeat(start - indptr[:-1], counts) + np.arange(int(indptr[-1]))
-    out = sp.csr_matrix((J.data[pos], J.indices[pos], indptr), shape=(idx.size, J.shape[1]))
+    out = fast_csr(J.data[pos], J.indices[pos], indptr, (idx.size, J.shape[1]))
     out.has_sorted_indices = J.has_sorted_indices
     return out
 
@@ -200,7 +200,8 @@ def _check_args(robot, positions, objective, dt, A_eq, b_eq, options):
     pos = check_positions(positions, "positions")
     if pos.shape[0] != robot.n_vertices:
         raise InputError(f"positions: expected {robot.n_vertices} vertices, got {pos.shape[0]}")
-    if not isinstance(objective, Objective):
+    # the Protocol's isinstance check by hand (hasattr of each member: ~20x cheaper)
+    if not (hasattr(objective, "qp_data") and hasattr(objective, "name")):
         raise InputError(f"next_config: objective {objective!r} has no qp_data method (see larkit.objectives)")
     if isinstance(dt, bool) or not isinstance(dt, int | float | np.floating) or not (math.isfinite(dt) and dt > 0):
         raise InputError(f"next_config: dt must be a positive number of seconds, got {dt!r}")

@@ -5,8 +5,33 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sp
 
-__all__ = ["Block", "vertex_cols"]
+__all__ = ["Block", "fast_csr", "vertex_cols"]
+
+_INT32_MAX = 2**31 - 1
+_TEMPLATE = sp.csr_matrix((1, 1))  # attributes every csr_matrix carries (maxprint, ...)
+
+
+def fast_csr(data: np.ndarray, indices: np.ndarray, indptr: np.ndarray, shape: tuple[int, int]) -> sp.csr_matrix:
+    """``csr_matrix((data, indices, indptr), shape=shape)`` without scipy's checks.
+
+    scipy's constructor scans the index arrays to choose their dtype and checks the format
+    (~20 us a call, several calls per motion step on small robots). The caller guarantees a
+    valid pattern: ``indptr`` (rows + 1,) non-decreasing from 0 to ``indices.size``,
+    ``indices`` in ``[0, shape[1])``. The index arrays are cast to the dtype scipy would
+    choose (int32 when it fits) and not copied otherwise; the matrix equals the
+    constructor's (tested).
+    """
+    M, N = int(shape[0]), int(shape[1])
+    itype = np.int32 if max(M, N, int(indices.size)) < _INT32_MAX else np.int64
+    out = object.__new__(sp.csr_matrix)
+    out.__dict__.update(_TEMPLATE.__dict__)
+    out._shape = (M, N)
+    out.indices = np.asarray(indices).astype(itype, copy=False)
+    out.indptr = np.asarray(indptr).astype(itype, copy=False)
+    out.data = np.asarray(data, dtype=np.float64)
+    return out
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,7 @@ import scipy.sparse as sp
 from ..errors import InputError
 from ..model import Robot, check_positions
 from ..terrain import Terrain
-from ._block import Block
+from ._block import Block, fast_csr
 from .angles import angle_block
 from .clearance import clearance_block
 from .ground import ground_block
@@ -141,7 +141,7 @@ def _assemble(blocks: list[tuple[ConstraintKind, Block]], n_state: int, edges: n
     np.cumsum(counts, out=indptr[1:])
     indices = np.concatenate([b.cols.ravel() for _, b in blocks])
     data = np.concatenate([b.vals.ravel() for _, b in blocks]).astype(np.float64, copy=False)
-    J = sp.csr_matrix((data, indices, indptr), shape=(counts.size, n_state))
+    J = fast_csr(data, indices, indptr, (counts.size, n_state))
     J.sum_duplicates()
     return ConstraintSet(values, J, kind, members, edges)
 

@@ -30,9 +30,9 @@ from __future__ import annotations
 import time
 
 import numpy as np
-import scipy.linalg
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from scipy.linalg.lapack import dpotrf, dpotrs
 
 from ._problem import QPProblem, QPResult
 
@@ -44,6 +44,23 @@ DENSE_MAX = 500
 USE_CHOLMOD = True
 
 
+def _cho_factor(a: np.ndarray) -> np.ndarray:
+    """Upper Cholesky factor (LAPACK ``dpotrf``, the routine and arguments of
+    ``scipy.linalg.cho_factor(a, check_finite=False)``, without its wrappers' ~10 us)."""
+    c, info = dpotrf(np.asarray(a, dtype=np.float64), lower=0, clean=0)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"not positive definite (dpotrf info {info})")
+    return c
+
+
+def _cho_solve(c: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``A^{-1} b`` from :func:`_cho_factor` (``dpotrs``, as ``scipy.linalg.cho_solve``)."""
+    x, info = dpotrs(c, np.asarray(b, dtype=np.float64), lower=0)
+    if info != 0:
+        raise ValueError(f"dpotrs: illegal argument {-info}")
+    return x
+
+
 class _SPDFactor:
     """Cholesky-type factorisation of a sparse SPD matrix: dense LAPACK when small, CHOLMOD
     (through cvxopt, when installed: about 4x faster than SuperLU on 3D lattices) or SuperLU
@@ -53,7 +70,7 @@ class _SPDFactor:
         self.n = int(P.shape[0])
         self.kind = "dense"
         if self.n <= DENSE_MAX:
-            self._cho = scipy.linalg.cho_factor(P.toarray() if sp.issparse(P) else P, check_finite=False)  # type: ignore[union-attr]
+            self._cho = _cho_factor(P.toarray() if sp.issparse(P) else P)  # type: ignore[union-attr]
             return
         try:
             import cvxopt
@@ -85,7 +102,7 @@ class _SPDFactor:
 
     def solve(self, B: np.ndarray) -> np.ndarray:
         if self.kind == "dense":
-            return scipy.linalg.cho_solve(self._cho, B, check_finite=False)
+            return _cho_solve(self._cho, B)
         if self.kind == "cholmod":
             X = self._cvx.matrix(np.asfortranarray(B, dtype=np.float64))
             self._chm.solve(self._F, X)
@@ -243,11 +260,11 @@ class SchurQP:
             YE = YE.reshape(self.free.size, self.p)
             SEE = A_r @ YE
             try:
-                self._SEE = scipy.linalg.cho_factor(0.5 * (SEE + SEE.T), check_finite=False)
+                self._SEE = _cho_factor(0.5 * (SEE + SEE.T))
             except np.linalg.LinAlgError:
                 raise np.linalg.LinAlgError("dependent equality rows") from None
             self._YE, self._Ar = YE, A_r
-            xu = xu - YE @ scipy.linalg.cho_solve(self._SEE, A_r @ xu - b_r, check_finite=False)
+            xu = xu - YE @ _cho_solve(self._SEE, A_r @ xu - b_r)
         x0 = x_h.copy()
         x0[self.free] = xu
         self.x0 = x0
@@ -257,7 +274,7 @@ class SchurQP:
         """Columns ``P_ff^{-1} B`` projected onto the null space of the remaining equality rows."""
         Y = self._F.solve(B).reshape(B.shape)
         if self.p:
-            Y = Y - self._YE @ scipy.linalg.cho_solve(self._SEE, self._Ar @ Y, check_finite=False)
+            Y = Y - self._YE @ _cho_solve(self._SEE, self._Ar @ Y)
         return Y
 
     def _columns(
