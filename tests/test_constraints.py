@@ -190,3 +190,13 @@ def test_fast_csr_equals_scipy_constructor() -> None:
         assert np.array_equal(J.indices, ref.indices) and np.array_equal(J.data, ref.data)
         v = rng.normal(size=cols)
         assert np.array_equal(J @ v, ref @ v)
+
+
+def test_fast_csr_falls_back_to_the_checked_constructor(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Where scipy's private layout changed (self-test failed), the checked path is taken."""
+    import larkit.constraints._block as block
+
+    monkeypatch.setattr(block, "_FAST_OK", False)
+    indptr, indices, data = np.array([0, 1, 3]), np.array([2, 0, 1]), np.array([1.0, 2.0, 3.0])
+    m = block.fast_csr(data, indices, indptr, (2, 3))
+    np.testing.assert_array_equal(m.toarray(), [[0, 0, 1], [2, 3, 0]])

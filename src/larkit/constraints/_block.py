@@ -23,6 +23,12 @@ def fast_csr(data: np.ndarray, indices: np.ndarray, indptr: np.ndarray, shape: t
     choose (int32 when it fits) and not copied otherwise; the matrix equals the
     constructor's (tested).
     """
+    if not _FAST_OK:
+        return sp.csr_matrix((data, indices, indptr), shape=shape)
+    return _unchecked_csr(data, indices, indptr, shape)
+
+
+def _unchecked_csr(data: np.ndarray, indices: np.ndarray, indptr: np.ndarray, shape: tuple[int, int]) -> sp.csr_matrix:
     M, N = int(shape[0]), int(shape[1])
     itype = np.int32 if max(M, N, int(indices.size)) < _INT32_MAX else np.int64
     out = object.__new__(sp.csr_matrix)
@@ -32,6 +38,31 @@ def fast_csr(data: np.ndarray, indices: np.ndarray, indptr: np.ndarray, shape: t
     out.indptr = np.asarray(indptr).astype(itype, copy=False)
     out.data = np.asarray(data, dtype=np.float64)
     return out
+
+
+def _fast_path_works() -> bool:
+    """Whether the unchecked construction (which relies on scipy's private layout) gives
+    the constructor's matrix under the installed scipy; if not, the checked one is used."""
+    rng = np.random.default_rng(0)
+    indptr = np.array([0, 2, 2, 5])
+    indices = np.array([0, 3, 1, 2, 3])
+    data = rng.normal(size=5)
+    try:
+        fast = _unchecked_csr(data, indices, indptr, (3, 4))
+        ref = sp.csr_matrix((data, indices, indptr), shape=(3, 4))
+        x = rng.normal(size=4)
+        return bool(
+            fast.shape == ref.shape
+            and np.array_equal(fast.toarray(), ref.toarray())
+            and np.array_equal(fast @ x, ref @ x)
+            and np.array_equal((fast.T @ fast).toarray(), (ref.T @ ref).toarray())
+            and np.array_equal(sp.vstack([fast, ref]).toarray(), sp.vstack([ref, ref]).toarray())
+        )
+    except Exception:  # any change in scipy's internals: fall back, never fail
+        return False
+
+
+_FAST_OK = _fast_path_works()
 
 
 @dataclass(frozen=True)
