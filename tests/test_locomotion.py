@@ -208,7 +208,8 @@ def test_cli_run_and_resume_flags(tmp_path, capsys):
 
 def test_sigterm_leaves_a_readable_run_that_resumes_to_the_same_end(tmp_path):
     """End a real run with SIGTERM, then resume it: same trajectory as an uninterrupted run."""
-    args = [sys.executable, "-m", "larkit", "locomote", ROBOT, "--speed", "0.1", "--max-steps", "400", "--quiet"]
+    # pyramid34 for 600 steps: seconds of loop, so the signal lands inside it.
+    args = [sys.executable, "-m", "larkit", "locomote", "pyramid34", "--max-steps", "600", "--quiet"]
     env = {**os.environ, "MPLBACKEND": "Agg"}
     ref = tmp_path / "ref"
     subprocess.run([*args, "--out", str(ref)], env=env, check=False, timeout=300)
@@ -228,7 +229,7 @@ def test_sigterm_leaves_a_readable_run_that_resumes_to_the_same_end(tmp_path):
     s = json.loads(summary.read_text())
     assert s["complete"] is False and s["stop_reason"] == "interrupted"
     part = load_trajectory(killed / FILES["trajectory"])
-    assert not part.complete and 1 <= part.n_frames <= 401
+    assert not part.complete and 1 <= part.n_frames <= 601
     assert check_trajectory(part).ok
     assert main(["locomote", "--resume", str(killed), "--quiet"]) in (0, 1)
     a, b = load_trajectory(ref / FILES["trajectory"]), load_trajectory(killed / FILES["trajectory"])
@@ -316,3 +317,24 @@ def test_min_sigma_is_kept_and_recorded(tmp_path):
     assert sig.shape == (traj.n_frames,) and np.all(np.isfinite(sig))
     assert s["sigma_min_lowest"] == pytest.approx(sig.min()) and sig.min() >= 0.05 - 1e-6
     assert s["completed"] and s["check_ok"]
+
+
+def test_interrupt_while_closing_is_marked_and_resume_finishes(tmp_path, monkeypatch):
+    """A signal after the last step (during the figures) still leaves an incomplete summary
+    that --resume completes."""
+    import larkit.locomotion.rundir as rundir
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    robot = get_robot(ROBOT)
+    path = WaypointPath("one", np.array([[0.9, 0.4]]), np.zeros(2))
+    out = tmp_path / "run"
+    monkeypatch.setattr(rundir, "_figures", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        run_locomotion(robot, path, LocomotionOptions(speed=0.1), out)
+    s = json.loads((out / FILES["summary"]).read_text())
+    assert s["complete"] is False and s["stop_reason"] == "interrupted"
+    monkeypatch.undo()
+    done = resume_locomotion(out)
+    assert done["complete"] is True and done["completed"] is True

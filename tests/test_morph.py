@@ -251,3 +251,24 @@ def test_the_sigterm_handler_is_restored_after_a_run(tmp_path: Path) -> None:
     before = signal.getsignal(signal.SIGTERM)
     run_morph(get_robot("pyramid34"), "cube", MorphOptions(iterations=1), tmp_path, n_points=50, figures=False)
     assert signal.getsignal(signal.SIGTERM) is before
+
+
+def test_interrupt_while_closing_is_marked_and_resume_finishes(tmp_path, monkeypatch):
+    """A signal after the last iteration (during the figures) leaves an incomplete summary
+    that --resume completes."""
+    import larkit.plotting as plotting
+    from larkit.morphing.morph import MorphOptions
+    from larkit.morphing.rundir import resume_morph, run_morph
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    out = tmp_path / "run"
+    monkeypatch.setattr(plotting, "plot_snapshots", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        run_morph(get_robot("octahedron"), "cube", MorphOptions(iterations=3), out, n_points=200)
+    s = json.loads((out / "summary.json").read_text())
+    assert s["complete"] is False and s["stop_reason"] == "interrupted"
+    monkeypatch.undo()
+    done = resume_morph(out)
+    assert done["complete"] is True and done["iterations"] == 3

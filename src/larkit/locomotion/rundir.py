@@ -252,13 +252,20 @@ def _loop(
         writer.flush()
         write_summary(False)
         raise
-    final = writer.close()
-    summary = write_summary(True)
-    if figures:
-        t_fig = time.perf_counter()
-        _figures(final, run, out)
-        summary["figures_time_s"] = time.perf_counter() - t_fig
-        write_json_atomic(out / FILES["summary"], summary)
+    try:
+        final = writer.close()
+        summary = write_summary(True)
+        if figures:
+            t_fig = time.perf_counter()
+            _figures(final, run, out)
+            summary["figures_time_s"] = time.perf_counter() - t_fig
+            write_json_atomic(out / FILES["summary"], summary)
+    except KeyboardInterrupt:
+        # Interrupted while closing (check, figures): every frame is saved, but the run did
+        # not finish; --resume redoes the closing.
+        stop = Stop("interrupted", {"time": t, "step": k, "waypoints_reached": wp, "while": "closing"})
+        write_summary(False)
+        raise
     return summary
 
 

@@ -201,16 +201,23 @@ def _go(
         writer.flush()
         write_summary(False)
         raise
-    final = writer.close()
-    summary = write_summary(True)
-    if figures:
-        from ..plotting import plot_morph_history, plot_snapshots
+    try:
+        final = writer.close()
+        summary = write_summary(True)
+        if figures:
+            from ..plotting import plot_morph_history, plot_snapshots
 
-        t_fig = time.perf_counter()
-        plot_snapshots(final, out / FILES["snapshots"], n=6)
-        plot_morph_history(_history(final), out / FILES["history"])
-        summary["figures_time_s"] = time.perf_counter() - t_fig
-        write_json_atomic(out / FILES["summary"], summary)
+            t_fig = time.perf_counter()
+            plot_snapshots(final, out / FILES["snapshots"], n=6)
+            plot_morph_history(_history(final), out / FILES["history"])
+            summary["figures_time_s"] = time.perf_counter() - t_fig
+            write_json_atomic(out / FILES["summary"], summary)
+    except KeyboardInterrupt:
+        # Interrupted while closing (check, figures): every frame is saved, the run is not
+        # finished; --resume redoes the closing.
+        stop = Stop("interrupted", {"iteration": int(writer.trajectory().extra["iteration"][-1]), "while": "closing"})
+        write_summary(False)
+        raise
     return summary
 
 
