@@ -120,10 +120,10 @@ def test_bad_input(pyramid) -> None:
 
 @pytest.mark.parametrize("name", ["pyramid34", "octet-2x2x2"])
 def test_minrate_cached_gram_pattern_matches_coo_build(name) -> None:
-    """P from the per-graph cached pattern (step_static) equals the COO build it replaces
+    """P from the per-graph cached pattern (step.structure) equals the COO build it replaces
     on seeded random configurations: same pattern, entries to round-off."""
     from larkit.objectives import _gram_plus_eps
-    from larkit.step_static import static_for
+    from larkit.step.structure import static_for
 
     robot = get_robot(name)
     st = static_for(robot.edges, robot.n_vertices)
@@ -143,7 +143,7 @@ def test_minrate_other_pattern_falls_back(pyramid) -> None:
     """An R that is not the graph's rigidity pattern takes the general assembly."""
     robot, pos, R = pyramid
     R2 = sp.csr_matrix(R.toarray()[::-1])  # rows permuted: another pattern, same R^T R
-    from larkit.step_static import static_for
+    from larkit.step.structure import static_for
 
     assert not static_for(robot.edges, robot.n_vertices).matches(R2)
     P = MinRate().qp_data(robot, pos, R2).P

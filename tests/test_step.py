@@ -16,9 +16,9 @@ from larkit.kinematics import com_matrix, contact_matrix, rigidity_matrix
 from larkit.objectives import Formation, MinRate, SparseRate, Tracking
 from larkit.robots import get_robot
 from larkit.step import StepOptions, next_config
-from larkit.step_certify import certify_segment
-from larkit.step_local import evaluate_subset
-from larkit.step_sigma import held_rows, sigma_min, sigma_min_gradient
+from larkit.step.certify import certify_segment
+from larkit.step.local import evaluate_subset
+from larkit.step.sigma import held_rows, sigma_min, sigma_min_gradient
 
 _spec = importlib.util.spec_from_file_location("bench_step", Path(__file__).parents[1] / "benchmarks" / "bench_step.py")
 assert _spec is not None and _spec.loader is not None
@@ -218,7 +218,7 @@ def test_infeasible_rate_limit_reported(pyramid) -> None:
 
 
 def test_solver_failure_becomes_infeasible(pyramid, monkeypatch) -> None:
-    import larkit.step as step
+    import larkit.step.driver as step
 
     def broken(*args, **kwargs):
         raise SolverError("backend exploded")

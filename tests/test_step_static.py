@@ -9,7 +9,7 @@ import scipy.sparse as sp
 from larkit.errors import InputError
 from larkit.kinematics import rigidity_matrix
 from larkit.robots import get_robot
-from larkit.step_static import static_for
+from larkit.step.structure import static_for
 
 
 def _random_graph(seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -59,7 +59,7 @@ def test_lattice_and_zero_length_actuator() -> None:
 
 @pytest.mark.parametrize("seed", range(5))
 def test_take_rows_equals_fancy_indexing(seed: int) -> None:
-    from larkit.step_types import take_rows
+    from larkit.step.types import take_rows
 
     rng = np.random.default_rng(seed)
     J = sp.random(40, 30, density=0.2, format="csr", random_state=seed)

@@ -29,7 +29,7 @@ import scipy.sparse as sp
 from .errors import InputError
 from .kinematics import lengths
 from .model import Robot
-from .step_static import static_for
+from .step.structure import static_for
 
 __all__ = [
     "DEFAULT_EPS",

@@ -280,7 +280,7 @@ def _sigma_record(ctl: Controller, sigma: float | None, positions: np.ndarray) -
 def _sigma_at(ctl: Controller, positions: np.ndarray) -> float:
     """Smallest singular value of ``H = [R; C]`` with the contacts of ``positions`` held."""
     from ..kinematics import rigidity_matrix
-    from ..step_sigma import held_rows, sigma_min
+    from ..step.sigma import held_rows, sigma_min
 
     A_eq, _ = ctl.equalities(positions, contact_vertices(positions, ctl.terrain), None, 0.0)
     R = rigidity_matrix(positions, ctl.robot.edges)

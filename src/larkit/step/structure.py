@@ -15,8 +15,8 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 
-from .constraints._block import fast_csr
-from .kinematics import rigidity_matrix
+from ..constraints._block import fast_csr
+from ..kinematics import rigidity_matrix
 
 __all__ = ["StepStatic", "static_for"]
 

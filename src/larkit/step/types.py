@@ -8,11 +8,11 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from .constraints import ConstraintSet
-from .constraints._block import fast_csr
-from .errors import InputError
-from .model import Robot, check_positions
-from .qp.schur import FactorCache
+from ..constraints import ConstraintSet
+from ..constraints._block import fast_csr
+from ..errors import InputError
+from ..model import Robot, check_positions
+from ..qp.schur import FactorCache
 
 __all__ = ["FactorCache", "StepOptions", "StepResult"]
 
@@ -42,7 +42,7 @@ class StepOptions:
     max_halvings : int
         How often ``dt`` may be halved when rounds or certification do not converge.
     certify : str
-        ``"own"`` (:mod:`larkit.step_certify`: reuses the step's candidate set and trial
+        ``"own"`` (:mod:`larkit.step.certify`: reuses the step's candidate set and trial
         values, about 1 ms), ``"sweep"`` (:func:`larkit.constraints.sweep.certify_motion`,
         the project's stand-alone certifier: its own broad phase, 4-70 ms per step),
         ``"auto"`` (``"sweep"`` when importable, else ``"own"``), or ``"off"``.
@@ -235,7 +235,7 @@ def _check_args(robot, positions, objective, dt, A_eq, b_eq, options):
 
 def _sweep_certifier():
     try:
-        from .constraints.sweep import certify_motion  # type: ignore[import-not-found]
+        from ..constraints.sweep import certify_motion
     except ImportError:
         return None
     return certify_motion

@@ -25,9 +25,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .constraints import ConstraintKind, ConstraintSet, segment_distance
-from .model import Robot
-from .terrain import FlatGround, Slope, Terrain
+from ..constraints import ConstraintKind, ConstraintSet, segment_distance
+from ..model import Robot
+from ..terrain import FlatGround, Slope, Terrain
 
 __all__ = ["SegmentCertificate", "certify_segment", "motion_bounds"]
 

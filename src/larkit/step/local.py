@@ -12,10 +12,10 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from .constraints import ConstraintKind, ConstraintSet, segment_distance
-from .constraints._block import fast_csr
-from .model import Robot
-from .terrain import Terrain
+from ..constraints import ConstraintKind, ConstraintSet, segment_distance
+from ..constraints._block import fast_csr
+from ..model import Robot
+from ..terrain import Terrain
 
 __all__ = ["evaluate_subset"]
 

@@ -13,21 +13,22 @@ from __future__ import annotations
 
 import math
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.sparse as sp
 
-from .constraints import ConstraintKind, ConstraintOptions, ConstraintSet, evaluate_constraints
-from .errors import InputError, SolverError
-from .model import Robot
-from .objectives import Objective
-from .qp import QPProblem, solve_qp
-from .qp.schur import SchurQP
-from .step_certify import certify_segment, motion_bounds
-from .step_local import evaluate_subset
-from .step_sigma import held_rows, sigma_min, sigma_min_gradient
-from .step_static import static_for
-from .step_types import (
+from ..constraints import ConstraintKind, ConstraintOptions, ConstraintSet, evaluate_constraints
+from ..errors import InputError, SolverError
+from ..model import Robot
+from ..qp import QPProblem, solve_qp
+from ..qp.schur import SchurQP
+from ..tolerances import TOL
+from .certify import certify_segment, motion_bounds
+from .local import evaluate_subset
+from .sigma import held_rows, sigma_min, sigma_min_gradient
+from .structure import static_for
+from .types import (
     FactorCache,
     StepOptions,
     StepResult,
@@ -38,7 +39,9 @@ from .step_types import (
     _sweep_certifier,
     take_rows,
 )
-from .tolerances import TOL
+
+if TYPE_CHECKING:
+    from ..objectives import Objective
 
 __all__ = ["FactorCache", "StepOptions", "StepResult", "next_config"]
 
