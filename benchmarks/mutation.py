@@ -1,0 +1,190 @@
+"""Mutation testing of larkit's safety-critical modules, one module at a time.
+
+Each module's mutants (made by mutmut) run against the test files that cover it, in a
+scratch copy of the checkout, so a run never touches the work tree. Prints a table per
+module: mutants, killed, survived, timeouts, survivors explained as equivalent in
+``tests/mutation_equivalents.toml``, and the score ``(killed + timeout + equivalent) /
+mutants``. Not part of the default test run (see ``docs/testing.md``)::
+
+    OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/mutation.py            # every module
+    .venv/bin/python benchmarks/mutation.py --module checker --list-survivors  # one module
+    .venv/bin/python benchmarks/mutation.py --json out/mutation.json
+
+Why mutmut: on this 2-core machine it ran 4.5 mutants/s on ``constraints/segments.py``
+against its test file (fork-based workers reuse the collected test session), and it
+selects, per mutant, only the tests that reached the mutated function.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+EQUIVALENTS = ROOT / "tests" / "mutation_equivalents.toml"
+
+
+@dataclass(frozen=True)
+class Module:
+    name: str
+    sources: tuple[str, ...]  # globs under ROOT
+    tests: tuple[str, ...]  # test files under ROOT
+
+
+#: The safety-critical modules of issue 22 and the tests that cover each.
+MODULES = (
+    Module(
+        "constraints",
+        ("src/larkit/constraints/*.py",),
+        ("tests/test_constraints.py", "tests/test_segments.py", "tests/test_broadphase.py", "tests/test_sweep.py"),
+    ),
+    Module("certification", ("src/larkit/step/certify.py",), ("tests/test_step.py", "tests/test_certify.py")),
+    Module("checker", ("src/larkit/check.py",), ("tests/test_check.py",)),
+    Module(
+        "rolling-contacts",
+        ("src/larkit/locomotion/rolling.py", "src/larkit/locomotion/contacts.py"),
+        ("tests/test_rolling.py", "tests/test_contacts.py"),
+    ),
+    Module("qp-schur", ("src/larkit/qp/schur.py",), ("tests/test_qp.py",)),
+    Module("statics", ("src/larkit/statics.py", "src/larkit/statics/*.py"), ("tests/test_statics.py",)),
+)
+
+
+def _files(patterns: tuple[str, ...]) -> list[str]:
+    out: list[str] = []
+    for pat in patterns:
+        out += sorted(str(p.relative_to(ROOT)) for p in ROOT.glob(pat) if p.name != "__init__.py" or "*" not in pat)
+    return out
+
+
+def _pyproject_for(module: Module, sources: list[str], tests: list[str]) -> str:
+    text = (ROOT / "pyproject.toml").read_text()
+    text = re.sub(r"\n\[tool\.mutmut\][^\[]*", "\n", text)
+    # The project's default addopts deselect slow tests: mutants run the default set.
+    cfg = [
+        "",
+        "[tool.mutmut]",
+        'source_paths = ["src/larkit"]',
+        f"only_mutate = {json.dumps(sources)}",
+        f"pytest_add_cli_args_test_selection = {json.dumps(tests)}",
+        'pytest_add_cli_args = ["-x", "-q", "-p", "no:cacheprovider"]',
+        "",
+    ]
+    return text + "\n".join(cfg)
+
+
+def load_equivalents() -> dict[str, str]:
+    """Mutant name -> the reason it cannot change behaviour."""
+    if not EQUIVALENTS.exists():
+        return {}
+    data = tomllib.loads(EQUIVALENTS.read_text())
+    return {str(k): str(v) for k, v in data.get("equivalent", {}).items()}
+
+
+def run_module(module: Module, *, children: int) -> dict[str, object]:
+    sources, tests = _files(module.sources), [t for t in module.tests if (ROOT / t).exists()]
+    if not sources or not tests:
+        return {"module": module.name, "skipped": "no sources or no tests in this checkout"}
+    with tempfile.TemporaryDirectory(prefix=f"larkit-mut-{module.name}-") as tmp:
+        work = Path(tmp)
+        shutil.copytree(ROOT / "src", work / "src", ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
+        shutil.copytree(ROOT / "tests", work / "tests", ignore=shutil.ignore_patterns("__pycache__"))
+        (work / "pyproject.toml").write_text(_pyproject_for(module, sources, tests))
+        env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "MPLBACKEND": "Agg"}
+        t0 = time.perf_counter()
+        run = subprocess.run(
+            [sys.executable, "-m", "mutmut", "run", "--max-children", str(children)],
+            cwd=work,
+            env=env,
+            capture_output=True,
+            text=True,
+        )
+        wall = time.perf_counter() - t0
+        if run.returncode != 0:
+            tail = (run.stdout + run.stderr).strip().splitlines()[-5:]
+            return {"module": module.name, "error": " | ".join(tail)}
+        subprocess.run([sys.executable, "-m", "mutmut", "export-cicd-stats"], cwd=work, env=env, capture_output=True)
+        stats = json.loads((work / "mutants" / "mutmut-cicd-stats.json").read_text())
+        res = subprocess.run(
+            [sys.executable, "-m", "mutmut", "results"], cwd=work, env=env, capture_output=True, text=True
+        )
+        survivors = sorted(
+            line.split(":")[0].strip() for line in res.stdout.splitlines() if line.strip().endswith(": survived")
+        )
+    return {
+        "module": module.name,
+        "sources": sources,
+        "tests": tests,
+        "stats": stats,
+        "survivors": survivors,
+        "wall_s": wall,
+    }
+
+
+def score_row(result: dict[str, object], equivalents: dict[str, str]) -> dict[str, object]:
+    stats = result["stats"]
+    assert isinstance(stats, dict)
+    survivors = result["survivors"]
+    assert isinstance(survivors, list)
+    equivalent = [s for s in survivors if s in equivalents]
+    total = int(stats["total"])
+    caught = int(stats["killed"]) + int(stats["timeout"]) + int(stats["segfault"]) + len(equivalent)
+    return {
+        "module": result["module"],
+        "mutants": total,
+        "killed": int(stats["killed"]) + int(stats["timeout"]) + int(stats["segfault"]),
+        "survived": len(survivors) - len(equivalent),
+        "equivalent": len(equivalent),
+        "no_tests": int(stats["no_tests"]),
+        "score": caught / total if total else float("nan"),
+        "wall_s": result["wall_s"],
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--module", action="append", choices=[m.name for m in MODULES], help="only these modules")
+    ap.add_argument("--children", type=int, default=2, help="parallel mutant workers (default 2)")
+    ap.add_argument("--list-survivors", action="store_true", help="print the unexplained survivors")
+    ap.add_argument("--json", type=Path, help="also write the results here")
+    args = ap.parse_args(argv)
+    equivalents = load_equivalents()
+    chosen = [m for m in MODULES if not args.module or m.name in args.module]
+    rows, results = [], []
+    print("| module | mutants | killed | survived | equivalent | no tests | score | wall (s) |")
+    print("|---|---|---|---|---|---|---|---|")
+    for module in chosen:
+        result = run_module(module, children=args.children)
+        results.append(result)
+        if "stats" not in result:
+            print(f"| {module.name} | – | – | – | – | – | {result.get('skipped') or result.get('error')} | – |")
+            continue
+        row = score_row(result, equivalents)
+        rows.append(row)
+        print(
+            f"| {row['module']} | {row['mutants']} | {row['killed']} | {row['survived']} | {row['equivalent']} "
+            f"| {row['no_tests']} | {100 * float(row['score']):.1f} % | {float(row['wall_s']):.0f} |",
+            flush=True,
+        )
+        if args.list_survivors:
+            for s in result["survivors"]:  # type: ignore[union-attr]
+                if s not in equivalents:
+                    print(f"    survived: {s}")
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps({"rows": rows, "results": results}, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
