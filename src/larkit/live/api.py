@@ -69,7 +69,7 @@ def _routes(loop: LiveLoop) -> dict[str, Any]:
             yaw_deg=_field(b, "yaw_deg", 0.0),
         )
         loop.command("target", lambda: e.set_target(spec), dict(b))
-        return {"target": spec.name, "points": None if e.target_points is None else len(e.target_points)}
+        return {"target": e.target.name, "points": None if e.target_points is None else len(e.target_points)}
 
     def actuator(b: dict[str, Any]) -> Any:
         k, L = _field(b, "index"), _field(b, "length")
@@ -182,6 +182,8 @@ class ApiServer:
                     return self._send(200, _jsonable(fn(body)))
                 except (_BadRequest, LarkitError) as exc:
                     return self._send(400, {"error": f"{path}: {str(exc).splitlines()[0]}"})
+                except Exception as exc:  # a bug of ours: say so in one line, keep serving and stepping
+                    return self._send(500, {"error": f"{path}: internal error {type(exc).__name__}: {exc}"})
 
         self.httpd = ThreadingHTTPServer((host, port), Handler)
         self.httpd.daemon_threads = True

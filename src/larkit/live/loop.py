@@ -1,11 +1,11 @@
 """The live control loop: one thread stepping the engine at a fixed rate.
 
 The loop steps the :class:`~larkit.live.engine.Engine` once per period (``1 / rate_hz``
-seconds of wall time). A step slower than the period delays the next one: the schedule
-restarts from the end of the late step instead of catching up, so steps never queue and
-the loop simply runs slower. Commands from the browser and the API change the engine's
-state under a lock that is held for one step at most, so a command waits at most one step
-and the latest command wins (nothing is queued).
+seconds of wall time): each step starts one period after the previous one started. A step
+slower than the period delays the next one, which then starts at once; there is no
+catching up, so steps never queue and the loop simply runs slower. Commands from the
+browser and the API change the engine's state under a lock that is held for one step at
+most, so a command waits at most one step and the latest command wins (nothing is queued).
 
 After every step the loop publishes a :meth:`LiveLoop.state` snapshot (what
 ``GET /api/state`` returns) and calls the listeners (the browser scene). A recording
@@ -174,13 +174,12 @@ class LiveLoop:
         return self._thread is not None and self._thread.is_alive()
 
     def _run(self) -> None:
-        next_t = time.perf_counter()
         last_end = None
         while not self._stop.is_set():
             if not self._resume.is_set():
                 self._resume.wait()
-                next_t = time.perf_counter()
                 continue
+            start = time.perf_counter()
             with self.lock:
                 frame = self.engine.step()
                 end = time.perf_counter()
@@ -193,12 +192,9 @@ class LiveLoop:
                 fn(self, frame)
             with self._changed:
                 self._changed.notify_all()
-            next_t += self.period
-            now = time.perf_counter()
-            if next_t < now:
-                next_t = now  # late: slow down, never catch up with a burst of queued steps
-            else:
-                self._stop.wait(next_t - now)
+            # The next step starts one period after this one started, or now if this one
+            # was late: a slow step slows the loop and is never followed by a catch-up burst.
+            self._stop.wait(max(0.0, start + self.period - time.perf_counter()))
 
     def _after(self, frame: Frame, end: float) -> None:
         self._steps += 1
