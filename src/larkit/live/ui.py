@@ -137,10 +137,9 @@ class LiveUI:
             f"closest: {st['closest_constraint']}, margin {num(st['margin'], '.3g')}",
             f"CoM error {num(st['com_error'], '.3f')} m, rolls {st['rolls']}, sigma_min {num(st['sigma_min'], '.3g')}",
         ]
-        if st.get("energy") is not None:
-            lines.append(f"morph energy {st['energy']:.4g}")
-        if st["recording"]:
-            lines.append(f"recording to {st['recording']}")
+        # A fixed number of lines, so the panel below does not jump as the readouts change.
+        lines.append(f"morph energy {num(st.get('energy'), '.4g')}")
+        lines.append(f"recording to {st['recording']}" if st["recording"] else "not recording")
         return "  \n".join(lines)
 
     # ---- panel ----

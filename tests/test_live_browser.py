@@ -1,0 +1,158 @@
+"""``larkit live`` in a real browser: headless Chromium over the DevTools pipe.
+
+The Chromium driver is the viewer test's (``tests/test_viewer_browser.py``). The page is
+viser's own client, served from the installed package by the live app on 127.0.0.1. The
+test types a goal into the panel and clicks its button as a user would, then reads the
+robot through the HTTP API, polling each condition with a generous deadline.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import socket
+import time
+import urllib.request
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from test_viewer_browser import Browser, find_chromium
+
+from larkit.check import check_trajectory
+from larkit.live.api import ApiServer
+from larkit.live.engine import Engine
+from larkit.live.loop import LiveLoop
+from larkit.robots import get_robot
+from larkit.trajectory import load_trajectory
+
+pytestmark = pytest.mark.browser
+DEADLINE_S = float(os.environ.get("LARKIT_TEST_DEADLINE_S", 120.0))
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _poll(fn: Any, what: str, deadline_s: float = DEADLINE_S) -> Any:
+    end = time.monotonic() + deadline_s
+    while time.monotonic() < end:
+        v = fn()
+        if v:
+            return v
+        time.sleep(0.1)
+    raise AssertionError(f"not within {deadline_s} s: {what}")
+
+
+@pytest.fixture(scope="module")
+def browser(tmp_path_factory):
+    exe = find_chromium()
+    if exe is None:
+        pytest.skip("no Chromium binary found (set $LARKIT_CHROMIUM or `apt-get install -y chromium`)")
+    b = Browser(exe, tmp_path_factory.mktemp("chromium-profile"))
+    yield b
+    b.close()
+
+
+@pytest.fixture
+def live(tmp_path):
+    from larkit.live.ui import LiveUI
+
+    engine = Engine(get_robot("pyramid34"))
+    loop = LiveLoop(engine, 30.0, tmp_path / "rec")
+    ui = LiveUI(loop, "127.0.0.1", _free_port())
+    api = ApiServer(loop, "127.0.0.1", 0)
+    loop.start()
+    api.start()
+    yield ui, f"http://127.0.0.1:{api.port}"
+    api.stop()
+    loop.stop()
+    ui.stop()
+
+
+def _state(api: str) -> dict[str, Any]:
+    with urllib.request.urlopen(api + "/api/state", timeout=30) as r:
+        return json.loads(r.read())
+
+
+def _set_number(b: Browser, label: str, value: float) -> None:
+    """Type ``value`` into the panel's number input labelled ``label`` (select all, type, Enter)."""
+    found = b.js(f"""(() => {{
+        const lab = Array.from(document.querySelectorAll('label')).find(l => l.textContent === {json.dumps(label)});
+        const input = lab && (document.getElementById(lab.htmlFor) ||
+                              lab.closest('div').parentElement.querySelector('input'));
+        if (!input) return false;
+        input.focus(); input.select(); return true; }})()""")
+    assert found, f"no input labelled {label!r}"
+    b.send("Input.insertText", {"text": f"{value:.3f}"})
+    for kind in ("keyDown", "keyUp"):
+        b.send("Input.dispatchKeyEvent", {"type": kind, "key": "Enter", "code": "Enter", "windowsVirtualKeyCode": 13})
+
+
+def _click_button(b: Browser, text: str) -> None:
+    """Click the panel button ``text`` (the element's own click: the panel's readouts
+    change height as they update, so a click at coordinates read a moment earlier can miss)."""
+    ok = b.js(f"""(() => {{
+        const el = Array.from(document.querySelectorAll('button')).find(x => x.textContent.trim() === {json.dumps(text)});
+        if (!el) return false;
+        el.click(); return true; }})()""")
+    assert ok, f"no button {text!r}"
+
+
+def test_page_loads_offline_goal_drives_the_com_and_a_recording_passes_check(browser, live, tmp_path):
+    ui, api = live
+    b = browser
+    url = f"http://127.0.0.1:{ui.port}/"
+    b.open_page(url)
+    _poll(lambda: b.js("document.body.innerText.includes('go to goal')"), "the control panel is drawn")
+    _poll(lambda: len(ui.server.get_clients()) == 1, "the tab's websocket is connected")
+
+    # Drive: type a goal 0.6 m along +x, 0.3 m along +y, press the button.
+    s0 = _state(api)
+    goal = np.round(np.array(s0["com"][:2]) + np.array([0.6, 0.3]), 3)
+    _set_number(b, "goal x (m)", goal[0])
+    _set_number(b, "goal y (m)", goal[1])
+    _click_button(b, "record start / stop")
+    _poll(lambda: _state(api)["recording"], "the record button starts a recording")
+    _click_button(b, "go to goal")
+    _poll(lambda: np.allclose(_state(api)["goal"], goal, atol=1e-9), "the goal typed in the page reaches the loop")
+    d0 = float(np.hypot(*(np.array(s0["com"][:2]) - goal)))
+    _poll(lambda: _state(api)["com_error"] < 0.5 * d0, "the centre of mass covers half the way to the goal")
+    s1 = _state(api)
+    assert np.hypot(*(np.array(s1["com"][:2]) - goal)) < 0.5 * d0
+    _click_button(b, "record start / stop")
+    _poll(lambda: _state(api)["recording"] is None, "the record button stops the recording")
+    rec = sorted((tmp_path / "rec").glob("live-*/trajectory.npz"))
+    assert len(rec) == 1
+    traj = load_trajectory(rec[0])
+    assert traj.n_frames > 5 and check_trajectory(traj).ok
+
+    # A second tab sees the same robot; closing every tab leaves the server stepping.
+    second = b.send("Target.createTarget", {"url": url}, browser=True)["targetId"]
+    _poll(lambda: len(ui.server.get_clients()) == 2, "a second tab connects")
+    b.send("Target.closeTarget", {"targetId": second}, browser=True)
+
+    # The page ran without a JS exception and asked for nothing outside 127.0.0.1.
+    assert not [e for e in b.events if e.get("method") == "Runtime.exceptionThrown"]
+    urls = [e["params"]["request"]["url"] for e in b.events if e.get("method") == "Network.requestWillBeSent"]
+    # (viser opens its websocket from a worker, whose traffic this page session does not
+    # see; the server's client count above shows that connection came to 127.0.0.1.)
+    assert urls and urls[0] == url, urls[:3]
+    outside = [u for u in urls if not (u.split("//", 1)[-1].startswith(f"127.0.0.1:{ui.port}") or u.startswith("data:")
+               or u.startswith("blob:"))]  # fmt: skip
+    assert not outside, outside
+
+    keep = os.environ.get("LARKIT_KEEP_SCREENSHOTS")
+    if keep:
+        Path(keep).mkdir(parents=True, exist_ok=True)
+        b.screenshot(Path(keep) / "live.png")
+        shutil.copy(rec[0], Path(keep) / "live-trajectory.npz")
+
+    b.open_page("about:blank")
+    _poll(lambda: len(ui.server.get_clients()) == 0, "every tab disconnected")
+    n = _state(api)["steps"]
+    _poll(lambda: _state(api)["steps"] > n + 3, "the loop keeps stepping with no browser")
