@@ -215,17 +215,21 @@ def test_engine_target_placement_matches_yaw_and_centre():
         e.set_target(TargetSpec("cube", (1.0,), 1.0, 0.0))
 
 
-def test_closest_constraint_agrees_with_brute_force():
-    from larkit.constraints import ConstraintOptions, evaluate_constraints
+@pytest.mark.parametrize("name", ["pyramid34", "octet-2x1x1", "braced-cube"])
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_closest_constraint_agrees_with_brute_force(name, seed):
+    """The pruned search (clearance pairs within the smallest length margin) against all constraints."""
+    from larkit.constraints import ConstraintKind, ConstraintOptions, evaluate_constraints
 
-    rng = np.random.default_rng(7)
-    e = Engine(get_robot("pyramid34"))
-    e.positions = e.positions + rng.normal(scale=0.02, size=e.positions.shape) * [1, 1, 0]
-    name, margin = closest_constraint(e)
-    cs = evaluate_constraints(e.robot, e.positions, ConstraintOptions(ground=True), within=np.inf)
-    keep = ~((cs.kind == 3) & (cs.values <= 1e-6))
-    assert margin == pytest.approx(cs.values[keep].min(), abs=1e-12)
-    assert name == cs.describe(int(np.flatnonzero(keep)[np.argmin(cs.values[keep])]))
+    rng = np.random.default_rng(seed)
+    robot = get_robot(name)
+    pos = Engine(robot).positions
+    pos = pos + rng.normal(scale=0.05, size=pos.shape) * (pos[:, 2:] > 1e-6)  # the feet stay down
+    name_, margin = closest_constraint(robot, pos)
+    cs = evaluate_constraints(robot, pos, ConstraintOptions(ground=True), within=np.inf)
+    keep = ~((cs.kind == ConstraintKind.GROUND) & (cs.values <= 1e-6))
+    assert margin == cs.values[keep].min()
+    assert name_ == cs.describe(int(np.flatnonzero(keep)[np.argmin(cs.values[keep])]))
 
 
 def test_a_slow_step_slows_the_loop_and_never_bursts(tmp_path):
@@ -247,11 +251,11 @@ def test_a_slow_step_slows_the_loop_and_never_bursts(tmp_path):
     loop = LiveLoop(engine, 20.0, tmp_path).start()
     assert done.wait(DEADLINE_S)
     loop.stop()
-    gaps = np.diff(starts[:12])
-    # A catching-up schedule would start the steps after the slow ones back to back
-    # (gaps near 0); this loop keeps at least one period between step starts.
-    assert np.all(gaps >= 0.05), gaps
-    assert gaps[2] >= 0.3 and gaps[3] >= 0.3
+    t = np.array(starts[:12])
+    # A catching-up schedule would start about six steps back to back after a slow one;
+    # on this loop's grid (restarted when late) no three steps ever start within one period.
+    assert np.all(t[2:] - t[:-2] >= 0.05), np.diff(t)
+    assert t[3] - t[2] >= 0.3 and t[4] - t[3] >= 0.3
 
 
 def _read_line(proc: subprocess.Popen, pattern: str) -> re.Match:

@@ -19,7 +19,6 @@ from typing import Any
 
 import numpy as np
 import pytest
-from test_viewer_browser import Browser, find_chromium
 
 from larkit.check import check_trajectory
 from larkit.live.api import ApiServer
@@ -27,6 +26,7 @@ from larkit.live.engine import Engine
 from larkit.live.loop import LiveLoop
 from larkit.robots import get_robot
 from larkit.trajectory import load_trajectory
+from test_viewer_browser import Browser, find_chromium
 
 pytestmark = pytest.mark.browser
 DEADLINE_S = float(os.environ.get("LARKIT_TEST_DEADLINE_S", 120.0))
@@ -97,7 +97,8 @@ def _click_button(b: Browser, text: str) -> None:
     """Click the panel button ``text`` (the element's own click: the panel's readouts
     change height as they update, so a click at coordinates read a moment earlier can miss)."""
     ok = b.js(f"""(() => {{
-        const el = Array.from(document.querySelectorAll('button')).find(x => x.textContent.trim() === {json.dumps(text)});
+        const want = {json.dumps(text)};
+        const el = Array.from(document.querySelectorAll('button')).find(x => x.textContent.trim() === want);
         if (!el) return false;
         el.click(); return true; }})()""")
     assert ok, f"no button {text!r}"

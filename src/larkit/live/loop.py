@@ -1,9 +1,9 @@
 """The live control loop: one thread stepping the engine at a fixed rate.
 
 The loop steps the :class:`~larkit.live.engine.Engine` once per period (``1 / rate_hz``
-seconds of wall time): each step starts one period after the previous one started. A step
-slower than the period delays the next one, which then starts at once; there is no
-catching up, so steps never queue and the loop simply runs slower. Commands from the
+seconds of wall time): steps start on a grid of one period. A step that ends past its slot
+restarts the grid from that moment, so the next step starts at once and the one after it
+a period later: there is no catching up, steps never queue, the loop simply runs slower. Commands from the
 browser and the API change the engine's state under a lock that is held for one step at
 most, so a command waits at most one step and the latest command wins (nothing is queued).
 
@@ -34,23 +34,31 @@ from .engine import Engine, Frame
 
 __all__ = ["LiveLoop", "closest_constraint"]
 
-#: sigma_min of H costs a sparse factorisation: computed at most this often (s of wall time).
-_SIGMA_EVERY_S = 0.5
+#: The readout thread spends at most about this fraction of the wall time on each of the
+#: two costly readouts (the closest constraint; sigma_min, a sparse factorisation): after
+#: one took ``c`` seconds it waits ``c / _READOUT_SHARE`` before the next.
+_READOUT_SHARE = 0.1
+#: ... and never refreshes them more often than this (s).
+_READOUT_MIN_INTERVAL_S = 0.1
 
 
-def closest_constraint(engine: Engine) -> tuple[str, float]:
+def closest_constraint(robot: Any, positions: np.ndarray, terrain: object | None = None) -> tuple[str, float]:
     """The constraint nearest its limit and its margin ``g`` (m, rad for angles).
 
     A vertex resting on the ground is held there by the contact rows (eq. 6), not limited
-    by the ground, so ground constraints within ``TOL.contact_atol`` are left out.
+    by the ground, so ground constraints within ``TOL.contact_atol`` are left out. The
+    length margins are cheap and bound the answer, so only the pairs closer than the
+    smallest of them go through the clearance broad phase.
     """
     from ..constraints import ConstraintKind, ConstraintOptions, evaluate_constraints
+    from ..kinematics import lengths
     from ..tolerances import TOL
 
-    opts = ConstraintOptions(ground=True, terrain=engine.terrain)  # type: ignore[arg-type]
-    lim = engine.robot.limits
-    for within in (max(lim.max_length - lim.min_length, lim.diameter), math.inf):
-        cs = evaluate_constraints(engine.robot, engine.positions, opts, within=within)
+    opts = ConstraintOptions(ground=True, terrain=terrain)  # type: ignore[arg-type]
+    L = lengths(positions, robot.edges)
+    bound = float(min(np.min(L - robot.limits.min_length), np.min(robot.limits.max_length - L)))
+    for within in (max(bound, 0.0) + 1e-9, math.inf):
+        cs = evaluate_constraints(robot, positions, opts, within=within)
         keep = ~((cs.kind == ConstraintKind.GROUND) & (cs.values <= TOL.contact_atol))
         if np.any(keep):
             idx = np.flatnonzero(keep)
@@ -59,15 +67,16 @@ def closest_constraint(engine: Engine) -> tuple[str, float]:
     return "none", math.inf
 
 
-def _sigma(engine: Engine) -> float:
+def sigma_at(robot: Any, positions: np.ndarray, terrain: object | None = None) -> float:
+    """Smallest singular value of ``H = [R; C]`` with the contacts of ``positions`` held."""
     import scipy.sparse as sp
 
     from ..kinematics import rigidity_matrix
     from ..locomotion.contacts import contact_rows, contact_vertices
     from ..step.sigma import sigma_min
 
-    R = rigidity_matrix(engine.positions, engine.robot.edges)
-    C = contact_rows(engine.robot.n_vertices, contact_vertices(engine.positions, engine.terrain))
+    R = rigidity_matrix(positions, robot.edges)
+    C = contact_rows(robot.n_vertices, contact_vertices(positions, terrain))
     return float(sigma_min(sp.vstack([R, C], format="csr"))[0])
 
 
@@ -143,7 +152,6 @@ class LiveLoop:
         self._step_time_ms = 0.0
         self._status = "starting"
         self._sigma = math.nan
-        self._sigma_at = -math.inf
         self._closest = ("none", math.inf)
         self._rate = 0.0
         self._energy: float | None = None
@@ -154,11 +162,39 @@ class LiveLoop:
         with self.lock:
             self._publish(None)
 
-    # ---- thread ----
+    # ---- threads ----
     def start(self) -> LiveLoop:
         self._thread = threading.Thread(target=self._run, name="larkit-live-loop", daemon=True)
+        self._readouts = threading.Thread(target=self._run_readouts, name="larkit-live-readouts", daemon=True)
         self._thread.start()
+        self._readouts.start()
         return self
+
+    def _run_readouts(self) -> None:
+        """The costly readouts on their own thread, on a snapshot of the positions, so a
+        slow one (sigma_min of a 1k-actuator H can take seconds on a loaded machine) never
+        stalls the loop."""
+        robot, terrain = self.engine.robot, self.engine.terrain
+        due = {"closest": 0.0, "sigma": 0.0}
+        while not self._stop.is_set():
+            with self.lock:
+                pos = self.engine.positions.copy()
+            for name in ("closest", "sigma"):
+                if time.perf_counter() < due[name]:
+                    continue
+                t0 = time.perf_counter()
+                if name == "closest":
+                    value: Any = closest_constraint(robot, pos, terrain)
+                else:
+                    value = sigma_at(robot, pos, terrain)
+                cost = time.perf_counter() - t0
+                due[name] = t0 + max(_READOUT_MIN_INTERVAL_S, cost / _READOUT_SHARE)
+                with self.lock:
+                    if name == "closest":
+                        self._closest = value
+                    else:
+                        self._sigma = value
+            self._stop.wait(_READOUT_MIN_INTERVAL_S)
 
     def stop(self) -> Path | None:
         """Stop the thread after its current step; save and return a recording in progress."""
@@ -166,6 +202,7 @@ class LiveLoop:
         self._resume.set()
         if self._thread is not None:
             self._thread.join()
+            self._readouts.join()
         with self.lock:
             return self._close_recording()
 
@@ -175,11 +212,12 @@ class LiveLoop:
 
     def _run(self) -> None:
         last_end = None
+        next_t = time.perf_counter()
         while not self._stop.is_set():
             if not self._resume.is_set():
                 self._resume.wait()
+                next_t = time.perf_counter()
                 continue
-            start = time.perf_counter()
             with self.lock:
                 frame = self.engine.step()
                 end = time.perf_counter()
@@ -192,9 +230,14 @@ class LiveLoop:
                 fn(self, frame)
             with self._changed:
                 self._changed.notify_all()
-            # The next step starts one period after this one started, or now if this one
-            # was late: a slow step slows the loop and is never followed by a catch-up burst.
-            self._stop.wait(max(0.0, start + self.period - time.perf_counter()))
+            # Steps start on a grid of one period; a step that ends past its slot restarts
+            # the grid from now: the loop slows down and never catches up with a burst.
+            next_t += self.period
+            now = time.perf_counter()
+            if next_t <= now:
+                next_t = now
+            else:
+                self._stop.wait(next_t - now)
 
     def _after(self, frame: Frame, end: float) -> None:
         self._steps += 1
@@ -210,9 +253,6 @@ class LiveLoop:
                 self._recording.append(frame)
         if frame.sigma_min is not None:
             self._sigma = frame.sigma_min
-        elif end - self._sigma_at >= _SIGMA_EVERY_S:
-            self._sigma, self._sigma_at = _sigma(self.engine), end
-        self._closest = closest_constraint(self.engine)
 
     def _publish(self, frame: Frame | None) -> None:
         e = self.engine

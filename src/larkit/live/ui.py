@@ -87,6 +87,7 @@ class LiveUI:
         )
         self._target_cloud: Any = None
         self._shown_target: np.ndarray | None = None
+        self._shown_goal = (float(e.goal[0]), float(e.goal[1]))
         self._build_panel()
         self._goal.on_update(self._on_goal_drag)
         self._target_ctl.on_update(self._on_target_drag)
@@ -121,6 +122,10 @@ class LiveUI:
                 self._com.position = tuple(com)
         if self.engine.target_points is not self._shown_target:
             self.show_target()
+        goal = (float(self.engine.goal[0]), float(self.engine.goal[1]))
+        if goal != self._shown_goal:  # a goal from the API (or another tab) moves the marker
+            self._shown_goal = goal
+            self._goal.position = (goal[0], goal[1], 0.0)
         if now - self._last_readout >= _READOUT_EVERY_S:
             self._last_readout = now
             self._readout.content = self._readout_text(loop.state(positions=False))
