@@ -148,8 +148,11 @@ def test_page_loads_offline_goal_drives_the_com_and_a_recording_passes_check(bro
     assert not outside, outside
 
     keep = os.environ.get("LARKIT_KEEP_SCREENSHOTS")
-    if keep:
+    if keep:  # the README's picture: LARKIT_KEEP_SCREENSHOTS=docs/img pytest tests/test_live_browser.py
         Path(keep).mkdir(parents=True, exist_ok=True)
+        # Dismiss viser's "software WebGL" notice (headless Chromium renders in software).
+        b.js("document.querySelectorAll('.mantine-Notification-closeButton').forEach(x => x.click())")
+        b.js("new Promise(r => setTimeout(r, 500))")
         b.screenshot(Path(keep) / "live.png")
         shutil.copy(rec[0], Path(keep) / "live-trajectory.npz")
 

@@ -92,7 +92,7 @@ class LiveUI:
         self._goal.on_update(self._on_goal_drag)
         self._target_ctl.on_update(self._on_target_drag)
         loop.listeners.append(self._on_frame)
-        cam_from = c + np.array([1.6 * span, -1.6 * span, 1.1 * span])
+        cam_from = c + np.array([0.9 * span, -1.2 * span, 0.8 * span])
 
         @self.server.on_client_connect
         def _(client: Any) -> None:
