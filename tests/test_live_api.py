@@ -213,6 +213,10 @@ def test_engine_target_placement_matches_yaw_and_centre():
     np.testing.assert_allclose(q1[:, 2], q0[:, 2], atol=1e-12)
     with pytest.raises(InputError, match="center"):
         e.set_target(TargetSpec("cube", (1.0,), 1.0, 0.0))
+    # Without a centre the target stands over the robot where it is now, not where it started.
+    e.positions = e.positions + np.array([5.0, -3.0, 0.0])
+    e.set_target(TargetSpec("cube"))
+    np.testing.assert_allclose(e.target_points[:, :2].mean(axis=0), e.positions[:, :2].mean(axis=0), atol=1e-9)
 
 
 @pytest.mark.parametrize("name", ["pyramid34", "octet-2x1x1", "braced-cube"])

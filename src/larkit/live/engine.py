@@ -91,7 +91,8 @@ class TargetSpec:
     name : str
         ``"cube"``, ``"l-shape"`` (``"L"`` is accepted) or a file path.
     center : tuple of float or None
-        Where the target's centroid goes: ``(x, y)`` or ``(x, y, z)`` (m); None: over the robot.
+        Where the target's centroid goes: ``(x, y)`` or ``(x, y, z)`` (m); None: over the
+        robot where it stands now.
     scale : float
         Size relative to the robot's bounding diagonal.
     yaw_deg : float
@@ -234,7 +235,7 @@ class Engine:
         cz, sz = math.cos(yaw), math.sin(yaw)
         rot = np.array([[cz, -sz, 0.0], [sz, cz, 0.0], [0.0, 0.0, 1.0]])
         mid = raw.mean(axis=0)
-        q = place_target((raw - mid) @ rot.T + mid, self.robot.positions, scale=scale, centre=centre)
+        q = place_target((raw - mid) @ rot.T + mid, self.positions, scale=scale, centre=centre)
         self._morpher = Morpher(self.robot, q, self.faces, MorphOptions(dt=self.settings.dt), metrics=False)
         self._target_points = q
         self._morph_iter = 0

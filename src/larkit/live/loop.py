@@ -37,7 +37,7 @@ __all__ = ["LiveLoop", "closest_constraint"]
 #: The readout thread spends at most about this fraction of the wall time on each of the
 #: two costly readouts (the closest constraint; sigma_min, a sparse factorisation): after
 #: one took ``c`` seconds it waits ``c / _READOUT_SHARE`` before the next.
-_READOUT_SHARE = 0.1
+_READOUT_SHARE = 0.05
 #: ... and never refreshes them more often than this (s).
 _READOUT_MIN_INTERVAL_S = 0.1
 

@@ -1,9 +1,10 @@
 """The browser side of ``larkit live``: a viser scene and control panel over a LiveLoop.
 
 Every browser tab connects to the same :class:`viser.ViserServer`; the scene and the
-panel are the server's shared ones, so all tabs see and drive the same robot. The loop
-thread pushes the robot to the scene after each step (at most ``max_fps`` times a second:
-a 1k-actuator scene is ~24 kB a frame), and the readouts at a few Hz. Panel callbacks run
+panel are the server's shared ones, so all tabs see and drive the same robot. A UI thread
+of its own pushes the latest robot to the scene after the loop's steps (at most
+``max_fps`` times a second: a 1k-actuator scene is ~50 kB a frame), and the readouts at
+a few Hz. Panel callbacks run
 on viser's thread pool and call the loop's commands, which wait at most one step; a
 refused command shows its one-line reason in the status line and changes nothing.
 
@@ -13,6 +14,7 @@ Actuators are coloured by length, from blue at ``min_length`` to red at ``max_le
 from __future__ import annotations
 
 import math
+import threading
 import time
 from collections.abc import Callable
 from typing import Any
@@ -62,7 +64,6 @@ class LiveUI:
         self.server = viser.ViserServer(host=host, port=port, label=f"larkit live: {e.robot.name}", verbose=False)
         self.port = int(self.server.get_port())
         self._min_dt = 1.0 / max_fps
-        self._last_draw = -math.inf
         self._last_readout = -math.inf
         lim = e.robot.limits
         self._lo, self._hi = lim.min_length, lim.max_length
@@ -91,7 +92,9 @@ class LiveUI:
         self._build_panel()
         self._goal.on_update(self._on_goal_drag)
         self._target_ctl.on_update(self._on_target_drag)
-        loop.listeners.append(self._on_frame)
+        self._closing = threading.Event()
+        self._drawer = threading.Thread(target=self._draw_loop, name="larkit-live-ui", daemon=True)
+        self._drawer.start()
         cam_from = c + np.array([0.9 * span, -1.2 * span, 0.8 * span])
 
         @self.server.on_client_connect
@@ -109,26 +112,37 @@ class LiveUI:
         col = length_colors(lengths(e.positions, e.robot.edges), self._lo, self._hi)
         return np.repeat(col[:, None, :], 2, axis=1).astype(np.float32)
 
-    def _on_frame(self, loop: LiveLoop, frame: Any) -> None:
-        now = time.monotonic()
-        if frame.moved and now - self._last_draw >= self._min_dt:
-            self._last_draw = now
+    def _draw_loop(self) -> None:
+        """Push the latest robot to the scene, at most ``max_fps`` times a second, on this
+        UI thread: serialising a 1k-actuator scene does not lengthen the control loop's
+        iterations (beyond sharing the interpreter), and a slow scene skips frames."""
+        loop, e = self.loop, self.engine
+        drawn_time = None
+        while not self._closing.is_set():
+            loop.wait_step(0.5)
+            t0 = time.monotonic()
             with loop.lock:
-                seg, col, pts, com = self._segments(), self._colors(), self.engine.positions, self.engine.com()
-            with self.server.atomic():
-                self._robot.points = seg
-                self._robot.colors = col
-                self._joints.points = pts.astype(np.float32)
-                self._com.position = tuple(com)
-        if self.engine.target_points is not self._shown_target:
-            self.show_target()
-        goal = (float(self.engine.goal[0]), float(self.engine.goal[1]))
-        if goal != self._shown_goal:  # a goal from the API (or another tab) moves the marker
-            self._shown_goal = goal
-            self._goal.position = (goal[0], goal[1], 0.0)
-        if now - self._last_readout >= _READOUT_EVERY_S:
-            self._last_readout = now
-            self._readout.content = self._readout_text(loop.state(positions=False))
+                moved = e.time != drawn_time
+                drawn_time = e.time
+                pos, edges = e.positions.copy(), e.robot.edges
+                com, goal, target = e.com(), (float(e.goal[0]), float(e.goal[1])), e.target_points
+            if moved:
+                seg = pos[edges].astype(np.float32)
+                col = np.repeat(length_colors(lengths(pos, edges), self._lo, self._hi)[:, None, :], 2, axis=1)
+                with self.server.atomic():
+                    self._robot.points = seg
+                    self._robot.colors = col.astype(np.float32)
+                    self._joints.points = pos.astype(np.float32)
+                    self._com.position = tuple(com)
+            if target is not self._shown_target:
+                self.show_target()
+            if goal != self._shown_goal:  # a goal from the API (or another tab) moves the marker
+                self._shown_goal = goal
+                self._goal.position = (goal[0], goal[1], 0.0)
+            if t0 - self._last_readout >= _READOUT_EVERY_S:
+                self._last_readout = t0
+                self._readout.content = self._readout_text(loop.state(positions=False))
+            self._closing.wait(max(0.0, self._min_dt - (time.monotonic() - t0)))
 
     @staticmethod
     def _readout_text(st: dict[str, Any]) -> str:
@@ -166,6 +180,8 @@ class LiveUI:
             self._try("mode", lambda: e.set_mode(mode.value), {"mode": mode.value})
             self._target_ctl.visible = mode.value == "morph"
             if mode.value == "morph" and self._target_cloud is None:
+                c = e.com()  # the first target goes where the robot stands now
+                self._target_ctl.position = (float(c[0]), float(c[1]), 0.0)
                 self._apply_target()
 
         pause = g.add_button("pause / resume")
@@ -277,4 +293,6 @@ class LiveUI:
         )
 
     def stop(self) -> None:
+        self._closing.set()
+        self._drawer.join()
         self.server.stop()
