@@ -83,14 +83,35 @@ def _set_number(b: Browser, label: str, value: float) -> None:
     """Type ``value`` into the panel's number input labelled ``label`` (select all, type, Enter)."""
     found = b.js(f"""(() => {{
         const lab = Array.from(document.querySelectorAll('label')).find(l => l.textContent === {json.dumps(label)});
-        const input = lab && (document.getElementById(lab.htmlFor) ||
-                              lab.closest('div').parentElement.querySelector('input'));
+        if (!lab) return false;
+        let input = document.getElementById(lab.htmlFor);
+        if (!input || input.tagName !== 'INPUT')  // a slider: its number box in the same row
+            input = lab.closest('p').parentElement.parentElement.querySelector('input:not([type=hidden])');
         if (!input) return false;
         input.focus(); input.select(); return true; }})()""")
     assert found, f"no input labelled {label!r}"
     b.send("Input.insertText", {"text": f"{value:.3f}"})
     for kind in ("keyDown", "keyUp"):
         b.send("Input.dispatchKeyEvent", {"type": kind, "key": "Enter", "code": "Enter", "windowsVirtualKeyCode": 13})
+    b.js("document.activeElement.blur()")  # a slider's number box commits on blur
+
+
+def _select(b: Browser, label: str, option: str) -> None:
+    """Open the panel's dropdown ``label`` and click its entry ``option``."""
+    ok = b.js(f"""(() => {{
+        const lab = Array.from(document.querySelectorAll('label')).find(l => l.textContent === {json.dumps(label)});
+        const el = lab && document.getElementById(lab.htmlFor);
+        if (!el) return false;
+        el.click(); return true; }})()""")
+    assert ok, f"no dropdown {label!r}"
+    _poll(
+        lambda: b.js(f"""(() => {{
+            const want = {json.dumps(option)};
+            const o = Array.from(document.querySelectorAll('[role=option]')).find(o => o.textContent === want);
+            if (!o) return false;
+            o.click(); return true; }})()"""),
+        f"the entry {option!r} of {label!r}",
+    )
 
 
 def _click_button(b: Browser, text: str) -> None:
@@ -160,3 +181,31 @@ def test_page_loads_offline_goal_drives_the_com_and_a_recording_passes_check(bro
     _poll(lambda: len(ui.server.get_clients()) == 0, "every tab disconnected")
     n = _state(api)["steps"]
     _poll(lambda: _state(api)["steps"] > n + 3, "the loop keeps stepping with no browser")
+
+
+@pytest.mark.slow  # ~30 s on a loaded machine; the default run keeps the drive test above
+def test_actuator_and_morph_modes_from_the_page(browser, live):
+    ui, api = live
+    b = browser
+    b.open_page(f"http://127.0.0.1:{ui.port}/")
+    _poll(lambda: b.js("document.body.innerText.includes('command length')"), "the control panel is drawn")
+    robot = ui.engine.robot
+
+    # Actuator: the highest actuator, 10 cm longer, chosen and commanded in the page.
+    pos = np.array(_state(api)["positions"])
+    k = int(np.argmax(pos[robot.edges].mean(axis=1)[:, 2]))
+    target = round(float(np.linalg.norm(pos[robot.edges[k, 0]] - pos[robot.edges[k, 1]])) + 0.1, 2)
+    _select(b, "mode", "actuator")
+    _poll(lambda: _state(api)["mode"] == "actuator", "the mode chosen in the page reaches the loop")
+    _set_number(b, "actuator", k)
+    _set_number(b, "length (m)", target)
+    _click_button(b, "command length")
+    _poll(lambda: _state(api)["status"] == "at length", f"actuator {k} reaches {target} m")
+    p = np.array(_state(api)["positions"])
+    assert abs(float(np.linalg.norm(p[robot.edges[k, 0]] - p[robot.edges[k, 1]])) - target) <= 1e-6
+
+    # Morph: choosing the mode places the cube over the robot; the descent lowers the energy.
+    _select(b, "mode", "morph")
+    first = _poll(lambda: _state(api)["energy"], "a morph step")
+    _poll(lambda: _state(api)["energy"] < 0.9 * first, "the morph energy falls by 10 %")
+    assert not [e for e in b.events if e.get("method") == "Runtime.exceptionThrown"]
