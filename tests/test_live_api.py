@@ -10,6 +10,7 @@ import json
 import os
 import re
 import signal
+import socket
 import subprocess
 import sys
 import threading
@@ -308,3 +309,21 @@ def test_cli_bad_input_is_one_line_exit_2():
         r = subprocess.run([sys.executable, "-m", "larkit", *args], capture_output=True, text=True, timeout=120)
         assert r.returncode == 2, (args, r.stderr)
         assert len(r.stderr.strip().splitlines()) == 1 and msg in r.stderr, r.stderr
+
+
+def test_bad_content_length_and_an_unwritable_record_dir_get_400(tmp_path):
+    not_a_dir = tmp_path / "file"
+    not_a_dir.write_text("")
+    loop = LiveLoop(Engine(get_robot("tetrahedron")), 30.0, not_a_dir).start()
+    api = ApiServer(loop, "127.0.0.1", 0).start()
+    try:
+        code, out = Client(api.port).post("/api/record/start")
+        assert code == 400 and "cannot record in" in out["error"], out
+        with socket.create_connection(("127.0.0.1", api.port), timeout=30) as s:
+            s.sendall(b"POST /api/goal HTTP/1.1\r\nHost: x\r\nContent-Length: -5\r\n\r\n")
+            reply = s.recv(4096).decode()
+        assert reply.startswith("HTTP/1.0 400") and "at most" in reply, reply
+        assert loop.running
+    finally:
+        api.stop()
+        loop.stop()

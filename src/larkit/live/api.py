@@ -169,9 +169,12 @@ class ApiServer:
                 try:
                     if fn is None:
                         raise _BadRequest(f"POST {path}: no such endpoint")
-                    n = int(self.headers.get("Content-Length") or 0)
-                    if n > _MAX_BODY:
-                        raise _BadRequest(f"body of {n} bytes is too large")
+                    try:
+                        n = int(self.headers.get("Content-Length") or 0)
+                    except ValueError:
+                        raise _BadRequest("Content-Length is not a number") from None
+                    if n < 0 or n > _MAX_BODY:
+                        raise _BadRequest(f"a body of {n} bytes (at most {_MAX_BODY})")
                     raw = self.rfile.read(n) if n else b""
                     try:
                         body = json.loads(raw) if raw.strip() else {}

@@ -323,11 +323,14 @@ class LiveLoop:
         with self.lock:
             if self._recording is not None:
                 raise InputError(f"already recording to {self._recording.folder}")
-            self.record_dir.mkdir(parents=True, exist_ok=True)
-            k = 1 + max(
-                (int(p.name[5:]) for p in self.record_dir.glob("live-[0-9]*") if p.name[5:].isdigit()), default=0
-            )
-            self._recording = _Recording(self.record_dir / f"live-{k:03d}", self.engine)
+            try:
+                self.record_dir.mkdir(parents=True, exist_ok=True)
+                k = 1 + max(
+                    (int(p.name[5:]) for p in self.record_dir.glob("live-[0-9]*") if p.name[5:].isdigit()), default=0
+                )
+                self._recording = _Recording(self.record_dir / f"live-{k:03d}", self.engine)
+            except OSError as exc:
+                raise InputError(f"cannot record in {self.record_dir} ({exc.strerror or exc})") from None
             self._publish(None)
             return self._recording.folder
 
