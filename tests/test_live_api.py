@@ -327,3 +327,21 @@ def test_bad_content_length_and_an_unwritable_record_dir_get_400(tmp_path):
     finally:
         api.stop()
         loop.stop()
+
+
+@pytest.mark.parametrize("spec", ["slope:10", "step:0.2"])
+def test_terrain_mesh_is_the_height_field_facing_up(spec):
+    from larkit.cli.cmd_locomote import parse_terrain
+    from larkit.live.ui import terrain_mesh
+
+    robot = get_robot("pyramid34")
+    terrain = parse_terrain(spec, robot.positions)
+    v, f = terrain_mesh(terrain, np.array([1.0, -2.0]), 4.0, k=21)
+    assert v.shape == (21 * 21, 3) and f.shape == (2 * 20 * 20, 3)
+    np.testing.assert_array_equal(v[:, 2], terrain.height(v[:, :2]))
+    assert v[:, 0].min() == -3.0 and v[:, 0].max() == 5.0 and v[:, 1].min() == -6.0 and v[:, 1].max() == 2.0
+    a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
+    normal = np.cross(b - a, c - a)
+    assert np.all(normal[:, 2] > 0)  # every triangle faces up: the ground is seen from above
+    # The triangles tile the square: their projected areas sum to its area.
+    assert 0.5 * np.abs(normal[:, 2]).sum() == pytest.approx(64.0)

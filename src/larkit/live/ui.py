@@ -9,6 +9,7 @@ on viser's thread pool and call the loop's commands, which wait at most one step
 refused command shows its one-line reason in the status line and changes nothing.
 
 Actuators are coloured by length, from blue at ``min_length`` to red at ``max_length``.
+The ground is a grid, or the terrain's height field as a mesh.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from ..kinematics import lengths
 from .engine import MODES, Settings, TargetSpec
 from .loop import LiveLoop
 
-__all__ = ["LiveUI", "length_colors"]
+__all__ = ["LiveUI", "length_colors", "terrain_mesh"]
 
 #: Readouts are redrawn at most this often (s): a markdown block per frame would flood slow tabs.
 _READOUT_EVERY_S = 0.25
@@ -37,6 +38,19 @@ def length_colors(L: np.ndarray, lo: float, hi: float) -> np.ndarray:
     f = np.clip((np.asarray(L, dtype=np.float64) - lo) / max(hi - lo, 1e-12), 0.0, 1.0)[:, None]
     blue, green, red = np.array([0.15, 0.35, 0.95]), np.array([0.2, 0.75, 0.3]), np.array([0.95, 0.2, 0.15])
     return np.where(f < 0.5, blue + (green - blue) * (2 * f), green + (red - green) * (2 * f - 1))
+
+
+def terrain_mesh(terrain: Any, centre: np.ndarray, half: float, k: int = 81) -> tuple[np.ndarray, np.ndarray]:
+    """A ``k x k`` height-field mesh of ``terrain`` over the square of half-side ``half``
+    (m) around ``centre`` ``(2,)``: vertices ``(k*k, 3)`` and triangles ``(2(k-1)^2, 3)``."""
+    xs = np.linspace(centre[0] - half, centre[0] + half, k)
+    ys = np.linspace(centre[1] - half, centre[1] + half, k)
+    X, Y = np.meshgrid(xs, ys, indexing="ij")
+    xy = np.c_[X.ravel(), Y.ravel()]
+    v = np.c_[xy, terrain.height(xy)]
+    i = (np.arange(k - 1)[:, None] * k + np.arange(k - 1)[None, :]).ravel()
+    f = np.r_[np.c_[i, i + k, i + 1], np.c_[i + 1, i + k, i + k + 1]]
+    return v, f
 
 
 def _yaw(wxyz: np.ndarray) -> float:
@@ -71,7 +85,11 @@ class LiveUI:
         s.set_up_direction("+z")
         span = float(np.linalg.norm(np.ptp(e.positions, axis=0)))
         c = e.com()
-        s.add_grid("/ground", width=20 * span, height=20 * span, cell_size=span / 4, position=(c[0], c[1], 0.0))
+        if e.terrain is None:
+            s.add_grid("/ground", width=20 * span, height=20 * span, cell_size=span / 4, position=(c[0], c[1], 0.0))
+        else:
+            v, f = terrain_mesh(e.terrain, c[:2], 10 * span)
+            s.add_mesh_simple("/ground", v.astype(np.float32), f.astype(np.uint32), color=(200, 200, 190))
         self._robot = s.add_line_segments(
             "/robot/actuators", self._segments(), self._colors(), thickness=max(lim.diameter, span / 150)
         )
