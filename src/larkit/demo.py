@@ -1,8 +1,9 @@
 """``larkit demo``: the paper's experiments on ``pyramid34``, end to end, with a report.
 
-Each sub-experiment runs as its own ``larkit`` process (two at a time on a 2-core
-machine), writing its own folder; a failure or crash of one is recorded in the report
-and does not end the demo. The sub-experiments save as they go, so a demo ended early
+Each sub-experiment is a ``larkit`` command run as a task on the sweep engine (a Dask
+local cluster, one worker process per job; :mod:`larkit.sweep.engine`), writing its own
+folder; a failure of one, or the loss of its worker (retried once), is recorded in the
+report and does not end the demo. The sub-experiments save as they go, so a demo ended early
 leaves every finished result readable, and the report is rewritten after each one;
 ``resume`` reuses the finished sub-experiments and resumes the interrupted ones.
 """
@@ -10,19 +11,15 @@ leaves every finished result readable, and the report is rewritten after each on
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
-import threading
 import time
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from .errors import InputError
 from .runio import sigterm_as_interrupt
+from .sweep.engine import Attempt, open_client, run_tasks
 
 __all__ = ["DemoSettings", "Experiment", "plan_experiments", "run_demo"]
 
@@ -86,55 +83,19 @@ def plan_experiments(settings: DemoSettings) -> list[Experiment]:
     return plan
 
 
-# Two single-threaded processes use the two cores better than two processes whose BLAS
-# threads fight over them (a pyramid34 step measured 3x slower under oversubscription).
-_ENV = {**os.environ, "MPLBACKEND": "Agg", "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-
-
-_RUNNING: set[subprocess.Popen] = set()
-_RUNNING_LOCK = threading.Lock()
-_STOPPING = threading.Event()  # set on interrupt: no new sub-process may start
-
-
 def _larkit(args: list[str] | tuple[str, ...], log: Path) -> tuple[int, float]:
-    t0 = time.perf_counter()
-    log.parent.mkdir(parents=True, exist_ok=True)
-    with log.open("w") as fh, _RUNNING_LOCK:
-        if _STOPPING.is_set():
-            return 130, 0.0
-        proc = subprocess.Popen([sys.executable, "-m", "larkit", *args], stdout=fh, stderr=subprocess.STDOUT, env=_ENV)
-        _RUNNING.add(proc)
-    try:
-        rc = proc.wait()
-    finally:
-        with _RUNNING_LOCK:
-            _RUNNING.discard(proc)
-    return rc, time.perf_counter() - t0
+    """``larkit ARGS`` in this (worker) process, its output to ``log``: (exit status, wall s)."""
+    from .sweep.worker import run_cli
 
-
-def _stop_children() -> None:
-    """SIGTERM every running sub-experiment: each saves its frames and marks itself incomplete."""
-    with _RUNNING_LOCK:
-        _STOPPING.set()
-        procs = list(_RUNNING)
-    for proc in procs:
-        proc.terminate()
-    for proc in procs:
-        try:
-            proc.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+    rc, wall, _last = run_cli(args, log)
+    return rc, wall
 
 
 def _saved_state(out: Path) -> str:
     """``"done"``, ``"partial"`` (an interrupted run that can be resumed) or ``"none"``."""
-    try:
-        summary = json.loads((out / "summary.json").read_text())
-    except (OSError, json.JSONDecodeError):
-        summary = None
-    if summary and summary.get("complete"):
-        return "done"
-    return "partial" if (out / "trajectory.npz").exists() and (out / "run.json").exists() else "none"
+    from .sweep.worker import saved_state
+
+    return saved_state(out)
 
 
 def _run_one(exp: Experiment, settings: DemoSettings) -> dict[str, Any]:
@@ -142,8 +103,7 @@ def _run_one(exp: Experiment, settings: DemoSettings) -> dict[str, Any]:
     if state == "done":
         rc, wall = 0, 0.0
     elif state == "partial":
-        command = "locomote" if exp.kind == "locomotion" else "morph"
-        rc, wall = _larkit([command, "--resume", str(exp.out), "--quiet"], exp.out / "resume.log")
+        rc, wall = _larkit([exp.args[0], "--resume", str(exp.out), "--quiet"], exp.out / "resume.log")
     else:
         rc, wall = _larkit(exp.args, exp.out / "run.log")
     result: dict[str, Any] = {"key": exp.key, "kind": exp.kind, "variant": exp.variant, "method": exp.method}
@@ -189,36 +149,33 @@ def run_demo(settings: DemoSettings, progress: Callable[[str], None] = print) ->
     plan = plan_experiments(settings)
     progress(f"larkit demo: {len(plan)} experiments, {settings.jobs} at a time, writing {out}")
     write_report(out, results, PAPER, complete=False)
-    _STOPPING.clear()
-    pool = ThreadPoolExecutor(max_workers=max(1, settings.jobs))
+    by_key = {exp.key: exp for exp in plan}
+
+    def on_attempt(attempt: Attempt) -> bool:
+        exp = by_key[attempt.key]
+        if attempt.error is not None and attempt.number == 1:  # its worker died or it raised: once more
+            progress(f"[retry] {exp.key}: {attempt.error}")
+            return True
+        res = attempt.value
+        if attempt.error is not None:  # a broken sub-experiment is reported, never ends the demo
+            res = {"key": exp.key, "kind": exp.kind, "variant": exp.variant, "method": exp.method}
+            res["error"] = attempt.error
+        results["experiments"].append(res)
+        status = res.get("error") or _status_word(res)
+        progress(f"[{len(results['experiments'])}/{len(plan)}] {exp.key}: {status} ({res.get('wall_s', 0):.1f} s)")
+        write_report(out, results, PAPER, complete=False)
+        return False
+
     with sigterm_as_interrupt():
         try:
-            futures = {pool.submit(_run_one, exp, settings): exp for exp in plan}
-            for done, fut in enumerate(as_completed(futures), start=1):
-                exp = futures[fut]
-                try:
-                    res = fut.result()
-                except Exception as exc:  # a broken sub-experiment is reported, never ends the demo
-                    res = {
-                        "key": exp.key,
-                        "kind": exp.kind,
-                        "variant": exp.variant,
-                        "method": exp.method,
-                        "error": repr(exc),
-                    }
-                results["experiments"].append(res)
-                status = res.get("error") or _status_word(res)
-                progress(f"[{done}/{len(plan)}] {exp.key}: {status} ({res.get('wall_s', 0):.1f} s)")
-                write_report(out, results, PAPER, complete=False)
+            with open_client(workers=max(1, settings.jobs)) as client:
+                run_tasks(client, _run_one, [(exp.key, (exp, settings)) for exp in plan], on_attempt, retries=1)
         except KeyboardInterrupt:
-            pool.shutdown(wait=False, cancel_futures=True)
-            _stop_children()
-            pool.shutdown(wait=True)
+            # Closing the cluster stops the running sub-experiments; each saved its frames as
+            # it went, so --resume continues them.
             write_report(out, results, PAPER, complete=False)
             progress(f"larkit demo: interrupted; finished results are in {out}; continue with --resume")
             raise
-        finally:
-            pool.shutdown(wait=True)
     results["experiments"].sort(key=lambda r: [e.key for e in plan].index(r["key"]))
     results["wall_time_s"] = time.perf_counter() - t0
     paths = write_report(out, results, PAPER, complete=True)

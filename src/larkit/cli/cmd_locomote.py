@@ -56,6 +56,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--out", metavar="DIR", help="run directory (default locomote-ROBOT-COST)")
     p.add_argument("--resume", metavar="DIR", help="continue the interrupted run saved in DIR")
+    p.add_argument("--no-figures", action="store_true", help="skip the figures (a sweep of many small runs)")
     p.add_argument("--quiet", action="store_true", help="no progress bar, no report on stdout")
     p.set_defaults(func=run_locomote)
 
@@ -115,7 +116,7 @@ def run_locomote(args: argparse.Namespace) -> int:
         if args.robot or given or args.out:
             what = "ROBOT" if args.robot else ("--out" if args.out else "--" + given[0].replace("_", "-"))
             raise InputError(f"--resume: {what} cannot be given; the run's own settings (DIR/run.json) are used")
-        summary = resume_locomotion(args.resume, progress=progress)
+        summary = resume_locomotion(args.resume, progress=progress, figures=not args.no_figures)
         out = Path(args.resume)
     else:
         if not args.robot:
@@ -143,7 +144,13 @@ def run_locomote(args: argparse.Namespace) -> int:
             resolve_path(spec, np.zeros(2))  # a bad waypoint file fails before the run starts
         out = Path(args.out or f"locomote-{robot.name}-{options.cost}")
         summary = run_locomotion(
-            robot, lambda com: resolve_path(spec, com), options, out, terrain=terrain, progress=progress
+            robot,
+            lambda com: resolve_path(spec, com),
+            options,
+            out,
+            terrain=terrain,
+            progress=progress,
+            figures=not args.no_figures,
         )
     if not args.quiet:
         print(format_summary(summary, out))
