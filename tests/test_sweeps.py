@@ -350,3 +350,39 @@ def test_killing_a_worker_mid_sweep_loses_no_finished_result(tmp_path: Path) -> 
         if sweep.poll() is None:
             sweep.kill()
         cluster.close()
+
+
+@pytest.mark.parametrize("path", sorted((Path(__file__).parent.parent / "examples" / "sweeps").glob("*.toml")))
+def test_the_example_specs_are_valid(path: Path) -> None:
+    spec = load_spec(path)
+    assert len(spec.runs) >= 4 and spec.swept_keys
+
+
+def test_import_larkit_sweep_and_demo_stay_light() -> None:
+    heavy = "{'dask', 'distributed', 'pyarrow'}"
+    code = f"import sys, larkit, larkit.sweep, larkit.demo; print(sorted({heavy} & set(sys.modules)))"
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=ENV, timeout=120)
+    assert proc.stdout.strip() == "[]", proc.stdout + proc.stderr
+
+
+def test_sigterm_writes_the_table_and_resume_runs_only_the_rest(tmp_path: Path) -> None:
+    spec = tiny_spec(tmp_path, "speed = [0.05, 0.1, 0.15, 0.2, 0.25, 0.3]", steps=20)
+    out = tmp_path / "sweep"
+    args = [sys.executable, "-m", "larkit", "sweep", str(spec), "--out", str(out), "--no-figures"]
+    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=ENV)
+    journal = out / "results.jsonl"
+    wait_for(lambda: journal.exists() and len(journal.read_text().splitlines()) >= 2, 300, "two results")
+    proc.send_signal(signal.SIGTERM)
+    stdout, _ = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stdout
+    assert "continue with --resume" in stdout
+    first = read_journal(out)
+    with (out / "results.csv").open() as fh:
+        assert {r["run"] for r in csv.DictReader(fh)} == {r["run"] for r in first}  # the table caught up
+    assert 2 <= len(first) < 6
+    rc = subprocess.run([*args, "--resume"], capture_output=True, text=True, env=ENV, timeout=600)
+    assert rc.returncode == 0, rc.stdout + rc.stderr
+    assert f"({len(first)} finished before)" in rc.stdout
+    final = read_journal(out)
+    assert final[: len(first)] == first and len(final) == 6
+    assert sorted(r["speed"] for r in final) == [0.05, 0.1, 0.15, 0.2, 0.25, 0.3]

@@ -3,7 +3,8 @@
 Every attempt's row is appended to ``results.jsonl`` (flushed and synced) the moment it
 arrives: that journal is what ``--resume`` reads, and a killed sweep loses nothing in it.
 ``results.csv`` and ``results.parquet`` are rewritten from it atomically, at most once a
-second while the sweep runs and always at its end or interrupt.
+second while the sweep runs (less often when the table is large) and always at its end
+or interrupt.
 """
 
 from __future__ import annotations
@@ -24,8 +25,10 @@ __all__ = ["BASE_COLUMNS", "ResultsTable", "summary_scalars"]
 #: The columns every row has, after the swept parameters.
 BASE_COLUMNS = ("run", "seed", "status", "error", "attempts", "returncode", "wall_time_s", "worker", "dir")
 
-#: The longest a table on disk lags behind the journal while a sweep runs, s.
+#: The shortest time between two rewrites of the tables while a sweep runs, s; a table
+#: that takes longer to write waits ten times its write time, so writing stays below ~10%.
 _FLUSH_INTERVAL_S = 1.0
+_FLUSH_SHARE = 10.0
 
 
 def summary_scalars(summary: dict[str, Any] | None, taken: set[str]) -> dict[str, Any]:
@@ -55,6 +58,7 @@ class ResultsTable:
         self.rows: dict[str, dict[str, Any]] = {}
         self.order = list(order)
         self._last_flush = 0.0
+        self._flush_cost = 0.0
         self._fh: io.TextIOWrapper | None = None
 
     def load(self) -> int:
@@ -86,7 +90,7 @@ class ResultsTable:
         self.rows[row["run"]] = row
         if row["run"] not in self.order:
             self.order.append(row["run"])
-        if time.monotonic() - self._last_flush >= _FLUSH_INTERVAL_S:
+        if time.monotonic() - self._last_flush >= max(_FLUSH_INTERVAL_S, _FLUSH_SHARE * self._flush_cost):
             self.flush()
 
     def ordered(self) -> list[dict[str, Any]]:
@@ -100,6 +104,7 @@ class ResultsTable:
 
     def flush(self) -> None:
         """Rewrite results.csv and results.parquet from the rows (atomically)."""
+        t0 = time.monotonic()
         rows = self.ordered()
         cols = self.columns(self.leading)
         with atomic_open(self.out / "results.csv") as fh:
@@ -109,6 +114,7 @@ class ResultsTable:
                 writer.writerow(["" if row.get(c) is None else row.get(c) for c in cols])
         _write_parquet(self.out / "results.parquet", cols, rows)
         self._last_flush = time.monotonic()
+        self._flush_cost = self._last_flush - t0
 
     def close(self) -> None:
         if self._fh is not None:
