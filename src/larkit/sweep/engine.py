@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import uuid
+import warnings
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -74,7 +75,10 @@ def open_client(workers: int | None = None, scheduler: str | None = None) -> Ite
     n = 1 if workers is None else workers
     if n < 1:
         raise InputError(f"--workers must be at least 1, got {n}")
-    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+    # Without a dashboard the scheduler still serves /health on the first free port from
+    # 8787, on its own host (127.0.0.1): a taken port is expected, not worth a warning.
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}), warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="Port .* is already in use", category=UserWarning)
         cluster = LocalCluster(
             n_workers=n,
             threads_per_worker=1,
