@@ -386,3 +386,27 @@ def test_sigterm_writes_the_table_and_resume_runs_only_the_rest(tmp_path: Path) 
     final = read_journal(out)
     assert final[: len(first)] == first and len(final) == 6
     assert sorted(r["speed"] for r in final) == [0.05, 0.1, 0.15, 0.2, 0.25, 0.3]
+
+
+def test_the_demo_on_the_engine_isolates_a_failing_experiment(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from larkit import demo
+
+    def plan(settings: demo.DemoSettings) -> list[demo.Experiment]:
+        good, bad = settings.out / "good", settings.out / "bad"
+        tiny = ("--max-steps", "3", "--no-figures", "--quiet", "--out")
+        bad_args = ("locomote", "nope.json", *tiny, str(bad))
+        good_args = ("locomote", "pyramid34", *tiny, str(good))
+        return [
+            demo.Experiment("locomotion/bad", "locomotion", "formation", "x", bad_args, bad),
+            demo.Experiment("locomotion/good", "locomotion", "formation", "x", good_args, good),
+        ]
+
+    monkeypatch.setattr(demo, "plan_experiments", plan)
+    lines: list[str] = []
+    results = demo.run_demo(demo.DemoSettings(out=tmp_path, jobs=2, render=False), progress=lines.append)
+    by_key = {r["key"]: r for r in results["experiments"]}
+    assert by_key["locomotion/bad"]["returncode"] == 2 and by_key["locomotion/bad"]["error"]
+    assert "nope.json" in (tmp_path / "bad" / "run.log").read_text()  # the task's own one-line error
+    assert by_key["locomotion/good"]["returncode"] == 1 and by_key["locomotion/good"]["summary"]["steps"] == 3
+    assert json.loads((tmp_path / "results.json").read_text())["experiments"][1]["key"] == "locomotion/good"
+    assert any(line.startswith("[2/2]") for line in lines)

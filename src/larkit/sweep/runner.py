@@ -3,7 +3,7 @@
 Layout of ``--out DIR``::
 
     DIR/spec.toml          the spec as given (copied at the start)
-    DIR/results.jsonl      one line per attempt, synced as it arrives (what --resume reads)
+    DIR/results.jsonl      one line per attempt, written as it arrives (what --resume reads)
     DIR/results.csv        one row per run (the last attempt), rewritten as results come in
     DIR/results.parquet    the same table, typed
     DIR/runs/<run>/        each run's own folder (trajectory, summary, figures, run.log)
