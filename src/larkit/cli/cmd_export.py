@@ -17,7 +17,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         ),
     )
     p.add_argument("trajectory", help="a trajectory .npz written by larkit")
-    p.add_argument("--to", required=True, metavar="OUT", help="output file: .csv or .json")
+    p.add_argument("--to", required=True, metavar="OUT", help="output file: .csv or .json, or .xml (a MuJoCo model)")
     p.set_defaults(func=run_export)
 
 
@@ -29,8 +29,14 @@ def run_export(args: argparse.Namespace) -> int:
     from ..trajectory import load_trajectory
 
     out = Path(args.to)
+    if out.suffix.lower() == ".xml":  # a MuJoCo model (MJCF) of the robot at the first frame
+        from ..sim.mjcf import write_mjcf
+
+        write_mjcf(load_trajectory(args.trajectory), out)
+        print(f"wrote {out}: MuJoCo model (MJCF), keyframe 'start' holds the first frame's lengths")
+        return 0
     if out.suffix.lower() not in COMMAND_SUFFIXES:
-        raise InputError(f"{out}: unknown command file suffix '{out.suffix}'; use .csv or .json")
+        raise InputError(f"{out}: unknown command file suffix '{out.suffix}'; use .csv, .json or .xml")
     table = export_commands(load_trajectory(args.trajectory), out)
     print(f"wrote {out}: {table.n_actuators} actuators x {table.n_frames} time steps")
     if table.ok:

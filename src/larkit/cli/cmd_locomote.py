@@ -57,6 +57,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", metavar="DIR", help="run directory (default locomote-ROBOT-COST)")
     p.add_argument("--resume", metavar="DIR", help="continue the interrupted run saved in DIR")
     p.add_argument("--quiet", action="store_true", help="no progress bar, no report on stdout")
+    p.add_argument(
+        "--simulate",
+        action="store_true",
+        help="then replay the run in MuJoCo (larkit simulate, default options) into DIR/simulate; "
+        "exit 1 if it diverges",
+    )
     p.set_defaults(func=run_locomote)
 
 
@@ -147,7 +153,12 @@ def run_locomote(args: argparse.Namespace) -> int:
         )
     if not args.quiet:
         print(format_summary(summary, out))
-    return 0 if summary.get("completed") and summary.get("check_ok") is not False else 1
+    status = 0 if summary.get("completed") and summary.get("check_ok") is not False else 1
+    if getattr(args, "simulate", False):
+        from .cmd_simulate import simulate_run_folder
+
+        status = max(status, simulate_run_folder(out, quiet=args.quiet))
+    return status
 
 
 def format_summary(s: dict[str, Any], out: Path) -> str:

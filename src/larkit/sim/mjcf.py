@@ -30,7 +30,7 @@ import numpy as np
 from ..errors import InputError
 from ..terrain import FlatGround, Slope, Terrain
 
-__all__ = ["SimParams", "actuator_stiffness", "joint_masses", "to_mjcf"]
+__all__ = ["SimParams", "actuator_stiffness", "joint_masses", "to_mjcf", "write_mjcf"]
 
 #: Actuator mass (kg) used when the robot's limits give none: the statics model's
 #: ``ActuatorLimits.mass`` once present, else none (the vertex masses carry everything).
@@ -246,5 +246,44 @@ def to_mjcf(
     for j in range(len(E)):
         lines.append(f'    <position name="a{j}" tendon="t{j}" kp="{_num(kp)}" kv="{_num(kv)}"/>')
     lines.append("  </actuator>")
+    # the start: joints at rest, actuators holding the start lengths (mj_resetDataKeyframe(m, d, 0))
+    L0 = np.linalg.norm(P[E[:, 0]] - P[E[:, 1]], axis=1)
+    lines.append(f'  <keyframe><key name="start" qpos="{_vec(np.zeros(3 * n))}" ctrl="{_vec(L0)}"/></keyframe>')
     lines.append("</mujoco>")
     return "\n".join(line for line in lines if line) + "\n"
+
+
+def write_mjcf(traj: Any, path: Any, *, mu: float = 0.5, frame: int = 0, params: SimParams | None = None) -> Any:
+    """Write the MJCF of a trajectory's robot at ``frame`` (its terrain, masses, limits) to ``path``.
+
+    The file's keyframe ``start`` holds the frame's lengths: after
+    ``mujoco.mj_resetDataKeyframe(model, data, 0)`` the robot stands still.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    from pathlib import Path
+
+    from ..runio import write_text_atomic
+
+    if not -traj.n_frames <= frame < traj.n_frames:
+        raise InputError(f"frame {frame}: the trajectory has {traj.n_frames} frames")
+    xml = to_mjcf(
+        traj.positions[frame],
+        traj.edges,
+        traj.limits(),
+        traj.masses,
+        mu=mu,
+        terrain=traj.terrain_model(),
+        params=params,
+        path_extent=traj.positions.reshape(-1, 3),
+        name=traj.robot_name or "larkit",
+    )
+    out = Path(path)
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"{out}: cannot create the folder ({exc.strerror})") from None
+    write_text_atomic(out, xml)
+    return out
