@@ -62,6 +62,12 @@ class SimParams:
         joint sinks about 0.04 mm.
     contact_dampratio : float
         ``solref`` damping ratio of the contacts (1: critically damped, no bounce).
+    contact_impedance : float
+        ``solimp`` impedance of the contacts (dmin = dmax): 0.99.
+    joint_damping : float
+        Viscous damping of every joint against the world (N s/m): 0 in a replay (it
+        would be air drag); the statics cross-validation uses it to come to rest sooner,
+        which changes no force at rest.
     noslip_iterations : int
         MuJoCo's post-solver that removes the creep of soft friction, so a contact that
         should stick does (a held robot drifts < 1 mm in 10 s; measured in the tests).
@@ -75,6 +81,10 @@ class SimParams:
     contact_timeconst: float = 4.0e-3
     contact_dampratio: float = 1.0
     noslip_iterations: int = 4
+    contact_impedance: float = 0.99
+    joint_damping: float = 0.0
+    cone: str = "elliptic"
+    impratio: float = 1.0
     gravity: float = 9.81
 
     def check(self) -> SimParams:
@@ -219,19 +229,21 @@ def to_mjcf(
         f"<mujoco model={quoteattr(name)}>",
         '  <compiler angle="radian" autolimits="true"/>',
         f'  <option timestep="{_num(params.timestep)}" gravity="0 0 {_num(-params.gravity)}" '
-        f'integrator="implicitfast" noslip_iterations="{params.noslip_iterations}"/>',
+        f'integrator="implicitfast" noslip_iterations="{params.noslip_iterations}" '
+        f'cone="{params.cone}" impratio="{_num(params.impratio)}"/>',
         f'  <default><geom solref="{_num(params.contact_timeconst)} {_num(params.contact_dampratio)}" '
-        'solimp="0.99 0.999 0.001"/></default>',
+        f'solimp="{_num(params.contact_impedance)} {_num(params.contact_impedance)} 0.001"/></default>',
         f"  <asset>{asset}</asset>" if asset else "",
         "  <worldbody>",
         f"    {ground}",
     ]
+    jd = f'damping="{_num(params.joint_damping)}"'
     for i in range(n):
         lines.append(
             f'    <body name="v{i}" pos="{_vec(P[i])}"><inertial pos="0 0 0" mass="{_num(mj[i])}" '
             f'diaginertia="{_vec([inertia[i]] * 3)}"/>'
-            f'<joint name="v{i}x" type="slide" axis="1 0 0"/><joint name="v{i}y" type="slide" axis="0 1 0"/>'
-            f'<joint name="v{i}z" type="slide" axis="0 0 1"/>'
+            f'<joint name="v{i}x" type="slide" axis="1 0 0" {jd}/><joint name="v{i}y" type="slide" axis="0 1 0" {jd}/>'
+            f'<joint name="v{i}z" type="slide" axis="0 0 1" {jd}/>'
             f'<geom name="g{i}" type="sphere" size="{_num(radius)}" mass="0" contype="1" conaffinity="0" '
             f'condim="3" friction="{_num(mu)} 0.005 0.0001"/><site name="s{i}"/></body>'
         )
