@@ -96,3 +96,14 @@ def test_sigterm_then_resume_finishes_the_demo(tmp_path: Path) -> None:
     assert finished <= reused
     assert all(r["summary"]["complete"] for r in final["experiments"])
     assert "Status: complete" in (out / "report.md").read_text()
+
+
+def test_report_has_the_speed_table(quick_demo: Path) -> None:
+    """The MuJoCo replays of the S: one row per speed factor, each with a verdict, in the report."""
+    speed = json.loads((quick_demo / "results.json").read_text())["speed"]
+    assert "error" not in speed, speed.get("error")
+    assert [r["speed_factor"] for r in speed["rows"]] == [1.0, 8.0]
+    assert all(r["verdict"] in ("follows", "diverges") for r in speed["rows"])
+    md = (quick_demo / "report.md").read_text()
+    assert "## How fast can this plan be run?" in md and "speed/speed.png" in md
+    assert (quick_demo / "speed" / "speed.png").is_file()

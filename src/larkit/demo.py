@@ -220,10 +220,36 @@ def run_demo(settings: DemoSettings, progress: Callable[[str], None] = print) ->
         finally:
             pool.shutdown(wait=True)
     results["experiments"].sort(key=lambda r: [e.key for e in plan].index(r["key"]))
+    results["speed"] = _speed_limit(settings, progress)
     results["wall_time_s"] = time.perf_counter() - t0
     paths = write_report(out, results, PAPER, complete=True)
     progress(f"larkit demo: done in {results['wall_time_s']:.0f} s; report: {paths[0]}")
     return results
+
+
+#: Speed factors replayed in MuJoCo in the demo (a subset: benchmarks/bench_sim.py runs 0.5 to 32).
+SPEED_FACTORS = (1.0, 4.0, 16.0)
+
+
+def _speed_limit(settings: DemoSettings, progress: Callable[[str], None]) -> dict[str, Any]:
+    """Replay the paper's S (formation, no recovery; else with recovery) in MuJoCo at a few speed factors."""
+    for run in ("formation-paper", "formation-recovery"):
+        path = settings.out / "locomotion" / run / "trajectory.npz"
+        if path.exists():
+            break
+    else:
+        return {"error": "no formation trajectory to replay"}
+    try:
+        from .sim.speed import following_limit, plot_speed, speed_sweep
+        from .trajectory import load_trajectory
+
+        factors = (1.0, 8.0) if settings.quick else SPEED_FACTORS
+        rows = speed_sweep(load_trajectory(path), factors, settings.out / "speed", label=f"{settings.robot} ({run})")
+        plot_speed(rows, settings.out / "speed" / "speed.png")
+        progress(f"larkit demo: MuJoCo replays of {run} at F = {', '.join(f'{f:g}' for f in factors)}")
+        return {"rows": rows, "limit": following_limit(rows), "figure": "speed/speed.png", "source": run}
+    except Exception as exc:  # physics is reported, never ends the demo
+        return {"error": f"{exc.__class__.__name__}: {exc}"}
 
 
 def _status_word(res: dict[str, Any]) -> str:

@@ -16,7 +16,14 @@ from .runio import write_text_atomic
 
 __all__ = ["REPORT_SECTIONS", "write_report"]
 
-REPORT_SECTIONS = ("Robot", "Locomotion", "Shape morphing", "Animations and viewers", "Reproducibility")
+REPORT_SECTIONS = (
+    "Robot",
+    "Locomotion",
+    "Shape morphing",
+    "How fast can this plan be run?",
+    "Animations and viewers",
+    "Reproducibility",
+)
 
 
 def _fmt(v: Any, digits: int = 3) -> str:
@@ -201,6 +208,9 @@ def _sections(
         for suffix, p in (r.get("renders") or {}).items():
             kind = "interactive 3D viewer" if suffix == ".html" else "animation"
             links.append((str(Path(p).relative_to(out)), f"{r['key']}: {kind}"))
+    speed = results.get("speed")
+    waiting = [("p", "MuJoCo replays run after the experiments.")]
+    sections.append(("How fast can this plan be run?", _speed_blocks(speed) if speed else waiting))
     sections.append(("Animations and viewers", [("links", links)] if links else [("p", "No renders were made.")]))
     wall = results.get("wall_time_s")
     sections.append(
@@ -227,6 +237,28 @@ def _sections(
         )
     )
     return sections
+
+
+def _speed_blocks(speed: dict[str, Any]) -> list:
+    """The MuJoCo replays of the S at several speed factors (``larkit.sim.speed``)."""
+    if speed.get("error"):
+        return [("p", f"MuJoCo replay not run: {speed['error']}")]
+    from .sim.speed import TABLE_HEADER, table_rows
+
+    lim = speed["limit"]
+    text = (
+        "The plan's lengths L(t) replayed in MuJoCo (larkit simulate: point-mass joints, tendon actuators of "
+        "1e6 N/m, friction 0.5), the plan run F times faster. 'follows': the CoM stays within the tolerance of "
+        "the plan and the robot lands on the planned faces in the planned order. "
+        f"Fastest following factor: {_fmt(lim['fastest_following'])}; first diverging: "
+        f"{_fmt(lim['first_diverging'])}. benchmarks/bench_sim.py runs F = 0.5 to 32 on pyramid34 and the "
+        "octahedron (docs/dynamics.md)."
+    )
+    return [
+        ("p", text),
+        ("table", TABLE_HEADER, table_rows(speed["rows"])),
+        ("figure", speed["figure"], "CoM error and quasi-static index against the speed factor"),
+    ]
 
 
 def _markdown(sections: list[tuple[str, list]]) -> str:
