@@ -8,7 +8,8 @@ and is defined in ``docs/dynamics.md``:
   nearest simulated CoM within ``lag_s``) and the one after settling against the plan's
   last frame;
 * support sets: the vertices within ``contact_tol_m`` of the ground; a set spanning no
-  area (an edge the robot tips over) keeps the previous one; the sequence of distinct
+  area (an edge the robot tips over) keeps the previous one; a set is named by the
+  planned support within ``lag_s`` that equals or contains it; the sequence of distinct
   sets, after dropping sets held for less than ``dwell_s`` of simulated time (a bounce
   is not a roll), is compared with the plan's;
 * slip: the largest horizontal distance a vertex moves while it stays in contact;
@@ -180,14 +181,28 @@ def physics_metrics(
     sim_sets = stable_supports(support_sets(sim_heights, opts.contact_tol_m), sim_positions, opts.min_area_m2)
     plan_sets = [frozenset(np.flatnonzero(c).tolist()) for c in plan_contacts]
     plan_seq = compress_supports(plan_sets, plan_time / speed_factor, 0.0)
-    sim_seq = compress_supports(sim_sets, sim_time, opts.dwell_s)
     dt_plan = float(np.median(np.diff(plan_time))) if len(plan_time) > 1 else 1.0
     w = math.ceil(opts.lag_s * speed_factor / max(dt_plan, 1e-12))
-    first_diff = None
-    for i, k in enumerate(planned_frames):
+    # Each simulated set is named by the planned face it rests on: a planned set within the
+    # lag window that equals it or contains it (a face of many joints whose lightly loaded
+    # joints rise a few mm as the truss deforms is still that face). None: no planned face.
+    frame_of = np.where(sim_plan_frame >= 0, sim_plan_frame, len(plan_sets) - 1)
+    named: list[frozenset[int]] = []
+    matched = np.ones(len(sim_sets), dtype=bool)
+    for j, sset in enumerate(sim_sets):
+        k = int(frame_of[j])
         lo, hi = max(0, k - w), min(len(plan_sets), k + w + 1)
-        if sim_sets[rec[i]] not in plan_sets[lo:hi] and _persists(sim_sets, rec[i], sim_time, opts.dwell_s):
-            first_diff = int(k)
+        window = sorted(range(lo, hi), key=lambda q: abs(q - k))
+        face = next((plan_sets[q] for q in window if plan_sets[q] == sset), None)
+        if face is None:
+            face = next((plan_sets[q] for q in window if sset <= plan_sets[q]), None)
+        matched[j] = face is not None
+        named.append(face if face is not None else sset)
+    sim_seq = compress_supports(named, sim_time, opts.dwell_s)
+    first_diff = None
+    for j in np.flatnonzero(~matched):
+        if _persists(named, int(j), sim_time, opts.dwell_s):
+            first_diff = int(frame_of[j])
             break
     seq_match = [s for _, s in plan_seq] == [s for _, s in sim_seq] and first_diff is None
     contact = sim_heights <= opts.contact_tol_m
