@@ -207,6 +207,7 @@ def test_cli_simulate_and_bad_input(tmp_path, capsys):
         ([str(good), "--speed-factor", "0"], "--speed-factor"),
         ([str(good), "--speed-factor", "-2"], "--speed-factor"),
         ([str(tmp_path / "missing.npz")], "no such file"),
+        ([str(good), "--stiffness", "1e9"], "unstable"),  # too stiff for the time step: one line, not a crash
     ):
         assert main(["simulate", *argv, "--out", str(tmp_path / "x")]) == 2
         err = capsys.readouterr().err.strip()

@@ -28,6 +28,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--speed-factor", type=float, default=1.0, metavar="F", help="run the plan F times faster (> 0)")
     p.add_argument("--settle", type=float, default=2.0, metavar="S", help="seconds held after the last frame")
     p.add_argument("--stiffness", type=float, metavar="K", help="actuator stiffness, N/m (default 1e6)")
+    p.add_argument("--timestep", type=float, metavar="DT", help="MuJoCo time step, s (default 5e-4)")
     p.add_argument("--com-tol", type=float, metavar="M", help="CoM error that means diverging, m (default 0.1 L)")
     p.add_argument("--out", metavar="DIR", help="output folder (default: TRAJ's folder / simulate-F)")
     p.add_argument("--no-figure", action="store_true", help="skip physics.png")
@@ -45,6 +46,10 @@ def options_from_args(args: argparse.Namespace) -> Any:
         if not (math.isfinite(args.stiffness) and args.stiffness > 0):
             raise InputError(f"--stiffness: must be a number of N/m > 0, got {args.stiffness}")
         params = params.with_(stiffness=args.stiffness)
+    if args.timestep is not None:
+        if not (math.isfinite(args.timestep) and 0 < args.timestep <= 0.01):
+            raise InputError(f"--timestep: must be a time in (0, 0.01] s, got {args.timestep}")
+        params = params.with_(timestep=args.timestep)
     metrics = MetricOptions()
     if args.com_tol is not None:
         if not (math.isfinite(args.com_tol) and args.com_tol > 0):

@@ -200,9 +200,9 @@ def physics_metrics(
         named.append(face if face is not None else sset)
     sim_seq = compress_supports(named, sim_time, opts.dwell_s)
     first_diff = None
-    for j in np.flatnonzero(~matched):
-        if _persists(named, int(j), sim_time, opts.dwell_s):
-            first_diff = int(frame_of[j])
+    for jj in np.flatnonzero(~matched).tolist():
+        if _persists(named, jj, sim_time, opts.dwell_s):
+            first_diff = int(frame_of[jj])
             break
     seq_match = [s for _, s in plan_seq] == [s for _, s in sim_seq] and first_diff is None
     contact = sim_heights <= opts.contact_tol_m

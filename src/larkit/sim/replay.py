@@ -19,11 +19,26 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, LarkitError
 from ..kinematics import lengths as edge_lengths
 from .mjcf import SimParams, joint_masses, to_mjcf
 
-__all__ = ["SimFrame", "SimModel", "build", "hold_still", "replay"]
+__all__ = ["SimFrame", "SimModel", "SimulationUnstableError", "build", "hold_still", "replay"]
+
+
+class SimulationUnstableError(LarkitError):
+    """MuJoCo's state blew up (too stiff for the time step); the message says when and what to change."""
+
+
+def _check_stable(sm: SimModel, t: float) -> None:
+    import mujoco
+
+    if sm.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
+        raise SimulationUnstableError(
+            f"MuJoCo became unstable before t = {t:.3f} s "
+            f"(stiffness {sm.model.actuator_gainprm[0, 0]:g} N/m, time step {sm.model.opt.timestep:g} s): "
+            "lower --stiffness or --timestep"
+        )
 
 
 @dataclass
@@ -179,6 +194,8 @@ def replay(
         raise InputError(f"--speed-factor: must be a number > 0, got {speed_factor}")
     if not (math.isfinite(settle_s) and settle_s >= 0):
         raise InputError(f"--settle: must be a time >= 0 s, got {settle_s}")
+    # MuJoCo's own warning text goes to stderr; instability is reported as one error instead
+    mujoco.set_mju_user_warning(lambda msg: None)
     t_plan = np.asarray(plan_time, dtype=np.float64) - float(plan_time[0])
     L = np.asarray(plan_lengths, dtype=np.float64)
     m, d = sm.model, sm.data
@@ -202,6 +219,7 @@ def replay(
             ke_max = max(ke_max, sm.kinetic_energy())
         if t_plan[k] == t_plan[k - 1]:  # a frame at the same time (a roll record): its lengths now
             d.ctrl[:] = L[k]
+        _check_stable(sm, step * dt)
         yield _frame(sm, float(t_plan[k]), k, ke_max, t0)
         if should_stop is not None and should_stop():
             return
@@ -213,6 +231,7 @@ def replay(
         for _ in range(per):
             mujoco.mj_step(m, d)
             ke_max = max(ke_max, sm.kinetic_energy())
+        _check_stable(sm, float(d.time))
         yield _frame(sm, float(t_plan[-1]), -1, ke_max, t0)
 
 
