@@ -120,9 +120,9 @@ def test_slow_plan_follows_and_fifty_times_faster_diverges(tmp_path):
     assert slow["verdict"] == "follows", slow["reason"]
     assert slow["com_error_max_m"] < 5e-3 and slow["com_error_final_m"] < 5e-3
     assert slow["rolls_simulated"] == slow["rolls_planned"] == 0 and slow["roll_sequence_match"]["match"]
-    assert slow["max_slip_m"] < 1e-3 and slow["quasi_static_index"] < 0.05
+    assert slow["max_slip_m"] < 1e-3 and slow["quasi_static_index"] < 0.05 and slow["followed_until_frame"] is None
     fast = simulate(traj, tmp_path / "fast", SimulateOptions(speed_factor=50.0))
-    assert fast["verdict"] == "diverges"
+    assert fast["verdict"] == "diverges" and 0 <= fast["followed_until_frame"] < traj.n_frames
     assert "CoM error" in fast["reason"] or "support sequence" in fast["reason"]
     assert fast["quasi_static_index"] > 10 * slow["quasi_static_index"]
     # the simulated trajectory is in the trajectory format and reads back

@@ -235,6 +235,7 @@ def physics_metrics(
     }
 
     reasons = []
+    k_first = None
     k_err = int(np.argmax(err)) if err.size else 0
     if err.size and err[k_err] > com_tol:
         k_first = int(planned_frames[int(np.flatnonzero(err > com_tol)[0])])
@@ -261,6 +262,7 @@ def physics_metrics(
         "com_error_final_m": final,
         "com_error_aligned_max_m": float(aligned.max()) if aligned.size else 0.0,
         "com_tol_m": com_tol,
+        "followed_until_frame": _until(k_first, first_diff),
         "rolls_planned": int(plan_rolls),
         "rolls_simulated": len(sim_seq) - 1,
         "roll_sequence_match": {
@@ -287,3 +289,9 @@ def _persists(sets: list[frozenset[int]], k: int, times: np.ndarray, dwell_s: fl
     while j + 1 < len(sets) and sets[j + 1] == sets[k]:
         j += 1
     return j + 1 == len(sets) or times[j + 1] - times[k] >= dwell_s
+
+
+def _until(com_frame: int | None, support_frame: int | None) -> int | None:
+    """The first planned frame where the CoM error passes its tolerance or the support differs (None: neither)."""
+    frames = [f for f in (com_frame, support_frame) if f is not None]
+    return min(frames) if frames else None
