@@ -46,28 +46,34 @@ class SimParams:
     stiffness : float
         Axial stiffness of an actuator (N/m), used when the robot's limits give none
         (``ActuatorLimits.stiffness``). 1e6 N/m: a 50 N member force shortens a member
-        by 0.05 mm. 1e5 N/m lets pyramid34 bend 0.1 m out of its planned shape where the
-        formation plan nears a singular configuration (sigma_min(R) = 0.09), 1e6 N/m keeps it
-        within 7 mm (both on the S's first 60 frames), and the stiffest mode stays inside the
-        explicit stability limit of a 0.5 ms step (measured: ``benchmarks/bench_sim.py``).
+        by 0.05 mm. Over the S's first 66 frames, where the formation plan nears a
+        singular configuration (sigma_min(R) 0.35 -> 0.09), pyramid34 bends out of its
+        planned shape by 133 mm at 1e5 N/m, 48 mm at 3e5, 8.5 mm at 1e6 and 1.4 mm at 1e7;
+        1e7 needs a 0.1 ms step (unstable at 0.5 ms) and costs 6 times the wall time
+        (``benchmarks/bench_sim_stiffness.py``).
     damping_ratio : float
         Actuator damping as a fraction of the critical damping ``2 sqrt(kp m)`` of one
-        member between two joints of the median mass. 0.5 damps member vibration within a
-        few periods without slowing rigid motion (damping acts only on length changes).
+        member between two joints of the median mass. Damping acts only on length
+        changes, never on rigid motion; 0.1, 0.5 and 1 give shape errors of 9.5, 8.5 and
+        8.4 mm on the same test (``benchmarks/bench_sim_stiffness.py``): 0.5.
     timestep : float
-        MuJoCo's time step (s).
+        MuJoCo's time step (s): 0.5 ms, at which 1e6 N/m is stable and 1e7 N/m is not.
     contact_timeconst : float
-        ``solref`` time constant of the ground contacts (s): 4 ms, twice the time step's
-        lower bound advised by MuJoCo, so a contact settles within a few ms and a 1 kg
-        joint sinks about 0.04 mm.
+        ``solref`` time constant of the ground contacts (s): 4 ms, at least twice the
+        time step as MuJoCo advises. At rest a contact is a vertical spring of
+        ``m / (tc^2 (1 - d))`` = 6.25e6 N/m per kg of the joint (measured,
+        ``larkit.sim.statics_check.mujoco_contact_stiffness``): pyramid34's supports sink
+        3-4 micrometres.
     contact_dampratio : float
         ``solref`` damping ratio of the contacts (1: critically damped, no bounce).
     contact_impedance : float
         ``solimp`` impedance of the contacts (dmin = dmax): 0.99.
     joint_damping : float
-        Viscous damping of every joint against the world (N s/m): 0 in a replay (it
-        would be air drag); the statics cross-validation uses it to come to rest sooner,
-        which changes no force at rest.
+        Viscous damping of every joint against the world (N s/m): 0 (it would be air
+        drag); a held robot may use it to come to rest sooner, which changes no force at rest.
+    cone, impratio : str, float
+        MuJoCo's friction cone and impedance ratio: the elliptic cone, whose held forces
+        agree with the elastic solve (the pyramidal one left a 4.5 % difference on pyramid34).
     noslip_iterations : int
         MuJoCo's post-solver that removes the creep of soft friction, so a contact that
         should stick does (a held robot drifts < 1 mm in 10 s; measured in the tests).
