@@ -223,3 +223,29 @@ def test_cli_export_xml_and_locomote_simulate(tmp_path, capsys):
     assert main(["export", str(run / "trajectory.npz"), "--to", str(tmp_path / "robot.xml")]) == 0
     model = mujoco.MjModel.from_xml_path(str(tmp_path / "robot.xml"))
     assert model.nu == 6
+
+
+@pytest.mark.slow
+def test_sigterm_keeps_every_frame_simulated(tmp_path):
+    """SIGTERM during a replay: exit 130, simulated.npz readable and incomplete, physics.json says so."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    long = apex_plan(y_end=0.0, duration=400.0, n=4001)  # 400 s of plan: the signal lands in the loop
+    path = save_trajectory(long, tmp_path / "long.npz")
+    out = tmp_path / "sim"
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    proc = subprocess.Popen([sys.executable, "-m", "larkit", "simulate", str(path), "--out", str(out)], env=env)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not (out / "simulated.npz").exists():  # the first flush: in the loop
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(timeout=60) == 130
+    sim = load_trajectory(out / "simulated.npz")
+    physics = json.loads((out / "physics.json").read_text())
+    assert not sim.complete and 1 <= sim.n_frames < long.n_frames
+    assert physics["complete"] is False and physics["verdict"] == "incomplete"
+    assert physics["frames_simulated"] >= sim.n_frames

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from ..runio import write_json_atomic
+from ..runio import sigterm_as_interrupt, write_json_atomic
 from ..trajectory import Trajectory, TrajectoryWriter
 from .metrics import MetricOptions, physics_metrics
 from .mjcf import SimParams
@@ -134,46 +134,47 @@ def simulate(
     rows: dict[str, list[Any]] = {k: [] for k in ("time", "plan_frame", "positions", "tension", "cf", "ke", "kemax")}
     complete = False
     wall0 = _time.perf_counter()
-    try:
-        for f in replay(sm, traj.time, L, speed_factor=opts.speed_factor, settle_s=opts.settle_s):
-            rows["time"].append(f.time)
-            rows["plan_frame"].append(f.plan_frame)
-            rows["positions"].append(f.positions)
-            rows["tension"].append(f.tension)
-            rows["cf"].append(f.contact_force)
-            rows["ke"].append(f.kinetic_energy)
-            rows["kemax"].append(f.kinetic_energy_max)
-            if writer is not None:
-                writer.append(
-                    f.time,
-                    f.positions,
-                    contacts=np.linalg.norm(f.contact_force, axis=1) > 0,
-                    plan_frame=np.array(f.plan_frame),
-                    plan_time=np.array(f.plan_time),
-                    tendon_tension=f.tension,
-                    contact_force=f.contact_force,
-                    kinetic_energy=np.array(f.kinetic_energy),
-                )
-            if progress is not None:
-                progress(f)
-        complete = True
-    finally:
-        wall = _time.perf_counter() - wall0
-        if writer is not None and writer.n_frames:
-            if complete:
-                writer.close()
-            else:
-                writer.flush()  # keep what was computed, marked incomplete
-        if rows["time"]:
-            result = _certify(traj, sm, rows, opts, terrain, limits, check_trajectory, wall, complete)
-            if folder is not None:
-                result["files"] = {"simulated": "simulated.npz", "physics": "physics.json"}
-                if opts.figure and complete:
-                    from .figure import plot_physics
+    with sigterm_as_interrupt():  # SIGTERM ends the replay like Ctrl-C: every frame so far is kept
+        try:
+            for f in replay(sm, traj.time, L, speed_factor=opts.speed_factor, settle_s=opts.settle_s):
+                rows["time"].append(f.time)
+                rows["plan_frame"].append(f.plan_frame)
+                rows["positions"].append(f.positions)
+                rows["tension"].append(f.tension)
+                rows["cf"].append(f.contact_force)
+                rows["ke"].append(f.kinetic_energy)
+                rows["kemax"].append(f.kinetic_energy_max)
+                if writer is not None:
+                    writer.append(
+                        f.time,
+                        f.positions,
+                        contacts=np.linalg.norm(f.contact_force, axis=1) > 0,
+                        plan_frame=np.array(f.plan_frame),
+                        plan_time=np.array(f.plan_time),
+                        tendon_tension=f.tension,
+                        contact_force=f.contact_force,
+                        kinetic_energy=np.array(f.kinetic_energy),
+                    )
+                if progress is not None:
+                    progress(f)
+            complete = True
+        finally:
+            wall = _time.perf_counter() - wall0
+            if writer is not None and writer.n_frames:
+                if complete:
+                    writer.close()
+                else:
+                    writer.flush()  # keep what was computed, marked incomplete
+            if rows["time"]:
+                result = _certify(traj, sm, rows, opts, terrain, limits, check_trajectory, wall, complete)
+                if folder is not None:
+                    result["files"] = {"simulated": "simulated.npz", "physics": "physics.json"}
+                    if opts.figure and complete:
+                        from .figure import plot_physics
 
-                    plot_physics(traj, rows, sm.masses, folder / "physics.png")
-                    result["files"]["figure"] = "physics.png"
-                write_json_atomic(folder / "physics.json", result)
+                        plot_physics(traj, rows, sm.masses, folder / "physics.png")
+                        result["files"]["figure"] = "physics.png"
+                    write_json_atomic(folder / "physics.json", result)
     return result
 
 
