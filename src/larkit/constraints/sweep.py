@@ -29,7 +29,6 @@ minimum that proves it).
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -40,17 +39,11 @@ from ..terrain import FlatGround, Slope, Terrain
 from ..tolerances import TOL
 from ._core import ConstraintOptions
 from .angles import _cached_incident_pairs
+from .bisection import Bisection, lipschitz_bisect
 from .broadphase import candidate_pairs
 from .segments import segment_distance
 
 __all__ = ["ClassBound", "MotionCertificate", "certify_motion"]
-
-#: Most open intervals refined at once only to tighten a class minimum (``resolution``);
-#: beyond it, refinement continues only where feasibility is not yet proven.
-_MAX_INTERVALS = 20_000
-#: Hard cap on open intervals (memory and time): what is still unproven then is reported
-#: as not certified (conservative), as at ``max_depth``.
-_HARD_MAX_INTERVALS = 2_000_000
 
 
 @dataclass(frozen=True)
@@ -117,73 +110,13 @@ class MotionCertificate:
         return min(self.classes.values(), key=lambda c: c.lower_bound)
 
 
-@dataclass
-class _Refined:
-    lower: np.ndarray  # (k,) certified lower bound, or the violating sample
-    t_min: np.ndarray  # (k,) t of the smallest sample
-    t_bad: np.ndarray  # (k,) start of the first uncertified interval (inf if certified)
-    violated: np.ndarray  # (k,) a sample < -atol was found
-    uncertified: np.ndarray  # (k,) depth exhausted without proof or violation
-
-
-def _refine(
-    g: Callable[[np.ndarray, np.ndarray], np.ndarray],
-    lip: np.ndarray,
-    g0: np.ndarray,
-    g1: np.ndarray,
-    floor: np.ndarray,
-    resolution: float,
-    max_depth: int,
-) -> _Refined:
-    """Adaptive Lipschitz bisection, vectorised over all open intervals of all items.
-
-    ``g(items, t)`` evaluates items at parameters (both ``(j,)``). An interval is closed
-    when its bound proves ``g >= floor`` (per item, usually ``-atol``) and is within
-    ``resolution`` of the smallest sample of the class (so the reported minimum is tight
-    where it matters).
-    """
-    k = g0.shape[0]
-    best = np.minimum(g0, g1)
-    t_min = np.where(g0 <= g1, 0.0, 1.0)
-    lower = np.full(k, np.inf)
-    t_bad = np.full(k, np.inf)  # start of the first interval left unproven
-    t_viol = np.where(g0 < floor, 0.0, np.where(g1 < floor, 1.0, np.inf))  # first violating sample
-    item = np.arange(k)
-    t0, t1, ga, gb = np.zeros(k), np.ones(k), g0.copy(), g1.copy()
-    for depth in range(max_depth + 1):
-        lb = np.minimum(0.5 * (ga + gb - lip[item] * (t1 - t0)), np.minimum(ga, gb))
-        target = float(best.min()) if best.size else 0.0
-        fl = floor[item]
-        proven = lb >= fl
-        done = proven & (lb >= target - resolution)
-        if np.count_nonzero(~done) > _MAX_INTERVALS:  # tightening the minimum costs too much: only prove
-            done = proven
-        np.minimum.at(lower, item[done], lb[done])
-        # intervals after a known violation of their item need no proof
-        live = ~done & (t0 < t_viol[item])
-        if depth == max_depth or np.count_nonzero(live) > _HARD_MAX_INTERVALS:
-            proven = live & (lb >= fl)  # resolution not met, but the bound holds
-            np.minimum.at(lower, item[proven], lb[proven])
-            failing = live & ~proven
-            np.minimum.at(t_bad, item[failing], t0[failing])
-            break
-        if not np.any(live):
-            break
-        item, t0, t1, ga, gb = item[live], t0[live], t1[live], ga[live], gb[live]
-        tm = 0.5 * (t0 + t1)
-        gm = g(item, tm)
-        np.minimum.at(best, item, gm)
-        hit = gm <= best[item]
-        t_min[item[hit]] = tm[hit]
-        bad = gm < floor[item]
-        np.minimum.at(t_viol, item[bad], tm[bad])
-        item = np.concatenate([item, item])
-        t0, t1 = np.concatenate([t0, tm]), np.concatenate([tm, t1])
-        ga, gb = np.concatenate([ga, gm]), np.concatenate([gm, gb])
-    violated = np.isfinite(t_viol)
-    uncertified = ~violated & np.isfinite(t_bad)
-    lower = np.where(violated | uncertified, best, lower)
-    return _Refined(lower, t_min, np.minimum(t_bad, t_viol), violated, uncertified)
+def _refine(g, lip, g0, g1, floor, resolution, max_depth) -> Bisection:
+    """:func:`~larkit.constraints.bisection.lipschitz_bisect` with this certifier's report: a
+    violated or uncertified item reports its smallest sample (an upper bound of its minimum
+    that shows the violation), the others their certified bound."""
+    r = lipschitz_bisect(g, lip, g0, g1, floor, max_depth, resolution=resolution)
+    r.bound = np.where(r.violated | r.uncertified, r.best, r.bound)
+    return r
 
 
 def _floor(g0: np.ndarray, atol: float, relative: bool) -> np.ndarray:
@@ -328,7 +261,7 @@ def certify_motion(
                 return p[:, 2] - terrain.height(p[:, :2])
 
             r = _refine(g_ground, lip, z0, z1, _floor(z0, atol, relative_to_start), resolution, max_depth)
-            record("ground", r.lower, r.t_min, verts, r.t_bad, r.violated, r.uncertified, lambda m: f"vertex {m[0]}")
+            record("ground", r.bound, r.t_min, verts, r.t_bad, r.violated, r.uncertified, lambda m: f"vertex {m[0]}")
 
     n_cand = 0
     if options.clearance:
@@ -354,7 +287,7 @@ def certify_motion(
             g_clear, lip, c0, g_clear(k, np.ones(n_cand)), _floor(c0, atol, relative_to_start), resolution, max_depth
         )
         far = np.array([[clearance_within]])
-        values = np.concatenate([r.lower, far[0]])
+        values = np.concatenate([r.bound, far[0]])
         record(
             "clearance",
             values,
@@ -395,7 +328,7 @@ def certify_motion(
         )
         record(
             "angle",
-            r.lower,
+            r.bound,
             r.t_min,
             tri,
             r.t_bad,

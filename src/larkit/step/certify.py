@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..constraints import ConstraintKind, ConstraintSet, segment_distance
+from ..constraints.bisection import lipschitz_bisect
 from ..model import Robot
 from ..terrain import FlatGround, Slope, Terrain
 
@@ -76,34 +77,14 @@ def _linear_terrain(terrain: Terrain | None) -> bool:
 
 
 def _lipschitz_min(g_of_t, lips: np.ndarray, g0: np.ndarray, g1: np.ndarray, max_depth: int):
-    """Certified lower bound on ``min_t g`` for each row, by bisection with Lipschitz ``lips``.
+    """Certified lower bound on ``min_t g`` for each row and where its smallest sample lies.
 
-    ``g_of_t(rows, t)`` evaluates rows at parameters ``t`` (both ``(k,)``). Returns
-    ``(bound (k,), t_of_smallest_sample (k,))``.
+    The shared bisection (:func:`~larkit.constraints.bisection.lipschitz_bisect`) proving
+    ``g >= 0``, every interval refined (no pruning after a violation) so that the smallest
+    sample, where a cut is placed, is found. Returns ``(bound (k,), t_of_smallest_sample (k,))``.
     """
-    k = g0.shape[0]
-    bound = np.full(k, np.inf)
-    best = np.minimum(g0, g1)
-    best_t = np.where(g0 <= g1, 0.0, 1.0)
-    rows = np.arange(k)
-    ta, tb, ga, gb = np.zeros(k), np.ones(k), g0.copy(), g1.copy()
-    for depth in range(max_depth + 1):
-        lb = 0.5 * (ga + gb - lips[rows] * (tb - ta))
-        done = (lb >= 0) | (depth == max_depth)
-        np.minimum.at(bound, rows[done], np.minimum(lb[done], np.minimum(ga[done], gb[done])))
-        keep = ~done
-        if not np.any(keep):
-            break
-        rows, ta, tb, ga, gb = rows[keep], ta[keep], tb[keep], ga[keep], gb[keep]
-        tm = 0.5 * (ta + tb)
-        gm = g_of_t(rows, tm)
-        better = gm < best[rows]
-        np.minimum.at(best, rows, gm)
-        best_t[rows[better]] = tm[better]
-        rows = np.concatenate([rows, rows])
-        ta, tb = np.concatenate([ta, tm]), np.concatenate([tm, tb])
-        ga, gb = np.concatenate([ga, gm]), np.concatenate([gm, gb])
-    return np.minimum(bound, best), best_t
+    r = lipschitz_bisect(g_of_t, lips, g0, g1, np.zeros(g0.shape[0]), max_depth, prune=False)
+    return r.bound, r.t_min
 
 
 def certify_segment(
