@@ -10,14 +10,14 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from larkit.constraints import ConstraintKind, ConstraintOptions, evaluate_constraints
+from larkit.constraints import ConstraintKind, ConstraintOptions, ConstraintSet, evaluate_constraints
+from larkit.constraints.subset import evaluate_subset
 from larkit.errors import InputError, SolverError
 from larkit.kinematics import com_matrix, contact_matrix, rigidity_matrix
 from larkit.objectives import Formation, MinRate, SparseRate, Tracking
 from larkit.robots import get_robot
 from larkit.step import StepOptions, next_config
 from larkit.step.certify import certify_segment
-from larkit.step.local import evaluate_subset
 from larkit.step.sigma import held_rows, sigma_min, sigma_min_gradient
 
 _spec = importlib.util.spec_from_file_location("bench_step", Path(__file__).parents[1] / "benchmarks" / "bench_step.py")
@@ -474,3 +474,17 @@ def test_step_fast_paths_match_coo_assembly(pyramid, seed) -> None:
     ref = next_config(robot, pos, _MinRateCOO(), 0.1, A_eq=A, b_eq=b)
     assert a.status == ref.status and a.rounds == ref.rounds
     assert np.max(np.abs(a.x_dot - ref.x_dot)) <= 1e-12
+
+
+def test_evaluate_subset_zero_length_actuator_is_finite(pyramid) -> None:
+    """A zero-length actuator gets the constraint layer's guard (u = 0), not a NaN row."""
+    pos = pyramid.positions.copy()
+    i, j = (int(v) for v in pyramid.edges[0])
+    pos[i] = pos[j]
+    full = evaluate_constraints(pyramid, pos, ConstraintOptions(clearance=False), within=np.inf)
+    rows = np.flatnonzero(full.kind <= int(ConstraintKind.MAX_LENGTH))
+    cs = ConstraintSet(full.values[rows], full.jacobian[rows], full.kind[rows], full.members[rows], full.edges)
+    g, J = evaluate_subset(pyramid, cs, pos, None)
+    assert np.all(np.isfinite(g)) and np.all(np.isfinite(J.data))
+    assert np.array_equal(g, full.values[rows])
+    assert np.array_equal(J.toarray(), full.jacobian[rows].toarray())

@@ -19,13 +19,13 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..constraints import ConstraintKind, ConstraintOptions, ConstraintSet, evaluate_constraints
+from ..constraints.subset import evaluate_subset
 from ..errors import InputError, SolverError
 from ..model import Robot
 from ..qp import QPProblem, solve_qp
 from ..qp.schur import SchurQP
 from ..tolerances import TOL
 from .certify import certify_segment, motion_bounds
-from .local import evaluate_subset
 from .sigma import held_rows, sigma_min, sigma_min_gradient
 from .structure import static_for
 from .types import (
