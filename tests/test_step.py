@@ -218,7 +218,7 @@ def test_infeasible_rate_limit_reported(pyramid) -> None:
 
 
 def test_solver_failure_becomes_infeasible(pyramid, monkeypatch) -> None:
-    import larkit.step.driver as step
+    import larkit.step.rounds as step
 
     def broken(*args, **kwargs):
         raise SolverError("backend exploded")

@@ -59,7 +59,7 @@ def test_lattice_and_zero_length_actuator() -> None:
 
 @pytest.mark.parametrize("seed", range(5))
 def test_take_rows_equals_fancy_indexing(seed: int) -> None:
-    from larkit.step.types import take_rows
+    from larkit.step.cuts import take_rows
 
     rng = np.random.default_rng(seed)
     J = sp.random(40, 30, density=0.2, format="csr", random_state=seed)

@@ -23,6 +23,15 @@ class Tolerances:
     #: asked for g + dt * grad(g) . x_dot >= step_margin, so round-off and curvature of g
     #: over one step do not push the true value below zero.
     step_margin: float = 1e-4
+    #: A constraint value below ``-step_violation`` at the motion step's trial point counts
+    #: as violated, and a cut the solution misses by less needs no re-solve (metres or
+    #: radians): round-off only, so a contact vertex at z = 0 moving by 1e-17 m is not a
+    #: violation. Also the certifier's atol (``step.certify.certify_segment``).
+    step_violation: float = 1e-12
+    #: A QP row is reported active (``StepResult.active``) when its slack is within
+    #: ``step_active * max(1, 1e3 margin)`` of zero: the QP tolerance is 1e-9, so 1e-7
+    #: keeps rows at their bound to solver accuracy and no others.
+    step_active: float = 1e-7
     #: A vertex within this height (metres) of the ground counts as in contact.
     contact_atol: float = 1e-6
     #: Coordinates whose magnitude exceeds this (metres) are rejected as nonsense.

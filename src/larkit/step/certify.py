@@ -1,7 +1,11 @@
 """Certify the straight-line motion between two configurations (between-steps feasibility).
 
-The paper checks constraints only at the end points of a step. This module is the motion
-step's own certifier, used until (or instead of) ``larkit.constraints.sweep``:
+The paper checks constraints only at the end points of a step. :func:`certify_step` is
+the step's between-steps part: it certifies the motion with the step's own certifier
+(:func:`certify_segment`, ``StepOptions.certify="own"``) or the stand-alone
+:func:`larkit.constraints.sweep.certify_motion` (``"sweep"``), and turns a failure into
+cuts at the failing points or a shortened step. Both certifiers bound with the one
+Lipschitz bisection of :mod:`larkit.constraints.bisection`. :func:`certify_segment`:
 
 * lengths: along ``p(t) = p0 + t (p1 - p0)`` each squared length is a convex quadratic in
   ``t``, so its minimum over ``[0, 1]`` is exact in closed form and its maximum is at an
@@ -25,12 +29,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..constraints import ConstraintKind, ConstraintSet, segment_distance
+from ..constraints import ConstraintKind, ConstraintOptions, ConstraintSet, segment_distance
 from ..constraints.bisection import lipschitz_bisect
+from ..constraints.subset import evaluate_subset
+from ..errors import InputError
 from ..model import Robot
 from ..terrain import FlatGround, Slope, Terrain
+from ..tolerances import TOL
+from .cuts import Candidates, Cuts, sub_rows
 
-__all__ = ["SegmentCertificate", "certify_segment", "motion_bounds"]
+__all__ = ["SegmentCertificate", "Verdict", "certify_segment", "certify_step", "motion_bounds", "sweep_certifier"]
 
 
 @dataclass(frozen=True)
@@ -98,7 +106,7 @@ def certify_segment(
     ground: bool,
     clearance: bool,
     max_depth: int = 12,
-    atol: float = 1e-12,
+    atol: float = TOL.step_violation,
     values1: np.ndarray | None = None,
 ) -> SegmentCertificate:
     """Certify every constraint along ``p(t) = p0 + t (p1 - p0)``, ``t in [0, 1]``.
@@ -220,3 +228,152 @@ def certify_segment(
     w = np.concatenate(worst) if worst else np.zeros(0)
     ok = f.size == 0 and not uncovered and all(v >= -atol for v in minima.values())
     return SegmentCertificate(ok, minima, f.astype(np.int64), w, bool(uncovered), min_distance)
+
+
+_CLASS_KIND = {
+    "min_length": ConstraintKind.MIN_LENGTH,
+    "max_length": ConstraintKind.MAX_LENGTH,
+    "clearance": ConstraintKind.CLEARANCE,
+    "ground": ConstraintKind.GROUND,
+    "angle": ConstraintKind.ANGLE,
+}
+
+
+def sweep_certifier(mode: str):
+    """:func:`larkit.constraints.sweep.certify_motion` for ``certify`` mode ``"sweep"`` or
+    ``"auto"`` when importable, else ``None`` (the step's own certifier).
+
+    Raises
+    ------
+    InputError
+        ``"sweep"`` asked for and not importable.
+    """
+    if mode not in ("auto", "sweep"):
+        return None
+    try:
+        from ..constraints.sweep import certify_motion
+    except ImportError:
+        if mode == "sweep":
+            raise InputError("StepOptions.certify='sweep': larkit.constraints.sweep is not available") from None
+        return None
+    return certify_motion
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """Outcome of :func:`certify_step`.
+
+    Attributes
+    ----------
+    ok : bool
+        The motion is certified (possibly shortened: see ``dt``).
+    min_clearance : float
+        Certified lower bound of the smallest distance between actuators sharing no joint
+        along the motion (m); ``nan`` when not computed.
+    dt : float
+        The step (s), shortened to a certified prefix when the sweep certifier allows it.
+    positions : ndarray (n, 3)
+        The end of the (possibly shortened) step.
+    failure : str
+        Why the motion was not certified (empty when ok).
+    """
+
+    ok: bool
+    min_clearance: float
+    dt: float
+    positions: np.ndarray
+    failure: str = ""
+
+
+def certify_step(
+    robot: Robot,
+    pos: np.ndarray,
+    x_dot: np.ndarray,
+    dt: float,
+    cand: Candidates,
+    cuts: Cuts,
+    constraints: ConstraintOptions,
+    certifier,
+    g_cand: np.ndarray | None,
+    messages: list[str],
+) -> Verdict:
+    """Certify the straight-line motion ``pos -> pos + dt x_dot``; on failure add cuts.
+
+    A constraint that fails at ``t`` along the motion is cut at ``y = pos + t dt x_dot``,
+    asked at the fraction ``max(t, 1e-3)`` of the step.
+
+    Parameters
+    ----------
+    robot : Robot
+    pos : ndarray (n, 3), metres
+    x_dot : ndarray (3n,), m/s
+    dt : float, s
+    cand : Candidates
+        The step's candidate set (widened here when the motion outgrows it).
+    cuts : Cuts
+        The step's cuts (appended to).
+    constraints : ConstraintOptions
+    certifier : callable or None
+        :func:`larkit.constraints.sweep.certify_motion`, or ``None`` for :func:`certify_segment`.
+    g_cand : ndarray or None
+        The candidates' values at the end (saves two evaluations), ``None`` if not known.
+    messages : list of str
+        Notes for ``StepResult.message`` (appended to).
+    """
+    n = pos.shape[0]
+    margin = cand.margin
+    terrain = constraints.terrain
+    p_new = pos + dt * x_dot.reshape(n, 3)
+    cs = cand.cs
+    assert cs is not None
+    if certifier is not None:
+        res = certifier(robot, pos, p_new, constraints)
+        min_clear = float(res.min_clearance) + robot.limits.diameter if np.isfinite(res.min_clearance) else np.nan
+        if res.ok:
+            return Verdict(True, min_clear, dt, p_new)
+        added = False
+        for cb in res.classes.values():
+            kind = _CLASS_KIND.get(cb.name)
+            if cb.certified or kind is None or kind is ConstraintKind.ANGLE:
+                continue
+            mem = np.asarray(cb.members, dtype=np.int64)
+            hit = np.flatnonzero((cs.kind == int(kind)) & np.all(cs.members[:, : mem.size] == mem, axis=1))
+            if hit.size:
+                t = float(cb.t)
+                y = pos + t * dt * x_dot.reshape(n, 3)
+                gi, Ji = evaluate_subset(robot, sub_rows(cs, hit[:1]), y, terrain)
+                cuts.add_at(Ji, gi, y, margin, max(t, 1e-3), [cs.describe(int(hit[0]))])
+                added = True
+        if not added and res.t_safe > 0.1:
+            # [0, t_safe] is certified: take the shortened step.
+            dt *= 0.99 * float(res.t_safe)
+            messages.append(f"step shortened to the certified part of the motion ({res.t_safe:.3f})")
+            return Verdict(True, min_clear, dt, pos + dt * x_dot.reshape(n, 3))
+        failure = "motion between steps not certified: " + "; ".join(res.failures[:3])
+        return Verdict(False, min_clear, dt, p_new, failure)
+    cert = certify_segment(
+        robot,
+        pos,
+        p_new,
+        cs,
+        within=cand.W,
+        terrain=terrain,
+        ground=constraints.ground,
+        clearance=constraints.clearance,
+        values1=g_cand,
+    )
+    if cert.ok:
+        return Verdict(True, cert.min_distance, dt, p_new)
+    # Take the failing rows out of the current candidate set before it may be widened:
+    # their indices refer to it, not to the rebuilt one.
+    failing = [
+        (sub_rows(cs, np.array([i])), cs.describe(int(i)), float(t))
+        for i, t in zip(cert.failing, cert.worst_t, strict=True)
+    ]
+    if cert.uncovered:
+        cand.evaluate(2 * cand.W)
+    for sub, label, t in failing:
+        y = pos + t * dt * x_dot.reshape(n, 3)
+        gi, Ji = evaluate_subset(robot, sub, y, terrain)
+        cuts.add_at(Ji, gi, y, margin, max(t, 1e-3), [label])
+    return Verdict(False, cert.min_distance, dt, p_new, "motion between steps not certified")

@@ -22,7 +22,7 @@ import scipy.linalg
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-__all__ = ["held_rows", "sigma_min", "sigma_min_gradient"]
+__all__ = ["held_rows", "sigma_min", "sigma_min_gradient", "singular_value_floor"]
 
 #: Dense SVD up to this many columns; above it, shift-invert Lanczos on H^T H.
 DENSE_SVD_MAX = 1500
@@ -72,3 +72,41 @@ def sigma_min_gradient(positions: np.ndarray, edges: np.ndarray, u: np.ndarray, 
     np.add.at(g, i, f)
     np.add.at(g, j, -f)
     return g.reshape(-1)
+
+
+def singular_value_floor(
+    positions: np.ndarray,
+    edges: np.ndarray,
+    R: sp.csr_matrix,
+    A_eq: sp.csr_matrix,
+    floor: float,
+    keep: bool,
+    messages: list[str],
+) -> tuple[float, tuple[sp.csr_matrix, np.ndarray] | None]:
+    """``sigma_min(H)`` of ``H = [R; held rows of A_eq]`` at the start and, when ``keep``, its cut.
+
+    Parameters
+    ----------
+    positions : ndarray (n, 3), metres
+    edges : ndarray (m, 2) int
+    R : scipy.sparse.csr_matrix (m, 3n)
+        The rigidity matrix at ``positions`` (eq. 5).
+    A_eq : scipy.sparse.csr_matrix (p, 3n)
+    floor : float
+        ``StepOptions.min_singular_value``; below it a note goes to ``messages``.
+    keep : bool
+        Also return the linearised constraint ``sigma + grad sigma . (x' - x) >= floor``
+        as ``(J (1, 3n), c (1,))`` for :meth:`larkit.step.cuts.Cuts.add`.
+    messages : list of str
+    """
+    N = 3 * positions.shape[0]
+    H = sp.vstack([R, held_rows(A_eq, N)], format="csr")
+    sig, u, v = sigma_min(H)
+    if sig < floor:
+        messages.append(
+            f"sigma_min(H) = {sig:.3g} is below {floor:g}: the framework is close to losing infinitesimal rigidity"
+        )
+    if not keep:
+        return sig, None
+    g = sigma_min_gradient(positions, edges, u, v)
+    return sig, (sp.csr_matrix(g[None, :]), np.array([floor - sig + g @ positions.reshape(-1)]))

@@ -1,4 +1,4 @@
-"""Data types and helpers of the motion step (:mod:`larkit.step`): options, result, cuts."""
+"""Data types of the motion step (:mod:`larkit.step`): its options, its result, argument checks."""
 
 from __future__ import annotations
 
@@ -8,8 +8,6 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from ..constraints import ConstraintSet
-from ..constraints._block import fast_csr
 from ..errors import InputError
 from ..model import Robot, check_positions
 from ..qp.schur import FactorCache
@@ -134,67 +132,14 @@ class StepResult:
         return self.status == "ok"
 
 
-class _Cuts:
-    """Linearised constraints ``J (x + tfac dt x_dot) >= c + margin_i`` in position space."""
+def check_step_args(robot, positions, objective, dt, A_eq, b_eq, options):
+    """Validate :func:`~larkit.step.next_config`'s arguments; ``(positions (n, 3), A (p, 3n) CSR, b (p,))``.
 
-    def __init__(self, N: int) -> None:
-        self.N = N
-        self.J: list[sp.csr_matrix] = []
-        self.c: list[np.ndarray] = []
-        self.marg: list[np.ndarray] = []
-        self.tfac: list[np.ndarray] = []
-        self.labels: list[str] = []
-        self.count = 0
-
-    def add(
-        self, J: sp.csr_matrix, c: np.ndarray, marg: np.ndarray | float, tfac: np.ndarray | float, labels: list[str]
-    ) -> None:
-        k = J.shape[0]
-        if k == 0:
-            return
-        self.J.append(sp.csr_matrix(J))
-        self.c.append(np.asarray(c, float))
-        self.marg.append(np.broadcast_to(np.asarray(marg, float), (k,)).copy())
-        self.tfac.append(np.broadcast_to(np.asarray(tfac, float), (k,)).copy())
-        self.labels += labels
-        self.count += k
-
-    def rows(self, x: np.ndarray, dt: float, relaxed: bool, n_extra: int) -> tuple[sp.csr_matrix, np.ndarray]:
-        """``G x_dot <= h`` form: ``-(tfac dt) J x_dot <= J x - c - margin``."""
-        if not self.count:
-            return sp.csr_matrix((0, self.N + n_extra)), np.zeros(0)
-        J = sp.vstack(self.J, format="csr")
-        tf = np.concatenate(self.tfac)
-        c = np.concatenate(self.c) + (0.0 if relaxed else np.concatenate(self.marg))
-        G = sp.diags(-tf * dt) @ J
-        if n_extra:
-            G = sp.hstack([G, sp.csr_matrix((G.shape[0], n_extra))], format="csr")
-        return sp.csr_matrix(G), J @ x - c
-
-
-def take_rows(J: sp.csr_matrix, idx: np.ndarray) -> sp.csr_matrix:
-    """``J[idx]`` for a CSR matrix and an integer index array, from the CSR arrays directly
-    (scipy's fancy row indexing costs ~10x more on the step's small matrices; tested equal)."""
-    idx = np.asarray(idx, dtype=np.int64)
-    start = J.indptr[idx].astype(np.int64)
-    counts = J.indptr[idx + 1].astype(np.int64) - start
-    indptr = np.zeros(idx.size + 1, dtype=np.int64)
-    np.cumsum(counts, out=indptr[1:])
-    pos = np.repeat(start - indptr[:-1], counts) + np.arange(int(indptr[-1]))
-    out = fast_csr(J.data[pos], J.indices[pos], indptr, (idx.size, J.shape[1]))
-    out.has_sorted_indices = J.has_sorted_indices
-    return out
-
-
-def _sub(cs: ConstraintSet, idx: np.ndarray) -> ConstraintSet:
-    return ConstraintSet(cs.values[idx], take_rows(cs.jacobian, idx), cs.kind[idx], cs.members[idx], cs.edges)
-
-
-def _key(cs: ConstraintSet, i: int) -> tuple:
-    return (int(cs.kind[i]), *(int(v) for v in cs.members[i]))
-
-
-def _check_args(robot, positions, objective, dt, A_eq, b_eq, options):
+    Raises
+    ------
+    InputError
+        Any argument of the wrong type, shape or value (one line saying which).
+    """
     if not isinstance(robot, Robot):
         raise InputError(f"next_config: robot must be a larkit.model.Robot, got {type(robot).__name__}")
     pos = check_positions(positions, "positions")
@@ -231,11 +176,3 @@ def _check_args(robot, positions, objective, dt, A_eq, b_eq, options):
     if options.certify not in ("auto", "own", "sweep", "off"):
         raise InputError(f"StepOptions.certify: expected 'own', 'sweep', 'auto' or 'off', got {options.certify!r}")
     return pos, A, b
-
-
-def _sweep_certifier():
-    try:
-        from ..constraints.sweep import certify_motion
-    except ImportError:
-        return None
-    return certify_motion
