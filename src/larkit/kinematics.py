@@ -31,6 +31,7 @@ __all__ = [
     "paper_order",
     "rigid_motion_contacts",
     "rigidity_matrix",
+    "trivial_motions",
 ]
 
 
@@ -114,6 +115,23 @@ def contact_matrix(n_vertices: int, vertices: np.ndarray, coords: str | list[str
     return sp.csr_matrix((np.ones(r), (np.arange(r), np.asarray(cols, dtype=np.int64))), shape=(r, 3 * n_vertices))
 
 
+def trivial_motions(positions: np.ndarray) -> np.ndarray:
+    """Orthonormal basis ``(3n, k)`` of the rigid-body velocities at ``positions`` (k = 6, 5 if collinear)."""
+    n = len(positions)
+    c = positions - positions.mean(axis=0)
+    cols = []
+    for a in range(3):
+        t = np.zeros((n, 3))
+        t[:, a] = 1.0
+        cols.append(t.reshape(-1))
+    for a in range(3):
+        w = np.zeros(3)
+        w[a] = 1.0
+        cols.append(np.cross(w, c).reshape(-1))
+    Q, s, _ = scipy.linalg.svd(np.stack(cols, axis=1), full_matrices=False)
+    return Q[:, s > 1e-10 * max(1.0, s[0])]
+
+
 def rigid_motion_contacts(positions: np.ndarray, candidates: np.ndarray | None = None) -> tuple[np.ndarray, list[str]]:
     """Six contact rows that remove exactly the rigid-body motion (the minimal set of Prop. 1).
 
@@ -122,8 +140,6 @@ def rigid_motion_contacts(positions: np.ndarray, candidates: np.ndarray | None =
     that ``C`` is independent of R. Returns ``(vertices, coords)`` for
     :func:`contact_matrix`.
     """
-    from .rigidity import trivial_motions
-
     n = len(positions)
     cand = np.arange(n) if candidates is None else np.asarray(candidates, dtype=np.int64)
     T = trivial_motions(positions)

@@ -17,7 +17,7 @@ import scipy.linalg
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from .kinematics import H_matrix, contact_matrix, rigidity_matrix
+from .kinematics import H_matrix, contact_matrix, rigidity_matrix, trivial_motions
 from .model import Robot
 from .tolerances import TOL
 
@@ -42,23 +42,6 @@ DENSE_LIMIT = 600
 def required_rank(n_vertices: int) -> int:
     """Rank of R for an infinitesimally rigid framework in R^3: ``3n - 6`` (1 for n = 2, 0 for n = 1)."""
     return 3 * n_vertices - 6 if n_vertices >= 3 else (1 if n_vertices == 2 else 0)
-
-
-def trivial_motions(positions: np.ndarray) -> np.ndarray:
-    """Orthonormal basis ``(3n, k)`` of the rigid-body velocities at ``positions`` (k = 6, 5 if collinear)."""
-    n = len(positions)
-    c = positions - positions.mean(axis=0)
-    cols = []
-    for a in range(3):
-        t = np.zeros((n, 3))
-        t[:, a] = 1.0
-        cols.append(t.reshape(-1))
-    for a in range(3):
-        w = np.zeros(3)
-        w[a] = 1.0
-        cols.append(np.cross(w, c).reshape(-1))
-    Q, s, _ = scipy.linalg.svd(np.stack(cols, axis=1), full_matrices=False)
-    return Q[:, s > 1e-10 * max(1.0, s[0])]
 
 
 def _tol(sigma_max: float, shape: tuple[int, int]) -> float:
