@@ -141,9 +141,12 @@ def check_distinct_vertices(positions: np.ndarray, where: str = "vertices") -> N
         raise InputError(f"{where}[{j}]: coincides with {where}[{i}] (two joints cannot share a position)")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Robot:
     """A linear actuator robot: framework (G, x) plus limits and vertex masses.
+
+    Two robots are equal when their name, limits and arrays are equal (element by element,
+    and of the same shape); equal robots hash alike, so a robot can key a cache.
 
     Attributes
     ----------
@@ -184,6 +187,36 @@ class Robot:
         object.__setattr__(self, "positions", pos)
         object.__setattr__(self, "edges", edges)
         object.__setattr__(self, "masses", masses)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Robot):
+            return NotImplemented
+        return self is other or (
+            self.name == other.name
+            and self.limits == other.limits
+            and all(
+                a.shape == b.shape and np.array_equal(a, b)
+                for a, b in (
+                    (self.positions, other.positions),
+                    (self.edges, other.edges),
+                    (self.masses, other.masses),
+                )
+            )
+        )
+
+    def __hash__(self) -> int:
+        # the arrays are read-only (set in __post_init__), so their bytes are a stable key;
+        # + 0.0 folds -0.0 into 0.0, which compare equal
+        return hash(
+            (
+                self.name,
+                self.limits,
+                self.positions.shape,
+                (self.positions + 0.0).tobytes(),
+                self.edges.tobytes(),
+                (self.masses + 0.0).tobytes(),
+            )
+        )
 
     @property
     def n_vertices(self) -> int:
