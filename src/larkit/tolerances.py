@@ -32,6 +32,27 @@ class Tolerances:
     #: ``step_active * max(1, 1e3 margin)`` of zero: the QP tolerance is 1e-9, so 1e-7
     #: keeps rows at their bound to solver accuracy and no others.
     step_active: float = 1e-7
+    #: After a roll the robot is translated up so its lowest vertex is this far (m) above
+    #: the ground: the QP returns held coordinates with round-off (~1e-17 m) that would
+    #: otherwise put a contact a hair below the ground and fail the step's certification.
+    #: Far below ``contact_atol``: the vertex is still a contact.
+    contact_lift: float = 1e-12
+    #: Two times (s) this close count as the same instant (a fault at ``t`` is active at a
+    #: frame time that round-off put a hair before ``t``).
+    time_atol: float = 1e-12
+    #: The smaller step margin (m) of recovery levels 4 and 5: when several constraints sit
+    #: inside the ``step_margin`` band the margin form cannot restore them all at once; a
+    #: tenth of it is still far above round-off and leaves the QP room.
+    recovery_margin: float = 1e-5
+    #: The own QP solver (``qp/schur.py``): a pivot of the factorised reduced Hessian below
+    #: ``qp_pivot_rtol`` times the largest counts as singular, and the dual Schur system
+    #: gets a ridge of ``qp_pivot_rtol * max(1, max diag)``: double precision resolves
+    #: about 1e-16 relative, so 1e-14 separates rank loss from conditioning.
+    qp_pivot_rtol: float = 1e-14
+    #: The own QP solver: held coordinates implied by two single-entry rows must agree to
+    #: this (m/s), and an optimum is accepted with multipliers ``>= -qp_dual_atol``:
+    #: round-off of the active-set solves, far below the 1e-9 QP tolerance.
+    qp_dual_atol: float = 1e-12
     #: A vertex within this height (metres) of the ground counts as in contact.
     contact_atol: float = 1e-6
     #: Coordinates whose magnitude exceeds this (metres) are rejected as nonsense.

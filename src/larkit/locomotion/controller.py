@@ -35,6 +35,7 @@ import scipy.sparse as sp
 from ..errors import InputError
 from ..kinematics import centre_of_mass, com_matrix, lengths
 from ..model import Robot
+from ..tolerances import TOL
 from .contacts import contact_rows, contact_vertices, height_above_ground
 from .paths import WaypointPath
 from .recovery import Attempt, RecoveryState, after_step, attempts
@@ -45,11 +46,8 @@ __all__ = ["CONTACT_LIFT", "COSTS", "LocomotionOptions", "StepRecord", "make_obj
 #: Objective names of the CLI's ``--cost``.
 COSTS = ("min-rate", "sparse", "formation")
 
-#: After a roll the robot is translated up so its lowest vertex is this far (m) above the
-#: ground: the QP returns held coordinates with round-off (~1e-17 m) that would otherwise
-#: put a contact a hair below the ground and fail the step's certification. Far below
-#: ``TOL.contact_atol``: the vertex is still a contact.
-CONTACT_LIFT = 1e-12
+#: After a roll the lowest vertex is lifted this far (m) above the ground (``TOL.contact_lift``).
+CONTACT_LIFT = TOL.contact_lift
 
 
 @dataclass(frozen=True)
@@ -198,14 +196,14 @@ class Controller:
 
     def failed(self, t: float) -> bool:
         """Whether the fault (if any) is active at time ``t`` (s)."""
-        return self.options.fail_actuator is not None and t >= self.options.fail_time - 1e-12
+        return self.options.fail_actuator is not None and t >= self.options.fail_time - TOL.time_atol
 
     def restore_fault(self, time: np.ndarray, lengths: np.ndarray) -> None:
         """Set the locked length from a recorded run (``time (T,)``, ``lengths (T, m)``) when resuming."""
         k = self.options.fail_actuator
         if k is None:
             return
-        hit = np.flatnonzero(time >= self.options.fail_time - 1e-12)
+        hit = np.flatnonzero(time >= self.options.fail_time - TOL.time_atol)
         if hit.size:
             self.locked_length = float(lengths[hit[0], k])
 

@@ -33,6 +33,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ..tolerances import TOL
+
 __all__ = ["HOLD_STEPS", "LEVELS", "Attempt", "RecoveryState", "after_step", "attempts"]
 
 
@@ -66,8 +68,8 @@ LEVELS: tuple[Attempt, ...] = (
     Attempt(1, "formation", 0.5, True),
     Attempt(2, "formation", 0.25, True),
     Attempt(3, "nominal", 0.0, True),
-    Attempt(4, "nominal", 0.0, True, 1e-5),
-    Attempt(5, "nominal", 0.0, False, 1e-5),
+    Attempt(4, "nominal", 0.0, True, TOL.recovery_margin),
+    Attempt(5, "nominal", 0.0, False, TOL.recovery_margin),
 )
 
 #: Steps a recovery level is held before decaying one rung (levels 1..5).

@@ -34,6 +34,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy.linalg.lapack import dpotrf, dpotrs
 
+from ..tolerances import TOL
 from ._problem import QPProblem, QPResult
 
 __all__ = ["FactorCache", "SchurQP", "solve"]
@@ -96,7 +97,7 @@ class _SPDFactor:
         except RuntimeError as exc:  # "Factor is exactly singular"
             raise np.linalg.LinAlgError(str(exc)) from None
         d = np.abs(lu.U.diagonal())
-        if not np.all(np.isfinite(d)) or d.min() <= 1e-14 * d.max():
+        if not np.all(np.isfinite(d)) or d.min() <= TOL.qp_pivot_rtol * d.max():
             raise np.linalg.LinAlgError("not positive definite (tiny pivot)")
         self._lu, self.kind = lu, "splu"
 
@@ -218,7 +219,7 @@ class SchurQP:
         x_fix = b[one] / val
         fixed = np.full(N, np.nan)
         fixed[col] = x_fix
-        if col.size and not np.max(np.abs(fixed[col] - x_fix)) <= 1e-12:  # (NaN fails too, as in allclose)
+        if col.size and not np.max(np.abs(fixed[col] - x_fix)) <= TOL.qp_dual_atol:  # (NaN fails too, as in allclose)
             raise np.linalg.LinAlgError("inconsistent held coordinates")
         held = np.zeros(N, dtype=bool)
         held[col] = True
@@ -359,7 +360,7 @@ class SchurQP:
                 z[F] = lam
                 # Verify the optimum: every multiplier non-negative, every row satisfied.
                 x = self.x0 - (self._columns(G, np.array(F), keys[np.array(F)], Gd) @ lam if F else 0.0)
-                if np.all(lam >= -1e-12) and (r == 0 or np.max(G @ x - h) <= tol):
+                if np.all(lam >= -TOL.qp_dual_atol) and (r == 0 or np.max(G @ x - h) <= tol):
                     return x, z, {int(keys[i]): float(v) for i, v in zip(F, lam, strict=True)}
                 return None
             # Add the most violated rows, several at once when many are violated (new
@@ -377,7 +378,8 @@ class SchurQP:
                 S = 0.5 * (S + S.T)
                 c = Gx0[Fa] - h[Fa]
                 try:  # np.linalg.solve: far less call overhead than scipy's cho_factor at these sizes
-                    znew = np.linalg.solve(S + 1e-14 * max(1.0, float(np.max(np.diag(S)))) * np.eye(len(F)), c)
+                    ridge = TOL.qp_pivot_rtol * max(1.0, float(np.max(np.diag(S))))
+                    znew = np.linalg.solve(S + ridge * np.eye(len(F)), c)
                 except np.linalg.LinAlgError:
                     return None  # dependent working set: let a general solver decide
                 if np.all(znew > 0):
@@ -390,7 +392,7 @@ class SchurQP:
                 lam = lam + alpha * (znew - lam)
                 # Drop the rows the ratio test stopped at (driven to zero from the negative side);
                 # rows heading positive stay, even at lam = 0 (a batch just added).
-                keep = ~(neg & (lam <= 1e-14 * max(1.0, float(np.max(lam, initial=0.0)))))
+                keep = ~(neg & (lam <= TOL.qp_pivot_rtol * max(1.0, float(np.max(lam, initial=0.0)))))
                 keep[int(np.argmin(ratio))] = False
                 F = [f for f, k in zip(F, keep, strict=True) if k]
                 lam = lam[keep]
