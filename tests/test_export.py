@@ -11,8 +11,8 @@ import pytest
 
 from larkit.cli import main
 from larkit.errors import InputError
-from larkit.export import actuator_commands, describe_violations, export_commands
-from larkit.render._synthetic import synthetic_trajectory
+from larkit.outputs._synthetic import synthetic_trajectory
+from larkit.outputs.export import actuator_commands, describe_violations, export_commands
 from larkit.tolerances import TOL
 from larkit.trajectory import Trajectory, load_trajectory, save_trajectory
 

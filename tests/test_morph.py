@@ -256,7 +256,7 @@ def test_the_sigterm_handler_is_restored_after_a_run(tmp_path: Path) -> None:
 def test_interrupt_while_closing_is_marked_and_resume_finishes(tmp_path, monkeypatch):
     """A signal after the last iteration (during the figures) leaves an incomplete summary
     that --resume completes."""
-    import larkit.plotting as plotting
+    import larkit.outputs.figures as plotting
     from larkit.morphing.morph import MorphOptions
     from larkit.morphing.rundir import resume_morph, run_morph
 

@@ -1,4 +1,4 @@
-"""Figures (larkit.plotting) and the trajectory helpers behind every output."""
+"""Figures (larkit.outputs.figures) and the trajectory helpers behind every output."""
 
 from __future__ import annotations
 
@@ -7,11 +7,10 @@ import pytest
 from PIL import Image
 from scipy.optimize import minimize
 
-from larkit import plotting
 from larkit.errors import InputError
-from larkit.render import _data
-from larkit.render._data import min_clearance_history, nonadjacent_pairs, segment_distances, view
-from larkit.render._synthetic import synthetic_trajectory
+from larkit.outputs import figures as plotting
+from larkit.outputs._synthetic import synthetic_trajectory
+from larkit.outputs.view import min_clearance_history, nonadjacent_pairs, segment_distances, view
 
 
 def _brute_segment_distance(p1, q1, p2, q2):
@@ -89,7 +88,7 @@ def _brute_clearance(positions, edges):
     return np.array(out)
 
 
-def test_min_clearance_all_pairs_and_kdtree_agree_with_brute_force(monkeypatch):
+def test_min_clearance_agrees_with_brute_force():
     rng = np.random.default_rng(3)
     tr = synthetic_trajectory("morph", n_frames=3)
     tr["positions"] = tr["positions"] + rng.normal(scale=0.05, size=tr["positions"].shape)
@@ -98,22 +97,22 @@ def test_min_clearance_all_pairs_and_kdtree_agree_with_brute_force(monkeypatch):
     tv = view(tr)
     brute = _brute_clearance(tv.positions, tv.edges)
     np.testing.assert_allclose(min_clearance_history(tv), brute, atol=1e-7)
-    monkeypatch.setattr(_data, "_ALL_PAIRS_MAX_EDGES", 0)  # force the k-d tree path
-    np.testing.assert_allclose(min_clearance_history(tv), brute, atol=1e-7)
 
 
-def test_kdtree_clearance_on_a_random_stick_cloud(monkeypatch):
-    # Many short sticks scattered widely: the k-d radius must grow to find the closest pair.
+@pytest.mark.parametrize("spread", [20.0, 2000.0])
+def test_clearance_on_a_random_stick_cloud(spread):
+    # Many short sticks scattered widely; at 2000 m no pair is within the broad phase's
+    # first reach (1 m), so every pair is searched.
     rng = np.random.default_rng(11)
     n_sticks = 60
-    p = rng.uniform(0, 20, size=(n_sticks, 3))
+    p = rng.uniform(0, spread, size=(n_sticks, 3))
     q = p + rng.normal(scale=0.3, size=(n_sticks, 3))
     positions = np.concatenate([p, q])[None]
     edges = np.stack([np.arange(n_sticks), np.arange(n_sticks) + n_sticks], axis=1)
     tr = {"positions": positions, "edges": edges, "time": [0.0], "min_length": 0.0, "max_length": 2.0, "diameter": 1e-3}
     tv = view(tr)
     brute = min(segment_distances(p[a], q[a], p[b], q[b]) for a in range(n_sticks) for b in range(a + 1, n_sticks))
-    monkeypatch.setattr(_data, "_ALL_PAIRS_MAX_EDGES", 0)
+    assert (brute > 1.0) == (spread > 100)
     assert min_clearance_history(tv)[0] == pytest.approx(brute, abs=1e-12)
 
 
@@ -256,7 +255,7 @@ def test_import_larkit_does_not_import_matplotlib():
     import subprocess
     import sys
 
-    code = "import sys, larkit, larkit.plotting, larkit.render; print('matplotlib' in sys.modules)"
+    code = "import sys, larkit, larkit.outputs.figures, larkit.outputs; print('matplotlib' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
 

@@ -14,9 +14,9 @@ from PIL import Image
 
 from larkit.cli import main
 from larkit.errors import InputError
-from larkit.render import render
-from larkit.render._synthetic import synthetic_trajectory
-from larkit.render.html import read_viewer_data
+from larkit.outputs import render
+from larkit.outputs._synthetic import synthetic_trajectory
+from larkit.outputs.html import read_viewer_data
 from larkit.trajectory import Trajectory, load_trajectory, save_trajectory
 
 FIELDS = {f.name for f in dataclasses.fields(Trajectory)}
@@ -155,7 +155,7 @@ def test_recorded_min_clearance_survives_the_file(tmp_path):
     d["min_clearance"] = np.full(5, 0.123)
     d.pop("masses")
     save_trajectory(as_trajectory(d), tmp_path / "t.npz")
-    from larkit.render._data import min_clearance_history, view
+    from larkit.outputs.view import min_clearance_history, view
 
     np.testing.assert_array_equal(min_clearance_history(view(load_trajectory(tmp_path / "t.npz"))), 0.123)
 
@@ -218,7 +218,7 @@ def test_terrain_is_drawn_and_embedded(tmp_path):
 
 
 def test_html_frame_budget_for_large_robots(tmp_path, monkeypatch):
-    import larkit.render as R
+    import larkit.outputs as R
 
     tr = synthetic_trajectory(n_frames=40)
     per_frame = 3 * 6 + 2 * 12 + 3

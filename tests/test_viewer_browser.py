@@ -22,9 +22,9 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from larkit.render import render
-from larkit.render._synthetic import synthetic_trajectory
-from larkit.render.html import read_viewer_data
+from larkit.outputs import render
+from larkit.outputs._synthetic import synthetic_trajectory
+from larkit.outputs.html import read_viewer_data
 
 pytestmark = pytest.mark.browser
 

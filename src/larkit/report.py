@@ -37,7 +37,7 @@ def _figures(folder: Path, root: Path) -> list[str]:
 
 def _combined_com_figure(out: Path, results: dict[str, Any]) -> str | None:
     """Fig. 4 with every locomotion run on one plot."""
-    from .plotting import plot_com_paths
+    from .outputs.figures import plot_com_paths
     from .trajectory import load_trajectory
 
     trajs, waypoints = {}, None

@@ -25,7 +25,7 @@ def run_export(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from ..errors import InputError
-    from ..export import COMMAND_SUFFIXES, describe_violations, export_commands
+    from ..outputs.export import COMMAND_SUFFIXES, describe_violations, export_commands
     from ..trajectory import load_trajectory
 
     out = Path(args.to)

@@ -53,7 +53,7 @@ def run_render(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from ..errors import InputError
-    from ..render import RENDER_SUFFIXES, render
+    from ..outputs import RENDER_SUFFIXES, render
     from ..trajectory import load_trajectory
 
     out = Path(args.to)

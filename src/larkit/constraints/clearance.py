@@ -8,7 +8,7 @@ from ._block import Block, vertex_cols
 from .broadphase import candidate_pairs, iter_all_pairs
 from .segments import SegmentDistance, segment_distance
 
-__all__ = ["clearance_block", "pair_block"]
+__all__ = ["clearance_block", "min_clearance", "pair_block"]
 
 
 def pair_block(
@@ -66,3 +66,24 @@ def clearance_block(
         np.concatenate([b.cols for b in parts]),
         np.concatenate([b.vals for b in parts]),
     )
+
+
+def min_clearance(positions: np.ndarray, edges: np.ndarray, diameter: float) -> float:
+    """Smallest distance (m) between actuators sharing no joint at one configuration.
+
+    The one per-frame clearance of larkit (the controller's record, the figures): near
+    pairs first (the broad phase at 1 m of clearance), every pair only when none is that
+    near. ``inf`` when no two actuators are disjoint. (``larkit.check`` keeps its own,
+    deliberately independent copy.)
+
+    Parameters
+    ----------
+    positions : ndarray (n, 3), metres
+    edges : ndarray (m, 2) int
+    diameter : float, metres
+    """
+    for within in (1.0, np.inf):
+        values = clearance_block(positions, edges, diameter, within).values
+        if values.size:
+            return float(values.min() + diameter)
+    return float("inf")

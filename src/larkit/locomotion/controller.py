@@ -34,7 +34,7 @@ import scipy.sparse as sp
 
 from ..errors import InputError
 from ..kinematics import centre_of_mass, com_matrix, lengths
-from ..model import Robot
+from ..model import Robot, check_positions
 from ..tolerances import TOL
 from .contacts import contact_rows, contact_vertices, height_above_ground
 from .paths import WaypointPath
@@ -344,12 +344,6 @@ def contact_mask(n: int, contacts: np.ndarray) -> np.ndarray:
 
 def clearance_at(robot: Robot, positions: np.ndarray) -> float:
     """Smallest distance (m) between actuators sharing no joint (``inf`` if there is no such pair)."""
-    from ..constraints import ConstraintKind, ConstraintOptions, evaluate_constraints
+    from ..constraints.clearance import min_clearance
 
-    opts = ConstraintOptions(ground=False, min_angle=0.0)
-    for within in (1.0, np.inf):  # near pairs first; all pairs only when none is near
-        cs = evaluate_constraints(robot, positions, opts, within=within)
-        vals = cs.values[cs.kind == ConstraintKind.CLEARANCE]
-        if vals.size:
-            return float(vals.min() + robot.limits.diameter)
-    return math.inf
+    return min_clearance(check_positions(positions), robot.edges, robot.limits.diameter)

@@ -124,7 +124,7 @@ def summarize(
 
 
 def _figures(traj: Any, run: dict[str, Any], out: Path) -> None:
-    from ..plotting import plot_com_paths, plot_constraint_history, plot_snapshots
+    from ..outputs.figures import plot_com_paths, plot_constraint_history, plot_snapshots
 
     polyline = np.vstack([np.asarray(run["path"]["start"])[None, :], np.asarray(run["path"]["waypoints"])])
     label = run["options"]["cost"] + ("" if run["options"]["recovery"] else " (no recovery)")

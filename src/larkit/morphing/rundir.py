@@ -205,7 +205,7 @@ def _go(
         final = writer.close()
         summary = write_summary(True)
         if figures:
-            from ..plotting import plot_morph_history, plot_snapshots
+            from ..outputs.figures import plot_morph_history, plot_snapshots
 
             t_fig = time.perf_counter()
             plot_snapshots(final, out / FILES["snapshots"], n=6)

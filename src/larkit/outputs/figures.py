@@ -15,9 +15,8 @@ from typing import Any
 
 import numpy as np
 
-from .errors import InputError
-from .render._data import TrajectoryView, min_clearance_history, view
-from .render._style import (
+from ..errors import InputError
+from ._style import (
     ACTUATOR_COLOR,
     LIMIT_STYLE,
     check_figure_path,
@@ -29,6 +28,7 @@ from .render._style import (
     scene_box,
     style_context,
 )
+from .view import TrajectoryView, min_clearance_history, view
 
 __all__ = ["draw_robot_3d", "plot_com_paths", "plot_constraint_history", "plot_morph_history", "plot_snapshots"]
 
@@ -59,7 +59,7 @@ def draw_robot_3d(
     com_path : bool
         Draw the centre-of-mass path up to frame ``k`` projected on the ground.
     norm, cmap : matplotlib Normalize and Colormap, optional
-        Used when ``color`` is set (see :func:`larkit.render._style.colour_values`).
+        Used when ``color`` is set (see :func:`larkit.outputs._style.colour_values`).
 
     Returns
     -------

@@ -16,8 +16,8 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError, LarkitError
-from ._data import TrajectoryView
 from ._style import colour_values, new_figure, pick_frames, scene_box, style_context
+from .view import TrajectoryView
 
 __all__ = ["RenderError", "animation_frames", "require_ffmpeg", "write_gif", "write_mp4"]
 
@@ -50,7 +50,7 @@ def animation_frames(tv: TrajectoryView, frames: np.ndarray, *, color: str = "le
     from matplotlib.cm import ScalarMappable
     from matplotlib.colors import Normalize
 
-    from ..plotting import _nice_step, _title, draw_robot_3d
+    from .figures import _nice_step, _title, draw_robot_3d
 
     _, lo, hi, cmap_name, label = colour_values(tv, color)
     norm, cmap = Normalize(lo, hi), colormaps[cmap_name]

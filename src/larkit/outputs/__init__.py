@@ -1,8 +1,16 @@
-"""Render a trajectory to a file whose suffix picks the output.
+"""The outputs: everything that reads a trajectory and draws or writes it, never drives a task.
 
-``render(traj, out)``: ``.png`` a grid of snapshots (:func:`larkit.plotting.plot_snapshots`),
-``.gif`` / ``.mp4`` an animation (:mod:`larkit.render.animation`), ``.html`` a
-self-contained interactive 3D viewer (:mod:`larkit.render.html`). Heavy imports happen
+- :mod:`.view`: the trajectory reader of the outputs (:func:`~.view.view`, checked once,
+  derived quantities filled in) and the per-frame clearance;
+- :mod:`.figures`: the paper's figures (matplotlib, Agg);
+- :mod:`.animation`: GIF and MP4; :mod:`.html`: the self-contained viewer, whose page,
+  script and style are the package data in ``outputs/viewer/``;
+- :mod:`.export`: hardware commands (CSV, JSON);
+- :func:`render` (here): a trajectory to a file whose suffix picks the output.
+
+``render(traj, out)``: ``.png`` a grid of snapshots (:func:`larkit.outputs.figures.plot_snapshots`),
+``.gif`` / ``.mp4`` an animation (:mod:`larkit.outputs.animation`), ``.html`` a
+self-contained interactive 3D viewer (:mod:`larkit.outputs.html`). Heavy imports happen
 inside the functions.
 """
 
@@ -58,11 +66,11 @@ def render(
     ------
     InputError
         Unknown suffix, bad option, malformed trajectory, ``.mp4`` without ffmpeg.
-    larkit.render.animation.RenderError
+    larkit.outputs.animation.RenderError
         ffmpeg failed.
     """
-    from ._data import view
     from ._style import colour_values
+    from .view import view
 
     path = Path(out)
     suffix = path.suffix.lower()
@@ -86,7 +94,7 @@ def render(
     tv = view(traj) if tv is None else tv
     colour_values(tv, color)  # checks the colour mode
     if suffix == ".png":
-        from ..plotting import plot_snapshots
+        from .figures import plot_snapshots
 
         return plot_snapshots(tv, path, n=int(max_frames), color=color)
     if suffix == ".html":

@@ -1,6 +1,6 @@
 """The self-contained interactive viewer: one HTML file, its script and data inline.
 
-The page (``larkit/viewer/viewer.html``, ``viewer.js``, ``viewer.css``) is a small
+The page (``larkit/outputs/viewer/viewer.html``, ``viewer.js``, ``viewer.css``) is a small
 canvas-2D renderer written for larkit: rotate (drag), zoom (wheel), a time slider, play
 and pause, actuators coloured by length or rate with a colour bar, the ground grid, the
 centre-of-mass path, waypoints, and the target points of a morph. Everything it needs
@@ -21,12 +21,12 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from ._data import TrajectoryView
 from ._style import colour_values, pick_frames, scene_box
+from .view import TrajectoryView
 
 __all__ = ["VIEWER_DIR", "read_viewer_data", "viewer_data", "write_html"]
 
-VIEWER_DIR = Path(__file__).resolve().parent.parent / "viewer"
+VIEWER_DIR = Path(__file__).resolve().parent / "viewer"
 #: Embedded coordinates, lengths and times are rounded to this many decimals
 #: (1 micrometre, 1 micrometre per second, 1 microsecond): far below what can be seen.
 DECIMALS = 6

@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from ._data import TrajectoryView
+from .view import TrajectoryView
 
 __all__ = [
     "ACTUATOR_COLOR",

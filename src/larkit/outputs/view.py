@@ -272,55 +272,15 @@ def nonadjacent_pairs(edges: np.ndarray) -> np.ndarray:
     return np.stack([ia[~share], ib[~share]], axis=1)
 
 
-#: Above this many actuators the per-frame search uses a k-d tree of midpoints instead of
-#: all pairs (m^2/2 distances per frame stop being cheap around 10^5 pairs).
-_ALL_PAIRS_MAX_EDGES = 400
-
-
 def min_clearance_history(tv: TrajectoryView) -> np.ndarray:
     """Smallest distance between actuators sharing no joint, per frame (m), shape (T,).
 
-    Uses the trajectory's recorded ``min_clearance`` when present; otherwise computes it:
-    all pairs for small robots, else the candidate pairs of the constraint layer's broad
-    phase (:func:`larkit.constraints.broadphase.candidate_pairs`). Frames of
-    a robot with no non-adjacent pair give ``inf``.
+    Uses the trajectory's recorded ``min_clearance`` when present; otherwise computes it
+    frame by frame with :func:`larkit.constraints.clearance.min_clearance`, the routine the
+    controller records it with. Frames of a robot with no non-adjacent pair give ``inf``.
     """
     if tv.min_clearance is not None:
         return tv.min_clearance
-    pairs = nonadjacent_pairs(tv.edges)
-    T = tv.n_frames
-    if len(pairs) == 0:
-        return np.full(T, np.inf)
-    P, Q = tv.positions[:, tv.edges[:, 0]], tv.positions[:, tv.edges[:, 1]]
-    out = np.empty(T)
-    if tv.n_edges <= _ALL_PAIRS_MAX_EDGES:
-        chunk = max(1, 2_000_000 // len(pairs))  # bounds the temporaries to ~100 MB
-        a, b = pairs[:, 0], pairs[:, 1]
-        for t0 in range(0, T, chunk):
-            sl = slice(t0, t0 + chunk)
-            out[sl] = segment_distances(P[sl, a], Q[sl, a], P[sl, b], Q[sl, b]).min(axis=1)
-        return out
-    from ..constraints.broadphase import candidate_pairs
+    from ..constraints.clearance import min_clearance
 
-    for t in range(T):
-        pos = tv.positions[t]
-        # The broad phase returns a superset of the pairs closer than its threshold: start
-        # at the diameter, and if nothing that close exists, ask again with the best found
-        # so far, which then provably holds the closest pair.
-        c = max(tv.diameter, 1e-9)
-        while True:
-            cand = candidate_pairs(pos, tv.edges, c)
-            best = _closest(P[t], Q[t], cand)
-            if best <= c:
-                break
-            c = best * (1 + 1e-9) + 1e-12 if np.isfinite(best) else 4 * c  # "< threshold": a hair above
-        out[t] = best
-    return out
-
-
-def _closest(p: np.ndarray, q: np.ndarray, pairs: np.ndarray) -> float:
-    """Smallest distance between segments ``p[a] q[a]`` and ``p[b] q[b]`` over ``pairs``, inf if none."""
-    if not len(pairs):
-        return float("inf")
-    a, b = pairs[:, 0], pairs[:, 1]
-    return float(segment_distances(p[a], q[a], p[b], q[b]).min())
+    return np.array([min_clearance(p, tv.edges, tv.diameter) for p in tv.positions])

@@ -19,9 +19,9 @@ from typing import Any
 
 import numpy as np
 
-from .errors import InputError
-from .render._data import view
-from .tolerances import TOL
+from ..errors import InputError
+from ..tolerances import TOL
+from .view import view
 
 __all__ = [
     "COMMAND_SUFFIXES",
