@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 from PIL import Image
@@ -141,18 +143,18 @@ def test_view_derives_lengths_rates_and_com():
     [
         ({"positions": None}, "'positions'"),
         ({"positions": np.zeros((3, 6, 2))}, "positions"),
-        ({"edges": np.array([[0, 9]])}, "edges'[0]: vertex 9"),
-        ({"time": np.linspace(1, 0, 40)}, "times must not decrease"),
+        ({"edges": np.array([[0, 9]])}, "'edges': row 0 names a vertex outside 0..5: [0, 9]"),
+        ({"time": np.linspace(1, 0, 40)}, "'time': decreases from frame 0 to 1"),
         ({"lengths": np.zeros((40, 5))}, "'lengths': expected shape"),
         ({"min_length": "abc"}, "min_length"),
-        ({"com": np.full((40, 3), np.nan)}, "not finite"),
+        ({"com": np.full((40, 3), np.nan)}, "'com': non-finite value at index (0, 0)"),
     ],
 )
 def test_bad_trajectory_gives_input_error(change, needle):
     tr = synthetic_trajectory()
     tr.update(change)
     tr = {k: v for k, v in tr.items() if v is not None}
-    with pytest.raises(InputError, match=needle.replace("[", r"\[").replace("]", r"\]")):
+    with pytest.raises(InputError, match=re.escape(needle)):
         plotting.plot_constraint_history(tr, "/tmp/never-written.png")
 
 
@@ -264,3 +266,30 @@ def test_recorded_clearance_may_hold_nan_and_inf(tmp_path):
     tr = synthetic_trajectory(n_frames=6)
     tr["min_clearance"] = np.array([0.1, np.nan, 0.2, np.inf, 0.1, 0.1])
     _is_png(plotting.plot_constraint_history(tr, tmp_path / "f5.png"))
+
+
+@pytest.mark.parametrize(
+    "change",
+    [
+        {"edges": np.array([[0, 9]])},
+        {"time": np.linspace(1, 0, 40)},
+        {"lengths": np.zeros((40, 5))},
+        {"com": np.full((40, 3), np.nan)},
+        {"max_length": 0.0},
+        {"masses": -np.ones(6)},
+    ],
+)
+def test_one_validation_for_outputs_and_files(tmp_path, change):
+    """The outputs' reader and the trajectory file share one validation: the same bad
+    trajectory gives the same message through ``view`` and through ``save_trajectory``."""
+    from larkit.trajectory import Trajectory, TrajectoryError, save_trajectory
+
+    tr = synthetic_trajectory()
+    tr.update(change)
+    with pytest.raises(InputError) as via_view:
+        view(tr)
+    names = {f for f in Trajectory.__dataclass_fields__} - {"extra"}
+    bad = Trajectory(**{k: v for k, v in tr.items() if k in names})
+    with pytest.raises(TrajectoryError) as via_file:
+        save_trajectory(bad, tmp_path / "t.npz")
+    assert str(via_view.value) == str(via_file.value).replace(str(tmp_path / "t.npz"), "trajectory")

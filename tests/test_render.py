@@ -213,7 +213,7 @@ def test_terrain_is_drawn_and_embedded(tmp_path):
     d["terrain"] = json.dumps({"type": "flat"})
     assert read_viewer_data(render(d, tmp_path / "f.html"))["terrain"] is None
     d["terrain"] = json.dumps({"type": "volcano"})
-    with pytest.raises(InputError, match="trajectory field 'terrain'"):
+    with pytest.raises(InputError, match=r"trajectory: key 'terrain': .*volcano"):
         render(d, tmp_path / "v.html")
 
 

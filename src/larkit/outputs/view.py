@@ -3,22 +3,27 @@
 Every output (figures, animations, the viewer, the command export) takes *any* object
 holding the keys of the trajectory format (``docs/trajectory-format.md``) as attributes
 (a :class:`larkit.trajectory.Trajectory`) or as items (a ``dict``, an ``np.load`` result).
-The helpers here check shapes once, so a malformed trajectory gives one clear
-:class:`~larkit.errors.InputError` instead of a traceback from inside matplotlib.
+:func:`view` checks it once, with the one validation of the trajectory format
+(:meth:`larkit.trajectory.Trajectory.validate`, through :func:`as_trajectory`), so a
+malformed trajectory gives one clear :class:`~larkit.errors.InputError` instead of a
+traceback from inside matplotlib, and fills in what it does not carry.
 """
 
 from __future__ import annotations
 
+import json
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import numpy as np
 
 from ..errors import InputError
+from ..trajectory import Trajectory
 
 __all__ = [
     "TrajectoryView",
+    "as_trajectory",
     "min_clearance_history",
     "nonadjacent_pairs",
     "segment_distances",
@@ -41,41 +46,45 @@ def _get(traj: Any, name: str) -> Any:
     return value
 
 
-def _scalar(traj: Any, name: str, *, required: bool) -> float | None:
-    value = _get(traj, name)
-    if value is None:
-        if required:
-            raise InputError(f"trajectory: missing required field '{name}'")
-        return None
-    try:
-        out = float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"trajectory field '{name}': expected a number, got {value!r}") from None
-    if not np.isfinite(out):
-        raise InputError(f"trajectory field '{name}': must be finite, got {out}")
-    return out
+def _terrain_spec(value: Any) -> Any:
+    """A terrain given as a Terrain or a spec dict, as the JSON string a Trajectory holds."""
+    if hasattr(value, "to_spec"):
+        return json.dumps(value.to_spec())
+    if isinstance(value, Mapping):
+        return json.dumps(dict(value))
+    return value
 
 
-def _array(
-    traj: Any, name: str, shape: tuple[int | None, ...], *, required: bool, dtype: Any = np.float64, finite: bool = True
-) -> Any:
-    value = _get(traj, name)
-    if value is None:
-        if required:
-            raise InputError(f"trajectory: missing required field '{name}'")
-        return None
-    try:
-        arr = np.asarray(value, dtype=dtype)
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"trajectory field '{name}': not a numeric array ({exc})") from None
-    want = tuple("*" if s is None else s for s in shape)
-    if arr.ndim != len(shape) or any(s is not None and s != a for s, a in zip(shape, arr.shape, strict=True)):
-        raise InputError(f"trajectory field '{name}': expected shape {want}, got {arr.shape}")
-    if arr.dtype.kind == "f" and finite:
-        bad = np.argwhere(~np.isfinite(arr))
-        if bad.size:
-            raise InputError(f"trajectory field '{name}'{list(bad[0])}: value is not finite")
-    return arr
+def as_trajectory(traj: Any) -> Trajectory:
+    """``traj`` (a Trajectory, a mapping or an ``np.load`` result) as a validated :class:`Trajectory`.
+
+    The one validation of a trajectory (:meth:`larkit.trajectory.Trajectory.validate`);
+    a Trajectory passed in is copied, not changed. Two conventions of recorded runs are
+    read first: a stored ``rate_limit`` of inf or 0 means unlimited, and a terrain may be
+    given as a :class:`~larkit.terrain.Terrain` or its spec dict.
+
+    Raises
+    ------
+    InputError
+        A missing key or a key of the wrong shape, type or value (the message names it).
+    """
+    if isinstance(traj, Trajectory):
+        tr = replace(traj, extra=dict(traj.extra))
+    else:
+        names = {f.name for f in fields(Trajectory)} - {"extra"}
+        kwargs = {k: v for k in names if (v := _get(traj, k)) is not None}
+        missing = [k for k in ("positions", "edges", "time", "min_length", "max_length", "diameter") if k not in kwargs]
+        if missing:
+            raise InputError(f"trajectory: key '{missing[0]}': missing")
+        keys = traj.keys() if isinstance(traj, Mapping) else getattr(traj, "files", [])
+        extra = {k: np.asarray(traj[k]) for k in keys if k not in names and k != "format_version"}
+        kwargs["complete"] = bool(kwargs.get("complete", True))
+        tr = Trajectory(**kwargs, extra=extra)
+    rate = tr.rate_limit
+    if rate is not None and isinstance(rate, int | float | np.number) and not (rate > 0 and np.isfinite(rate)):
+        tr.rate_limit = None  # a stored inf or 0 means "unlimited"
+    tr.terrain = _terrain_spec(tr.terrain)
+    return tr.validate("trajectory")
 
 
 @dataclass(frozen=True)
@@ -146,59 +155,38 @@ class TrajectoryView:
 
 
 def view(traj: Any) -> TrajectoryView:
-    """Check ``traj`` and return a :class:`TrajectoryView` of it (cheap when already one)."""
+    """Check ``traj`` (see :func:`as_trajectory`) and return a :class:`TrajectoryView` of it
+    (cheap when already one)."""
     if isinstance(traj, TrajectoryView):
         return traj
     if traj is None:
         raise InputError("trajectory: got None")
-    positions = _array(traj, "positions", (None, None, 3), required=True)
+    tr = as_trajectory(traj)
+    positions, edges, time = tr.positions, tr.edges, tr.time
     T, n = positions.shape[:2]
-    if T < 1 or n < 2:
-        raise InputError(
-            f"trajectory field 'positions': needs at least 1 frame of 2 vertices, got shape {positions.shape}"
-        )
-    edges = _array(traj, "edges", (None, 2), required=True, dtype=np.int64)
-    out = np.argwhere((edges < 0) | (edges >= n))
-    if out.size:
-        k, s = out[0]
-        raise InputError(f"trajectory field 'edges'[{k}]: vertex {edges[k, s]} does not exist (n = {n})")
-    m = edges.shape[0]
-    time = _array(traj, "time", (T,), required=True)
-    if T > 1 and np.any(np.diff(time) < 0):
-        k = int(np.flatnonzero(np.diff(time) < 0)[0])
-        raise InputError(f"trajectory field 'time'[{k + 1}]: times must not decrease ({time[k]} then {time[k + 1]})")
-    min_length = _scalar(traj, "min_length", required=True)
-    max_length = _scalar(traj, "max_length", required=True)
-    diameter = _scalar(traj, "diameter", required=True)
-    rate_limit = _scalar(traj, "rate_limit", required=False)
-    if rate_limit is not None and not (rate_limit > 0 and np.isfinite(rate_limit)):
-        rate_limit = None  # a stored inf or 0 means "unlimited"
-
-    lengths = _array(traj, "lengths", (T, m), required=False)
+    if n < 2:
+        raise InputError(f"trajectory: key 'positions': needs at least 2 vertices, got shape {positions.shape}")
+    lengths = tr.lengths
     if lengths is None:
         lengths = np.linalg.norm(positions[:, edges[:, 0]] - positions[:, edges[:, 1]], axis=2)
-    rates = _array(traj, "length_rates", (T, m), required=False)
+    rates = tr.length_rates
     if rates is None:
-        rates = np.zeros((T, m))
+        rates = np.zeros((T, edges.shape[0]))
         if T > 1:
             dt = np.diff(time)
             # A frame at the same time as the previous one (a roll) has no commanded rate.
             with np.errstate(divide="ignore", invalid="ignore"):
                 rates[:-1] = np.where(dt[:, None] > 0, np.diff(lengths, axis=0) / dt[:, None], 0.0)
-    com = _array(traj, "com", (T, 3), required=False)
+    com = tr.com
     if com is None:
-        masses = _array(traj, "masses", (n,), required=False)
-        w = np.ones(n) if masses is None else masses
+        w = np.ones(n) if tr.masses is None else tr.masses
         com = np.einsum("tnk,n->tk", positions, w / w.sum())
-    target = _array(traj, "target_points", (None, 3), required=False)
-    faces = _array(traj, "faces", (None, 3), required=False, dtype=np.int64)
-    waypoints = _array(traj, "waypoints", (None, 2), required=False)
-    contacts = _array(traj, "contacts", (T, n), required=False, dtype=bool)
     # inf (no pair sharing no joint) and NaN (not measured at that frame) are legitimate here.
-    clearance = _array(traj, "min_clearance", (T,), required=False, finite=False)
-    task = _get(traj, "task")
-    name = _get(traj, "robot_name")
-    terrain = _terrain(_get(traj, "terrain"))
+    clearance = tr.extra.get("min_clearance")
+    if clearance is not None:
+        clearance = np.asarray(clearance, dtype=np.float64)
+        if clearance.shape != (T,):
+            raise InputError(f"trajectory: key 'min_clearance': expected shape ({T},), got {clearance.shape}")
     return TrajectoryView(
         positions=positions,
         edges=edges,
@@ -206,18 +194,18 @@ def view(traj: Any) -> TrajectoryView:
         lengths=lengths,
         length_rates=rates,
         com=com,
-        min_length=float(min_length),  # type: ignore[arg-type]
-        max_length=float(max_length),  # type: ignore[arg-type]
-        diameter=float(diameter),  # type: ignore[arg-type]
-        rate_limit=rate_limit,
+        min_length=float(tr.min_length),
+        max_length=float(tr.max_length),
+        diameter=float(tr.diameter),
+        rate_limit=tr.rate_limit,
         min_clearance=clearance,
-        target_points=target,
-        faces=faces,
-        waypoints=waypoints,
-        contacts=contacts,
-        task=None if task is None else str(task),
-        robot_name=None if name is None else str(name),
-        terrain=terrain,
+        target_points=tr.target_points,
+        faces=tr.faces,
+        waypoints=tr.waypoints,
+        contacts=tr.contacts,
+        task=tr.task,
+        robot_name=tr.robot_name,
+        terrain=_terrain(tr.terrain),
     )
 
 
@@ -233,7 +221,7 @@ def _terrain(value: Any) -> Any:
         try:
             terrain = terrain_from_spec(value)
         except InputError as exc:
-            raise InputError(f"trajectory field 'terrain': {exc}") from None
+            raise InputError(f"trajectory: key 'terrain': {exc}") from None
     spec = terrain.to_spec() if hasattr(terrain, "to_spec") else {}
     if spec.get("type") == "flat" and not spec.get("z0"):
         return None  # the default ground: keep the plain z = 0 drawing
