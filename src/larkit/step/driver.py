@@ -106,41 +106,20 @@ def next_config(
     qp = StepQP(data, A, b, G_rate, vmax, options, messages, timings)
     timings["setup"] = time.perf_counter() - t_start
 
-    def finish(status: str, x_dot, p_new, dt_step, rounds, active, min_clear, reason="", involved=()) -> StepResult:
-        ok = status == "ok"
-        return StepResult(
-            status,
-            x_dot if ok else np.zeros(3 * n),
-            np.asarray(R @ x_dot) if ok else np.zeros(m),
-            p_new if ok else pos.copy(),
-            float(dt_step),
-            rounds,
-            active,
-            time.perf_counter() - t_start,
-            "; ".join([reason, *messages] if reason else messages),
-            min_clear,
-            reason,
-            list(involved),
-            sig,
-            timings,
-        )
-
-    def infeasible(reason: str, involved: list[str], rounds: int) -> StepResult:
-        # the one place the step declares infeasibility
-        return finish("infeasible", None, None, dt, rounds, [], float("nan"), reason, involved)
-
     rounds = 0
     dt_cur = float(dt)
     cand = Candidates(robot, pos, constraints, activation, margin, timings)
     certifier = None if options.certify == "off" else sweep_certifier(options.certify)
     last_fail = "rounds did not converge"
+    failure: tuple[str, list[str]] | None = None  # (reason, involved) of an infeasible round
     for halving in range(options.max_halvings + 1):
         for _ in range(options.max_rounds):
             # 1. the QP with the current cuts
             sol, solves = qp.round(cuts, x, dt_cur, halving, messages)
             rounds += solves
             if sol.status != "optimal":
-                return infeasible(*qp.why_infeasible(sol.status, cuts, x, dt_cur, halving), rounds)
+                failure = qp.why_infeasible(sol.status, cuts, x, dt_cur, halving)
+                break
             assert sol.v is not None and sol.slack is not None
             x_dot, slack = sol.v[: 3 * n], sol.slack
             p_new = pos + dt_cur * x_dot.reshape(n, 3)
@@ -180,9 +159,51 @@ def next_config(
             if dt_cur < dt:
                 messages.append(f"step shortened to dt = {dt_cur:g} s")
             active = active_names(slack, G_rate.shape[0], m, vmax, cuts.labels, margin)
-            return finish("ok", x_dot, p_new, dt_cur, rounds, active, min_clear)
+            return _result("ok", p_new, R, x_dot, dt_cur, rounds, active, min_clear, messages, sig, timings, t_start)
+        if failure is not None:
+            break
         dt_cur /= 2
         qp.warm = None
-    return infeasible(
-        f"{last_fail} after {rounds} rounds and {options.max_halvings} halvings of dt", sorted(set(cuts.labels)), rounds
+    if failure is None:
+        reason = f"{last_fail} after {rounds} rounds and {options.max_halvings} halvings of dt"
+        failure = (reason, sorted(set(cuts.labels)))
+    # the one place the step declares infeasibility
+    return _result("infeasible", pos, R, None, dt, rounds, [], np.nan, messages, sig, timings, t_start, *failure)
+
+
+def _result(
+    status: str,
+    positions: np.ndarray,
+    R: sp.csr_matrix,
+    x_dot: np.ndarray | None,
+    dt: float,
+    rounds: int,
+    active: list[str],
+    min_clearance: float,
+    messages: list[str],
+    sig: float | None,
+    timings: dict,
+    t_start: float,
+    reason: str = "",
+    involved: list[str] | None = None,
+) -> StepResult:
+    """The :class:`StepResult`: for an infeasible step, zero velocities and the start
+    ``positions`` (n, 3) unchanged; for an ok one, ``L_dot = R x_dot`` (eq. 5)."""
+    ok = status == "ok"
+    N, m = R.shape[1], R.shape[0]
+    return StepResult(
+        status,
+        x_dot if ok and x_dot is not None else np.zeros(N),
+        np.asarray(R @ x_dot) if ok else np.zeros(m),
+        positions if ok else positions.copy(),
+        float(dt),
+        rounds,
+        active,
+        time.perf_counter() - t_start,
+        "; ".join([reason, *messages] if reason else messages),
+        min_clearance,
+        reason,
+        list(involved or []),
+        sig,
+        timings,
     )
