@@ -122,6 +122,10 @@ BAD_FILES = [
     ("masses wrong length", {**ISSUE_EXAMPLE, "masses": [1, 2]}, "masses: expected 4 values"),
     ("negative mass", {**ISSUE_EXAMPLE, "masses": [1, 1, -1, 1]}, "masses[2]: must be a positive"),
     ("name not a string", {**ISSUE_EXAMPLE, "name": 3}, "name: expected a non-empty string"),
+    ("negative actuator mass", _mutate(**{"actuator.mass": -1.0}), "actuator.mass: must be a finite number >= 0"),
+    ("zero stiffness", _mutate(**{"actuator.stiffness": 0}), "actuator.stiffness: must be a positive"),
+    ("string force limit", _mutate(**{"actuator.max_tension": "9"}), "actuator.max_tension: expected a number"),
+    ("negative compression", _mutate(**{"actuator.max_compression": -5}), "max_compression: must be a positive"),
 ]
 
 

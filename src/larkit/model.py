@@ -15,7 +15,12 @@ import numpy as np
 from .errors import InputError
 from .tolerances import TOL
 
-__all__ = ["ActuatorLimits", "Robot", "check_edges", "check_positions"]
+__all__ = ["DEFAULT_STIFFNESS", "ActuatorLimits", "Robot", "check_edges", "check_positions"]
+
+#: Axial stiffness (N/m) assumed when a robot file gives none: the order of a steel-tube
+#: linear actuator with its screw (an assumption, see docs/statics.md). When every actuator
+#: has the same stiffness the elastic forces do not depend on its value at all.
+DEFAULT_STIFFNESS = 1e5
 
 
 @dataclass(frozen=True)
@@ -33,6 +38,13 @@ class ActuatorLimits:
         Largest ``|L_dot|`` (m/s) an actuator can achieve; ``None`` means unlimited.
     min_angle : float
         Smallest angle (rad) between two actuators meeting at a joint; 0 disables it.
+    mass : float
+        Mass of one actuator (kg), lumped half onto each of its two joints (statics).
+    stiffness : float or None
+        Axial stiffness of one actuator (N/m); ``None`` means :data:`DEFAULT_STIFFNESS`.
+    max_compression, max_tension : float or None
+        Largest axial compression and tension one actuator can hold (N, both given as
+        positive magnitudes); ``None`` means no limit.
     """
 
     min_length: float
@@ -40,6 +52,10 @@ class ActuatorLimits:
     diameter: float
     rate_limit: float | None = None
     min_angle: float = 0.0
+    mass: float = 0.0
+    stiffness: float | None = None
+    max_compression: float | None = None
+    max_tension: float | None = None
 
     def __post_init__(self) -> None:
         for name in ("min_length", "max_length", "diameter", "min_angle"):
@@ -58,6 +74,26 @@ class ActuatorLimits:
             raise InputError(f"actuator.min_angle: must be in [0, pi) rad, got {self.min_angle}")
         if self.rate_limit is not None and not (np.isfinite(self.rate_limit) and self.rate_limit > 0):
             raise InputError(f"actuator.rate_limit: must be a positive number, got {self.rate_limit!r}")
+        if not _is_number(self.mass) or not (np.isfinite(self.mass) and self.mass >= 0):
+            raise InputError(f"actuator.mass: must be a finite number >= 0 kg, got {self.mass!r}")
+        for name in ("stiffness", "max_compression", "max_tension"):
+            value = getattr(self, name)
+            if value is not None and not (_is_number(value) and np.isfinite(value) and value > 0):
+                raise InputError(f"actuator.{name}: must be a positive finite number, got {value!r}")
+
+    @property
+    def axial_stiffness(self) -> float:
+        """The actuator stiffness (N/m) the statics uses: ``stiffness`` or the default."""
+        return float(DEFAULT_STIFFNESS if self.stiffness is None else self.stiffness)
+
+    @property
+    def has_force_parameters(self) -> bool:
+        """Whether any statics parameter (mass, stiffness, force limit) was given."""
+        return bool(self.mass) or any(v is not None for v in (self.stiffness, self.max_compression, self.max_tension))
+
+
+def _is_number(value: object) -> bool:
+    return isinstance(value, (int, float, np.floating, np.integer)) and not isinstance(value, bool)
 
 
 def check_positions(positions: object, where: str = "vertices") -> np.ndarray:

@@ -18,7 +18,8 @@ __all__ = ["check_length_limits", "load_robot", "resolve_robot", "robot_from_dic
 _REQUIRED = ("vertices", "edges", "actuator")
 _KNOWN = {"name", "vertices", "edges", "actuator", "masses", "description", "units"}
 _ACTUATOR_REQUIRED = ("min_length", "max_length", "diameter")
-_ACTUATOR_KNOWN = {*_ACTUATOR_REQUIRED, "rate_limit", "min_angle"}
+_ACTUATOR_FORCE = ("mass", "stiffness", "max_compression", "max_tension")
+_ACTUATOR_KNOWN = {*_ACTUATOR_REQUIRED, "rate_limit", "min_angle", *_ACTUATOR_FORCE}
 
 
 def _number(value: Any, field: str) -> float:
@@ -77,6 +78,10 @@ def robot_from_dict(data: Any, default_name: str = "robot") -> Robot:
         diameter=values["diameter"],
         rate_limit=values.get("rate_limit"),
         min_angle=values.get("min_angle", 0.0),
+        mass=values.get("mass", 0.0),
+        stiffness=values.get("stiffness"),
+        max_compression=values.get("max_compression"),
+        max_tension=values.get("max_tension"),
     )
     masses = data.get("masses")
     if masses is not None:
@@ -114,6 +119,11 @@ def robot_to_dict(robot: Robot) -> dict[str, Any]:
         actuator["rate_limit"] = lim.rate_limit
     if lim.min_angle:
         actuator["min_angle"] = lim.min_angle
+    if lim.mass:
+        actuator["mass"] = lim.mass
+    for key in ("stiffness", "max_compression", "max_tension"):
+        if getattr(lim, key) is not None:
+            actuator[key] = getattr(lim, key)
     out: dict[str, Any] = {
         "name": robot.name,
         "vertices": robot.positions.tolist(),

@@ -42,7 +42,9 @@ __all__ = [
 FORMAT_VERSION = 1
 
 _REQUIRED = ("positions", "edges", "time", "min_length", "max_length", "diameter")
-_SCALARS = ("min_length", "max_length", "diameter", "rate_limit", "min_angle")
+#: Statics parameters (docs/statics.md), recorded only when the robot or the task has them.
+_FORCE_SCALARS = ("actuator_mass", "stiffness", "max_compression", "max_tension", "mu")
+_SCALARS = ("min_length", "max_length", "diameter", "rate_limit", "min_angle", *_FORCE_SCALARS)
 _STRINGS = ("robot_name", "task", "terrain")
 _META = ("complete", "format_version")
 
@@ -70,6 +72,10 @@ class Trajectory:
     rolled : ndarray (T,) bool or None
         Frame ``k`` was reached by a roll (section IV) rather than by a commanded step.
     rate_limit, min_angle : float or None
+    actuator_mass, stiffness, max_compression, max_tension : float or None
+        Statics parameters of the robot (kg, N/m, N, N); absent when it has none.
+    mu : float or None
+        Friction coefficient of the task (statics), when it was given.
     masses : ndarray (n,) or None, kg
     robot_name, task : str or None
     terrain : str or None
@@ -95,6 +101,11 @@ class Trajectory:
     rolled: np.ndarray | None = None
     rate_limit: float | None = None
     min_angle: float | None = None
+    actuator_mass: float | None = None
+    stiffness: float | None = None
+    max_compression: float | None = None
+    max_tension: float | None = None
+    mu: float | None = None
     masses: np.ndarray | None = None
     robot_name: str | None = None
     task: str | None = None
@@ -119,7 +130,17 @@ class Trajectory:
 
     def limits(self) -> ActuatorLimits:
         """The actuator limits recorded in the trajectory."""
-        return ActuatorLimits(self.min_length, self.max_length, self.diameter, self.rate_limit, self.min_angle or 0.0)
+        return ActuatorLimits(
+            self.min_length,
+            self.max_length,
+            self.diameter,
+            self.rate_limit,
+            self.min_angle or 0.0,
+            mass=self.actuator_mass or 0.0,
+            stiffness=self.stiffness,
+            max_compression=self.max_compression,
+            max_tension=self.max_tension,
+        )
 
     def robot(self, frame: int = 0) -> Robot:
         """The robot, in the configuration of ``frame``."""
@@ -185,6 +206,10 @@ def _validate(tr: Trajectory, where: str) -> None:
         if arr.shape != () or arr.dtype.kind not in "iuf" or not math.isfinite(float(arr)):
             raise _err(where, key, f"expected a finite number, got {value!r}")
         setattr(tr, key, float(arr))
+    for key in _FORCE_SCALARS:
+        value = getattr(tr, key)
+        if value is not None and not (value > 0 or (key == "actuator_mass" and value == 0)):
+            raise _err(where, key, f"must be positive, got {value}")
     if not tr.min_length < tr.max_length:
         raise _err(where, "max_length", f"must exceed min_length ({tr.min_length}), got {tr.max_length}")
     per_frame_shapes: dict[str, tuple[int | None, ...]] = {
@@ -354,7 +379,8 @@ class TrajectoryWriter:
         ``"locomotion"`` or ``"morph"`` (any string is accepted and stored).
     static : dict, optional
         Static keys: ``terrain`` (a Terrain, a spec dict or a JSON string),
-        ``target_points``, ``faces``, ``waypoints``, or extra arrays.
+        ``target_points``, ``faces``, ``waypoints``, ``mu`` (the friction coefficient
+        of the task), or extra arrays.
     flush_every_s : float
         Rewrite the file at most this often (seconds) while appending; ``0`` flushes on
         every append, ``inf`` only on :meth:`flush`. Otherwise, when a rewrite takes long
@@ -392,6 +418,10 @@ class TrajectoryWriter:
             "diameter": lim.diameter,
             "rate_limit": lim.rate_limit,
             "min_angle": lim.min_angle,
+            "actuator_mass": lim.mass or None,
+            "stiffness": lim.stiffness,
+            "max_compression": lim.max_compression,
+            "max_tension": lim.max_tension,
             "masses": robot.masses,
             "robot_name": robot.name,
             "task": task,
@@ -404,6 +434,8 @@ class TrajectoryWriter:
                 self._static["terrain"] = value if isinstance(value, str) else json.dumps(value)
             elif key in ("target_points", "faces", "waypoints"):
                 self._static[key] = np.asarray(value)
+            elif key == "mu":
+                self._static["mu"] = None if value is None else float(value)
             elif key in _known_keys():
                 raise InputError(f"static: key '{key}' is written by the writer itself")
             else:
@@ -583,6 +615,7 @@ class TrajectoryWriter:
                     "diameter",
                     "rate_limit",
                     "min_angle",
+                    *_FORCE_SCALARS,
                     "masses",
                     "robot_name",
                     "task",
