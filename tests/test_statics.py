@@ -12,6 +12,7 @@ from larkit.model import ActuatorLimits, Robot
 from larkit.robots import get_robot, octet_lattice
 from larkit.statics import joint_loads, solve_statics
 from larkit.statics.equilibrium import DENSE_LIMIT
+from larkit.statics.sensitivity import functional_gradient, statics_jacobians
 
 G = 9.81
 
@@ -208,3 +209,27 @@ def test_friction_utilisation_refuses_a_bad_mu() -> None:
     s = solve_statics(robot, robot.positions, [0, 1, 2])
     with pytest.raises(InputError, match="mu"):
         s.friction_utilisation(0.0)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_linearisation_against_finite_differences(seed: int) -> None:
+    rng = np.random.default_rng(100 + seed)
+    robot = get_robot(["tetrahedron", "octahedron", "braced-cube", "pyramid34"][seed]).with_limits(mass=0.3)
+    pos = robot.positions + rng.normal(scale=0.03, size=robot.positions.shape)
+    contacts = np.sort(np.argsort(pos[:, 2])[: max(3, robot.n_vertices // 4)])
+    s = solve_statics(robot, pos, contacts)
+    dt, dr = statics_jacobians(robot, pos, s)
+    for _ in range(3):
+        v = rng.normal(size=pos.shape)
+        h = 1e-6
+        sp_ = solve_statics(robot, pos + h * v, contacts)
+        sm = solve_statics(robot, pos - h * v, contacts)
+        fd_t = (sp_.axial_force - sm.axial_force) / (2 * h)
+        fd_r = (sp_.contact_force[contacts] - sm.contact_force[contacts]).reshape(-1) / (2 * h)
+        scale = np.abs(fd_t).max() + s.weight
+        np.testing.assert_allclose(dt @ v.reshape(-1), fd_t, atol=1e-5 * scale)
+        np.testing.assert_allclose(dr @ v.reshape(-1), fd_r, atol=1e-5 * scale)
+    # a combined functional equals the same combination of the Jacobians
+    Ft = rng.normal(size=(2, robot.n_edges))
+    Fr = rng.normal(size=(2, 3 * len(contacts)))
+    np.testing.assert_allclose(functional_gradient(robot, pos, s, Ft, Fr), Ft @ dt + Fr @ dr, atol=1e-8 * scale)
