@@ -233,3 +233,40 @@ def test_linearisation_against_finite_differences(seed: int) -> None:
     Ft = rng.normal(size=(2, robot.n_edges))
     Fr = rng.normal(size=(2, 3 * len(contacts)))
     np.testing.assert_allclose(functional_gradient(robot, pos, s, Ft, Fr), Ft @ dt + Fr @ dr, atol=1e-8 * scale)
+
+
+@pytest.mark.parametrize("shear", [0.5, 1.2])
+def test_unilateral_contacts_only_push(shear: float) -> None:
+    """Leaning pyramid34: the pinned model pulls on the far feet; the unilateral model
+    releases them, and what is left is an equilibrium with every contact pushing."""
+    robot = get_robot("pyramid34")
+    pos = robot.positions.copy()
+    c = np.flatnonzero(pos[:, 2] < 1e-9)
+    pos[:, 0] += shear * pos[:, 2]
+    pinned = solve_statics(robot, pos, c)
+    uni = solve_statics(robot, pos, c, contact_model="unilateral")
+    assert uni.contact_model == "unilateral"
+    if pinned.min_normal_force >= 0:
+        assert uni.lifted.size == 0
+        np.testing.assert_allclose(uni.axial_force, pinned.axial_force)
+        return
+    assert uni.lifted.size and uni.min_normal_force >= 0
+    assert set(uni.lifted) | set(uni.contacts) == set(c) and not set(uni.lifted) & set(uni.contacts)
+    np.testing.assert_array_equal(uni.contact_force[uni.lifted], 0.0)
+    R = rigidity_matrix(pos, robot.edges)
+    resid = R.T @ uni.axial_force - joint_loads(robot).reshape(-1) - uni.contact_force.reshape(-1)
+    assert np.abs(resid).max() < 1e-9 * uni.weight
+    # the same as pinning only the contacts that push
+    again = solve_statics(robot, pos, uni.contacts)
+    np.testing.assert_allclose(again.axial_force, uni.axial_force, atol=1e-9 * uni.weight)
+
+
+def test_unilateral_tips_when_the_com_leaves_the_support() -> None:
+    """Shear 2: the CoM (x 3.49 m at y 1.15 m) is past the base triangle's edge (x 3.33 m)."""
+    robot = get_robot("pyramid34")
+    pos = robot.positions.copy()
+    c = np.flatnonzero(pos[:, 2] < 1e-9)
+    pos[:, 0] += 2.0 * pos[:, 2]
+    with pytest.raises(NotRigidError, match="tips"):
+        solve_statics(robot, pos, c, contact_model="unilateral")
+    assert solve_statics(robot, pos, c).min_normal_force < 0  # pinned, it pulls

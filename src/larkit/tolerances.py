@@ -25,6 +25,10 @@ class Tolerances:
     step_margin: float = 1e-4
     #: A vertex within this height (metres) of the ground counts as in contact.
     contact_atol: float = 1e-6
+    #: A contact whose normal force is above ``-statics_pull_rtol * weight`` (N) counts as
+    #: pushing in the unilateral contact model: round-off of the elastic solve is ~1e-12 of
+    #: the weight, a genuine pull that matters is a fraction of it.
+    statics_pull_rtol: float = 1e-9
     #: Coordinates whose magnitude exceeds this (metres) are rejected as nonsense.
     max_coordinate: float = 1e6
 

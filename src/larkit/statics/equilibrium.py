@@ -12,7 +12,7 @@ Equilibrium at every joint reads ``R^T t = w + r`` (the weights ``w`` point alon
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import scipy.linalg
@@ -57,6 +57,11 @@ class StaticsResult:
         Total weight carried (N).
     displacement : ndarray, shape (n, 3)
         Elastic displacement of the joints (m); zero at contacts.
+    lifted : ndarray of int
+        Contacts released by the unilateral model because they would pull (empty when
+        pinned); ``contacts`` holds the ones that carry load.
+    contact_model : str
+        ``"pinned"`` or ``"unilateral"``.
     """
 
     axial_force: np.ndarray
@@ -68,6 +73,8 @@ class StaticsResult:
     sigma_min: float
     weight: float
     displacement: np.ndarray = field(repr=False)
+    lifted: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    contact_model: str = "pinned"
 
     @property
     def normal_force(self) -> np.ndarray:
@@ -213,6 +220,7 @@ def solve_statics(
     gravity: float = 9.81,
     normals: np.ndarray | None = None,
     on_flexible: str = "raise",
+    contact_model: str = "pinned",
 ) -> StaticsResult:
     """Axial forces and contact reactions of ``robot`` at ``positions``, ``contacts`` pinned.
 
@@ -228,6 +236,12 @@ def solve_statics(
         m/s^2, along -z.
     normals : ndarray, shape (c, 3), optional
         Unit ground normals at the contacts (sorted by vertex); +z by default.
+    contact_model : {"pinned", "unilateral"}
+        ``"pinned"``: every contact holds in x, y and z, pushing or pulling (the no-slip
+        model of the step; a pull, ``f_n < 0``, means the pose is not supported as
+        assumed). ``"unilateral"``: contacts that would pull lift off (are released one
+        at a time, the hardest pull first) so every remaining contact pushes; when the
+        rest cannot hold the robot it tips (``rigid`` False).
     on_flexible : {"raise", "nan"}
         What to do when the supported framework is not infinitesimally rigid: raise
         :class:`NotRigidError`, or return a result with ``rigid=False`` and NaN forces.
@@ -244,6 +258,8 @@ def solve_statics(
         ``on_flexible="raise"`` and the framework with its supports has a flex, so the
         elastic forces are not unique (or infinite).
     """
+    if contact_model not in ("pinned", "unilateral"):
+        raise InputError(f"contact_model: expected 'pinned' or 'unilateral', got {contact_model!r}")
     if on_flexible not in ("raise", "nan"):
         raise InputError(f"on_flexible: expected 'raise' or 'nan', got {on_flexible!r}")
     if not (math.isfinite(gravity) and gravity >= 0):
@@ -262,8 +278,37 @@ def solve_statics(
         nrm = nrm / np.linalg.norm(nrm, axis=1, keepdims=True)
     loads = joint_loads(robot, gravity).reshape(-1)
     weight = float(-loads.sum())
-    free, held = supported_split(n, c)
     R = rigidity_matrix(pos, robot.edges).tocsc()
+    if contact_model == "pinned":
+        res = _solve_pinned(robot, R, loads, c, nrm, weight)
+    else:
+        # Unilateral contacts, release only: free the contact that pulls hardest and solve
+        # again, until every held contact pushes. A released contact is not taken back (an
+        # exact active set cycles on pyramid34), so one may sink by the elastic
+        # displacement (~1e-4 m at k = 1e5 N/m): docs/statics.md.
+        active = np.ones(len(c), dtype=bool)
+        while True:
+            res = _solve_pinned(robot, R, loads, c[active], nrm[active], weight)
+            fn = res.normal_force if res.rigid else np.zeros(0)
+            if not fn.size or fn.min() >= -TOL.statics_pull_rtol * weight:
+                break
+            active[np.flatnonzero(active)[int(np.argmin(fn))]] = False
+        res = replace(res, lifted=c[~active], contact_model="unilateral")
+    if not res.rigid and on_flexible == "raise":
+        cc = res.contacts
+        raise NotRigidError(
+            f"statics: the framework with contacts {cc.tolist()[:8]}{'...' if len(cc) > 8 else ''} pinned is not "
+            f"infinitesimally rigid (smallest singular value {res.sigma_min:.3g}): the elastic forces are not unique"
+            + (" (it tips: the contacts that would pull were released)" if len(res.lifted) else "")
+        )
+    return res
+
+
+def _solve_pinned(
+    robot: Robot, R: sp.csc_matrix, loads: np.ndarray, c: np.ndarray, nrm: np.ndarray, weight: float
+) -> StaticsResult:
+    n = robot.n_vertices
+    free, held = supported_split(n, c)
     k = robot.limits.axial_stiffness
     Rf = R[:, free]
     # Rank tolerance of larkit.rigidity on the unit-row R: the same separation of true zeros.
@@ -280,13 +325,7 @@ def solve_statics(
         except (np.linalg.LinAlgError, RuntimeError):  # not positive definite / exactly singular
             sigma = 0.0
     if sigma <= tol:
-        if on_flexible == "nan":
-            return _nan_result(robot, c, nrm, sigma, weight)
-        raise NotRigidError(
-            f"statics: the framework with contacts {c.tolist()[:8]}{'...' if len(c) > 8 else ''} pinned is not "
-            f"infinitesimally rigid (smallest singular value {sigma:.3g} <= {tol:.3g}): "
-            "the elastic forces are not unique"
-        )
+        return _nan_result(robot, c, nrm, sigma, weight)
     uf = fac.solve(loads[free])
     t = k * (Rf @ uf)
     u = np.zeros(3 * n)
