@@ -66,7 +66,8 @@ def test_jacobian_matches_finite_differences(seed: int, terrain) -> None:
     robot = random_robot(seed)
     x = robot.positions.reshape(-1).copy()
     cs, J = finite_difference_jacobian(robot, x, ConstraintOptions(terrain=terrain))
-    assert set(np.unique(cs.kind)) == {int(k) for k in ConstraintKind}
+    # FORCE rows are off by default; their gradients are checked in test_force_constraints.py
+    assert set(np.unique(cs.kind)) == {int(k) for k in ConstraintKind if k is not ConstraintKind.FORCE}
     np.testing.assert_allclose(cs.jacobian.toarray(), J, atol=2e-6)
 
 

@@ -20,6 +20,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("trajectory", help="a trajectory .npz written by larkit")
     p.add_argument("--robot", help="a robot name or file giving masses and force parameters the trajectory lacks")
     p.add_argument("--mu", type=float, help="friction coefficient (default the trajectory's, else 0.5)")
+    p.add_argument(
+        "--contact-model",
+        choices=("pinned", "unilateral"),
+        default="pinned",
+        help="pinned: contacts hold and may pull (default); unilateral: contacts that would pull lift off",
+    )
     p.add_argument("--out", metavar="DIR", help="output directory (default: beside the trajectory)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--no-figure", action="store_true", help="skip the figure")
@@ -44,7 +50,7 @@ def run_forces(args: argparse.Namespace) -> int:
         robot = resolve_robot(args.robot)  # its graph must match; its positions are not used
     out = Path(args.out) if args.out else Path(args.trajectory).resolve().parent
     out.mkdir(parents=True, exist_ok=True)
-    hist = force_history(traj, robot, mu=args.mu, out=out / "forces.npz")
+    hist = force_history(traj, robot, mu=args.mu, out=out / "forces.npz", contact_model=args.contact_model)
     summary = force_summary(hist)
     write_json_atomic(out / "forces.json", summary)
     if not args.no_figure and hist.frames:

@@ -26,6 +26,9 @@ DEFAULTS: dict[str, Any] = {
     "fail_actuator": None,
     "no_recovery": False,
     "min_sigma": None,
+    "force_limits": False,
+    "mu": 0.5,
+    "contact_model": "pinned",
 }
 
 
@@ -54,10 +57,27 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="S",
         help="keep the smallest singular value of H = [R; C] above S (near loss of rigidity); recorded per frame",
     )
+    add_force_options(p)
     p.add_argument("--out", metavar="DIR", help="run directory (default locomote-ROBOT-COST)")
     p.add_argument("--resume", metavar="DIR", help="continue the interrupted run saved in DIR")
     p.add_argument("--quiet", action="store_true", help="no progress bar, no report on stdout")
     p.set_defaults(func=run_locomote)
+
+
+def add_force_options(p: argparse.ArgumentParser) -> None:
+    """``--force-limits``, ``--mu`` and ``--contact-model`` (docs/statics.md), shared with morph."""
+    p.add_argument(
+        "--force-limits",
+        action="store_true",
+        default=None,
+        help="keep every frame statically feasible: actuator force limits, friction cone, contacts that push",
+    )
+    p.add_argument("--mu", type=float, help="friction coefficient joint-ground (default 0.5)")
+    p.add_argument(
+        "--contact-model",
+        choices=("pinned", "unilateral"),
+        help="statics of the contacts: pinned (default; they may pull) or unilateral (pulling ones lift off)",
+    )
 
 
 def parse_terrain(spec: str, robot_positions: Any) -> Any:
@@ -135,6 +155,9 @@ def run_locomote(args: argparse.Namespace) -> int:
             fail_actuator=fault[0],
             fail_time=fault[1],
             min_sigma=v["min_sigma"],
+            force_limits=bool(v["force_limits"]),
+            mu=v["mu"],
+            contact_model=v["contact_model"],
         )
         options.check(robot)
         terrain = parse_terrain(v["terrain"], robot.positions)

@@ -7,12 +7,14 @@ from __future__ import annotations
 
 from ._core import ConstraintKind, ConstraintOptions, ConstraintSet, evaluate_constraints
 from .broadphase import all_pairs, candidate_pairs
+from .forces import ForceOptions
 from .segments import SegmentDistance, segment_distance
 
 __all__ = [
     "ConstraintKind",
     "ConstraintOptions",
     "ConstraintSet",
+    "ForceOptions",
     "SegmentDistance",
     "all_pairs",
     "candidate_pairs",

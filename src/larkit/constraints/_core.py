@@ -18,6 +18,7 @@ from ..terrain import Terrain
 from ._block import Block, fast_csr
 from .angles import angle_block
 from .clearance import clearance_block
+from .forces import ForceOptions, describe_force, force_block
 from .ground import ground_block
 from .lengths import length_blocks
 
@@ -32,6 +33,7 @@ class ConstraintKind(enum.IntEnum):
     CLEARANCE = 2
     GROUND = 3
     ANGLE = 4
+    FORCE = 5
 
 
 @dataclass(frozen=True)
@@ -49,12 +51,16 @@ class ConstraintOptions:
     min_angle : float or None
         Smallest angle (rad) between two actuators meeting at a joint; ``None`` takes
         ``robot.limits.min_angle``; 0 disables the angle constraints.
+    forces : ForceOptions or None
+        Static force constraints (limits, friction, contact pressure,
+        :mod:`larkit.constraints.forces`); ``None`` (default) keeps none.
     """
 
     ground: bool = True
     terrain: Terrain | None = None
     clearance: bool = True
     min_angle: float | None = None
+    forces: ForceOptions | None = None
 
 
 @dataclass(frozen=True)
@@ -64,14 +70,15 @@ class ConstraintSet:
     Attributes
     ----------
     values : ndarray (k,)
-        ``g(x)``; ``>= 0`` satisfied; metres (radians for ANGLE).
+        ``g(x)``; ``>= 0`` satisfied; metres (radians for ANGLE, dimensionless for FORCE).
     jacobian : scipy.sparse.csr_matrix (k, 3n)
         ``dg/dx`` in the vertex-major state ordering.
     kind : ndarray (k,) int8
         :class:`ConstraintKind` of each row.
     members : ndarray (k, 3) int64
         MIN/MAX_LENGTH ``(edge, -1, -1)``; CLEARANCE ``(edge_a, edge_b, -1)``;
-        GROUND ``(vertex, -1, -1)``; ANGLE ``(vertex, edge_a, edge_b)``.
+        GROUND ``(vertex, -1, -1)``; ANGLE ``(vertex, edge_a, edge_b)``; FORCE
+        ``(quantity, edge or vertex, facet)`` (see :mod:`larkit.constraints.forces`).
     edges : ndarray (m, 2) int64 or None
         The robot's actuators, so :meth:`describe` can name their vertices.
     """
@@ -102,6 +109,8 @@ class ConstraintSet:
             return f"clearance actuators {self._edge(a)} and {self._edge(b)}"
         if kind is ConstraintKind.GROUND:
             return f"ground vertex {a}"
+        if kind is ConstraintKind.FORCE:
+            return describe_force(self.members[i], self._edge)
         return f"angle at vertex {a} between actuators {self._edge(b)} and {self._edge(c)}"
 
     def of_kind(self, kind: ConstraintKind) -> np.ndarray:
@@ -201,6 +210,8 @@ def evaluate_constraints(
         raise InputError(f"min_angle: must be in [0, pi) rad, got {min_angle}")
     if min_angle > 0:
         blocks.append((ConstraintKind.ANGLE, angle_block(pos, edges, min_angle, within)))
+    if options.forces is not None:
+        blocks.append((ConstraintKind.FORCE, force_block(robot, pos, options.forces, options.terrain, within)))
     if np.isfinite(within):
         blocks = [(k, b.take(np.flatnonzero(b.values < within))) for k, b in blocks]
     return _assemble(blocks, 3 * robot.n_vertices, edges)

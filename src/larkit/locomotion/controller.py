@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -78,6 +78,14 @@ class LocomotionOptions:
         Keep the smallest singular value of ``H = [R; held rows]`` at or above this (the
         motion step's ``keep_singular_value``), so the framework never comes close to
         losing infinitesimal rigidity; its value is recorded with every frame.
+    force_limits : bool
+        Keep every frame statically feasible (:mod:`larkit.constraints.forces`): the
+        robot's force limits, the friction cone of ``mu``, contacts that push; a roll
+        that would land on an infeasible pose is refused like an infeasible step.
+    mu : float
+        Friction coefficient between the joints and the ground (docs/statics.md).
+    contact_model : str
+        ``"pinned"`` or ``"unilateral"`` (:func:`larkit.statics.solve_statics`).
     """
 
     cost: str = "formation"
@@ -89,6 +97,9 @@ class LocomotionOptions:
     fail_actuator: int | None = None
     fail_time: float = 0.0
     min_sigma: float | None = None
+    force_limits: bool = False
+    mu: float = 0.5
+    contact_model: str = "pinned"
 
     def check(self, robot: Robot) -> None:
         """Raise InputError naming the first bad option."""
@@ -102,6 +113,10 @@ class LocomotionOptions:
             raise InputError(f"--max-steps: must be a positive integer, got {self.max_steps!r}")
         if self.min_sigma is not None and not (math.isfinite(self.min_sigma) and self.min_sigma > 0):
             raise InputError(f"--min-sigma: must be a positive number, got {self.min_sigma!r}")
+        if not (isinstance(self.mu, (int, float)) and math.isfinite(self.mu) and self.mu > 0):
+            raise InputError(f"--mu: must be a positive number, got {self.mu!r}")
+        if self.contact_model not in ("pinned", "unilateral"):
+            raise InputError(f"--contact-model: expected pinned or unilateral, got {self.contact_model!r}")
         if self.fail_actuator is not None:
             if not 0 <= self.fail_actuator < robot.n_edges:
                 raise InputError(
@@ -191,6 +206,11 @@ class Controller:
         self.nominal = lengths(robot.positions, robot.edges)
         self.M_xy = com_matrix(robot.masses)[:2]
         self.constraints = ConstraintOptions(ground=True, terrain=terrain)  # type: ignore[arg-type]
+        if options.force_limits:
+            from ..constraints import ForceOptions
+
+            forces = ForceOptions(mu=options.mu, contact_model=options.contact_model)
+            self.constraints = ConstraintOptions(ground=True, terrain=terrain, forces=forces)  # type: ignore[arg-type]
         self._cost = make_objective(options.cost, robot, robot.positions, self.nominal)
         self._formation = make_objective("formation", robot, robot.positions, self.nominal)
         #: Length (m) of the failed actuator, fixed at the first frame at or after its failure.
@@ -258,6 +278,33 @@ class Controller:
             rhs.append(np.array([(self.locked_length - L) / self.options.dt]))
         return sp.vstack(blocks, format="csr"), np.concatenate(rhs)
 
+    def roll_refused(self, stepped: np.ndarray, positions: np.ndarray, contacts: np.ndarray) -> str | None:
+        """With ``force_limits``: why the pose after the roll this step triggers is not
+        statically feasible (None when it is, or when the step does not roll)."""
+        if not self.options.force_limits:
+            return None
+        new = stepped.copy()
+        new[contacts] = positions[contacts]
+        try:
+            rolled = roll_until_supported(new, self.robot.masses, self.terrain)
+        except RollError:
+            return None  # the caller reports the roll failure itself
+        if not rolled.rolled:
+            return None
+        from ..constraints import ConstraintKind, evaluate_constraints
+
+        landed = _lift(rolled.positions, self.terrain)
+        assert self.constraints.forces is not None
+        forces = replace(self.constraints.forces, contacts=None)
+        cs = evaluate_constraints(
+            self.robot, landed, replace(self.constraints, forces=forces, clearance=False), within=0.0
+        )
+        bad = cs.of_kind(ConstraintKind.FORCE)
+        bad = bad[cs.values[bad] < 0]
+        if not bad.size:
+            return None
+        return "the pose after the roll is not statically feasible: " + cs.describe(int(bad[np.argmin(cs.values[bad])]))
+
     def step(
         self, positions: np.ndarray, t: float, waypoint: int, rstate: RecoveryState
     ) -> tuple[StepRecord | None, RecoveryState, Stop | None]:
@@ -288,8 +335,11 @@ class Controller:
                     keep_singular_value=self.options.min_sigma is not None,
                 ),
             )
-            if res.ok:
+            why = self.roll_refused(res.positions, positions, contacts) if res.ok else None
+            if res.ok and why is None:
                 break
+            if why is not None:
+                res = replace(res, status="infeasible", reason=why)
             failures.append(
                 {
                     "level": attempt.level,

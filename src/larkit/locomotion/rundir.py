@@ -114,6 +114,12 @@ def summarize(
         "wall_time_s": wall_time_s,
         "files": dict(FILES),
     }
+    opts = run["options"]
+    if opts.get("force_limits") or traj.limits().has_force_parameters:
+        from ..statics.history import run_force_keys
+
+        summary["force_limits"] = bool(opts.get("force_limits"))
+        summary.update(run_force_keys(traj, traj.robot(0), opts.get("mu", 0.5), opts.get("contact_model", "pinned")))
     if check:
         t0 = time.perf_counter()
         viol, ok, where = _max_violation(traj)
@@ -355,6 +361,8 @@ def run_locomotion(
         if callable(path):
             path = path(centre_of_mass(start, robot.masses))
         ctl = Controller(robot, path, options, terrain)
+        if options.force_limits:  # the start must be statically feasible too
+            require_feasible_start(robot, start, ctl.constraints)
         if options.min_sigma is not None and (sigma0 := _sigma_at(ctl, start)) < options.min_sigma:
             raise InputError(
                 f"--min-sigma {options.min_sigma:g}: the start's smallest singular value of H is already "
@@ -362,7 +370,9 @@ def run_locomotion(
             )
         run = _run_config(robot, path, options, terrain)
         write_json_atomic(out / FILES["run"], run)
-        static = {"waypoints": path.waypoints, "path_start": path.start}
+        static: dict[str, Any] = {"waypoints": path.waypoints, "path_start": path.start}
+        if options.force_limits or robot.limits.has_force_parameters:
+            static["mu"] = options.mu
         if terrain is not None:
             static["terrain"] = terrain
         writer = TrajectoryWriter(

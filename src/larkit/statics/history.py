@@ -20,7 +20,15 @@ from ..runio import atomic_open
 from ..trajectory import Trajectory
 from .equilibrium import solve_statics
 
-__all__ = ["DEFAULT_MU", "ForceHistory", "force_history", "force_summary", "ground_normals"]
+__all__ = [
+    "DEFAULT_MU",
+    "RUN_KEYS",
+    "ForceHistory",
+    "force_history",
+    "force_summary",
+    "ground_normals",
+    "run_force_keys",
+]
 
 #: Default friction coefficient between a joint and the ground: the VTT planners' value
 #: (issue 15), roughly rubber feet on concrete or hard floor.
@@ -98,6 +106,7 @@ def force_history(
     gravity: float = 9.81,
     out: str | Path | None = None,
     save_every: int = 50,
+    contact_model: str = "pinned",
 ) -> ForceHistory:
     """Solve the statics of every frame of ``traj``.
 
@@ -111,6 +120,8 @@ def force_history(
         Friction coefficient; default the trajectory's ``mu``, else :data:`DEFAULT_MU`.
     gravity : float
         m/s^2.
+    contact_model : {"pinned", "unilateral"}
+        As :func:`larkit.statics.solve_statics`.
     out : path, optional
         Write ``forces.npz`` there every ``save_every`` frames and at the end (also on an
         interrupt), so nothing computed is lost.
@@ -132,6 +143,8 @@ def force_history(
         raise InputError(f"mu: must be a positive number, got {mu!r}")
     T, n, m = traj.n_frames, robot.n_vertices, robot.n_edges
     terrain = traj.terrain_model()
+    if contact_model not in ("pinned", "unilateral"):
+        raise InputError(f"--contact-model: expected 'pinned' or 'unilateral', got {contact_model!r}")
     hist = ForceHistory(
         np.full((T, m), np.nan),
         np.zeros((T, n, 3)),
@@ -142,6 +155,7 @@ def force_history(
         np.zeros(T, dtype=bool),
         mu,
         robot,
+        extra={"contact_model": contact_model},
     )
     from ..locomotion.contacts import contact_vertices
 
@@ -150,7 +164,13 @@ def force_history(
             pos = traj.positions[k]
             c = np.flatnonzero(traj.contacts[k]) if traj.contacts is not None else contact_vertices(pos, terrain)
             s = solve_statics(
-                robot, pos, c, gravity=gravity, normals=ground_normals(pos, c, terrain), on_flexible="nan"
+                robot,
+                pos,
+                c,
+                gravity=gravity,
+                normals=ground_normals(pos, c, terrain),
+                on_flexible="nan",
+                contact_model=contact_model,
             )
             hist.axial_force[k] = s.axial_force
             hist.contact_force[k] = s.contact_force
@@ -237,4 +257,26 @@ def force_summary(hist: ForceHistory) -> dict[str, Any]:
         "frames": k,
         "non_rigid_frames": int(np.count_nonzero(~hist.rigid[:k])),
         "violation": problems[0][1] if problems else None,
+        "contact_model": hist.extra.get("contact_model", "pinned"),
     }
+
+
+#: The keys a locomote or morph summary copies from :func:`force_summary` (``ok`` as ``forces_ok``).
+RUN_KEYS = (
+    "max_compression_ratio",
+    "max_tension_ratio",
+    "max_friction_utilisation",
+    "min_normal_force_N",
+    "worst_frame",
+    "worst_actuator",
+)
+
+
+def run_force_keys(traj: Trajectory, robot: Robot, mu: float, contact_model: str = "pinned") -> dict[str, Any]:
+    """The force keys of a run's summary.json: :data:`RUN_KEYS`, ``forces_ok`` and the
+    full :func:`force_summary` under ``forces``; computed from the recorded frames."""
+    summary = force_summary(force_history(traj, robot, mu=mu, contact_model=contact_model))
+    out: dict[str, Any] = {k: summary[k] for k in RUN_KEYS}
+    out["forces_ok"] = summary["ok"]
+    out["forces"] = summary
+    return out

@@ -19,6 +19,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..constraints import ConstraintKind, ConstraintOptions, ConstraintSet, evaluate_constraints
+from ..constraints.forces import with_held_contacts
 from ..errors import InputError, SolverError
 from ..model import Robot
 from ..qp import QPProblem, solve_qp
@@ -113,7 +114,8 @@ def next_config(
     has_rate = vmax is not None and math.isfinite(vmax)
     terrain = constraints.terrain
     min_angle = robot.limits.min_angle if constraints.min_angle is None else float(constraints.min_angle)
-    exhaustive = options.exhaustive or min_angle > 0
+    # Force rows (and angle rows) are re-evaluated in full at every trial point: evaluate_subset has no statics.
+    exhaustive = options.exhaustive or min_angle > 0 or constraints.forces is not None
     A_full = sp.hstack([A, sp.csr_matrix((A.shape[0], ne))], format="csr") if ne else A
     # [R; -R] from R's arrays and the cached pattern (a vstack costs more at this size)
     G_rate = static.rate_rows(R, ne) if has_rate else sp.csr_matrix((0, N + ne))
@@ -128,6 +130,8 @@ def next_config(
     single = np.flatnonzero(np.diff(A.indptr) == 1)
     held = single[b[single] == 0]
     free[A.indices[A.indptr[held]]] = 0.0
+    if constraints.forces is not None and constraints.forces.contacts is None:
+        constraints = with_held_contacts(constraints, free)  # the statics pins what the step holds
 
     def movable(J: sp.csr_matrix) -> np.ndarray:
         # rows with a nonzero entry in a free column (abs(J) @ free > 0, without the sparse copies)

@@ -47,8 +47,8 @@ def evaluate_subset(
     vals = np.zeros((k, 12))
     kind = cs.kind
     mem = cs.members
-    if np.any(kind == int(ConstraintKind.ANGLE)):
-        raise ValueError("evaluate_subset: ANGLE rows are not supported")
+    if np.any((kind == int(ConstraintKind.ANGLE)) | (kind == int(ConstraintKind.FORCE))):
+        raise ValueError("evaluate_subset: ANGLE and FORCE rows are not supported")
     three = np.arange(3)
 
     lengthish = np.flatnonzero((kind == int(ConstraintKind.MIN_LENGTH)) | (kind == int(ConstraintKind.MAX_LENGTH)))
