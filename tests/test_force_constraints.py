@@ -116,3 +116,40 @@ def test_a_run_with_force_limits_breaks_none(tmp_path) -> None:
     assert w_held[:, 2].min() >= -1e-6
     assert s_held["forces_ok"] and s_held["max_friction_utilisation"] <= 1.0 + 1e-6
     assert t_held.mu == 0.5 and t_held.max_compression == 150.0
+
+
+def test_morph_with_force_limits_holds_its_feet(tmp_path) -> None:
+    """A morph with --force-limits: its ground contacts do not move, and no frame breaks
+    the (tight) friction cone, by the independent solve of every frame."""
+    from larkit.cli import main
+
+    robot = get_robot("pyramid34").with_limits(max_compression=150.0, max_tension=150.0)
+    from larkit.robot_io import save_robot
+
+    rfile = save_robot(robot, tmp_path / "p.json")
+    args = ["morph", str(rfile), "--target", "cube", "--iterations", "8", "--force-limits", "--mu", "0.7"]
+    assert main([*args, "--out", str(tmp_path / "m"), "--no-figures", "--quiet"]) == 0
+    traj = load_trajectory(tmp_path / "m" / "trajectory.npz")
+    feet = np.flatnonzero(traj.positions[0, :, 2] < 1e-9)
+    np.testing.assert_allclose(traj.positions[:, feet], traj.positions[:1, feet].repeat(traj.n_frames, 0), atol=1e-9)
+    for k in range(traj.n_frames):
+        t, r = _force_method(robot, traj.positions[k], feet, robot.limits.axial_stiffness)
+        assert np.all(np.hypot(r[:, 0], r[:, 1]) <= 0.7 * r[:, 2] + 1e-6)
+        assert np.abs(t).max() <= 150.0
+    assert traj.mu == 0.7
+
+
+def test_locomote_cli_flags(tmp_path) -> None:
+    import json
+
+    from larkit.cli import main
+
+    out = tmp_path / "l"
+    code = main(
+        ["locomote", "pyramid34", "--max-steps", "2", "--force-limits", "--mu", "0.6", "--out", str(out), "--quiet"]
+    )
+    assert code == 1  # two steps do not reach the last waypoint
+    s = json.loads((out / "summary.json").read_text())
+    assert s["force_limits"] and s["forces"]["mu"] == 0.6 and s["forces_ok"]
+    assert {"max_friction_utilisation", "min_normal_force_N", "worst_frame", "worst_actuator"} <= set(s)
+    assert main(["locomote", "pyramid34", "--mu", "-1", "--out", str(out), "--quiet"]) == 2

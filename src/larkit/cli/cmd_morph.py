@@ -63,6 +63,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--points", type=int, help="points sampled from a mesh target (default 2000)")
     p.add_argument("--seed", type=int, help="seed of the surface sampling (default 0)")
+    from .cmd_locomote import add_force_options
+
+    add_force_options(p)
     p.add_argument("--out", metavar="DIR", help="run directory (default morph-ROBOT-TARGET)")
     p.add_argument("--resume", metavar="DIR", help="continue the interrupted run saved in DIR")
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
@@ -92,6 +95,7 @@ def run_morph_cmd(args: argparse.Namespace) -> int:
         robot = resolve_robot(args.robot)
         kw: dict[str, Any] = {k: getattr(args, k) for k in ("iterations", "dt", "kappa", "kappa_final")}
         kw["scaled"] = args.descent == "scaled"
+        kw.update(force_limits=bool(args.force_limits), mu=args.mu, contact_model=args.contact_model)
         options = MorphOptions(**{k: v for k, v in kw.items() if v is not None}).check()
         if args.points is not None and args.points < 4:
             raise InputError(f"--points: must be at least 4, got {args.points}")

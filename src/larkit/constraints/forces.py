@@ -78,6 +78,8 @@ def with_held_contacts(constraints: Any, free: np.ndarray) -> Any:
     """``constraints`` with ``forces.contacts`` set to the vertices whose x, y and z are all
     held by the step (``free`` ``(3n,)`` is 0 on held coordinates)."""
     held = np.flatnonzero(np.all(np.asarray(free).reshape(-1, 3) == 0, axis=1))
+    if not held.size:  # a step that holds nothing (a morph): the vertices on the ground carry it
+        return constraints
     return replace(constraints, forces=replace(constraints.forces, contacts=tuple(int(v) for v in held)))
 
 

@@ -70,6 +70,12 @@ class MorphOptions:
         Keep the clearance constraint (eq. 2) in the step.
     projection : str
         ``"auto"``, ``"brute"``, ``"prune"`` or ``"grid"`` (:func:`~larkit.morphing.projection.closest_points`).
+    force_limits : bool
+        Keep every frame statically feasible on its ground contacts (force limits,
+        friction cone of ``mu``, contacts that push; docs/statics.md).
+    mu : float
+    contact_model : str
+        ``"pinned"`` or ``"unilateral"``.
     """
 
     iterations: int = 300
@@ -84,6 +90,9 @@ class MorphOptions:
     window: int = 10
     clearance: bool = True
     projection: str = "auto"
+    force_limits: bool = False
+    mu: float = 0.5
+    contact_model: str = "pinned"
 
     def check(self) -> MorphOptions:
         """Raise InputError naming the option when a value is out of range."""
@@ -116,6 +125,10 @@ class MorphOptions:
             raise bad("max_move", "must be a positive length (m)", self.max_move)
         if self.projection not in ("auto", "brute", "prune", "grid"):
             raise bad("projection", "must be auto, brute, prune or grid", self.projection)
+        if not number(self.mu) or self.mu <= 0:
+            raise bad("mu", "must be a positive number", self.mu)
+        if self.contact_model not in ("pinned", "unilateral"):
+            raise bad("contact_model", "must be pinned or unilateral", self.contact_model)
         return self
 
     def kappa_at(self, iteration: int) -> float:
@@ -211,16 +224,25 @@ class Morpher:
 
     def step(self, positions: np.ndarray, ev: Evaluation) -> Any:
         """One Algorithm 1 step with the tracking objective of eq. 23; returns the StepResult."""
-        from ..constraints import ConstraintOptions
+        from ..constraints import ConstraintOptions, ForceOptions
         from ..objectives import Tracking
         from ..step import next_config
 
+        o = self.options
+        forces = eq = None
+        if o.force_limits:  # the statics assumes feet that do not slip: hold the ground contacts
+            from ..locomotion.contacts import contact_rows, contact_vertices
+
+            forces = ForceOptions(mu=o.mu, contact_model=o.contact_model)
+            held = contact_rows(self.robot.n_vertices, contact_vertices(positions))
+            eq = {"A_eq": held, "b_eq": np.zeros(held.shape[0])}
         return next_config(
             self.robot,
             positions,
             Tracking(self.direction(ev)),  # type: ignore[arg-type]
             self.options.dt,
-            constraints=ConstraintOptions(ground=True, clearance=self.options.clearance),
+            constraints=ConstraintOptions(ground=True, clearance=self.options.clearance, forces=forces),
+            **(eq or {}),
         )
 
     @staticmethod

@@ -117,6 +117,12 @@ def _summary(
         "options": run["options"],
         "files": dict(FILES),
     }
+    opts = run["options"]
+    if opts.get("force_limits") or traj.limits().has_force_parameters:
+        from ..statics.history import run_force_keys
+
+        s["force_limits"] = bool(opts.get("force_limits"))
+        s.update(run_force_keys(traj, traj.robot(0), opts.get("mu", 0.5), opts.get("contact_model", "pinned")))
     if check:
         from ..check import check_trajectory
 
@@ -287,7 +293,8 @@ def run_morph(
             out / FILES["trajectory"],
             robot,
             task="morph",
-            static={"target_points": q, "faces": mesh.faces},
+            static={"target_points": q, "faces": mesh.faces}
+            | ({"mu": options.mu} if options.force_limits or robot.limits.has_force_parameters else {}),
             flush_every_s=_NEVER,
         )
         ev = morpher.evaluate(robot.positions, 0)
