@@ -84,3 +84,21 @@ def test_bad_input_is_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str
     assert main(["forces", str(path), "--out", str(tmp_path / "f"), *extra]) == 2
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1
+
+
+def test_viewer_colours_by_force(tmp_path: Path) -> None:
+    from larkit.render.html import read_viewer_data
+    from larkit.statics.history import force_history
+    from larkit.trajectory import load_trajectory
+
+    robot = _tripod()
+    path = _apex_walk(tmp_path, robot)
+    page = tmp_path / "v.html"
+    assert main(["render", str(path), "--to", str(page), "--color", "force"]) == 0
+    doc = read_viewer_data(page)
+    assert doc["color"]["default"] == "force" and "force" in doc["color"]
+    expect = force_history(load_trajectory(path)).axial_force
+    np.testing.assert_allclose(doc["axial_force"], expect, rtol=1e-4, atol=1e-6)
+    assert doc["color"]["force"]["max"] == pytest.approx(np.abs(expect).max(), rel=1e-6)
+    assert 'state.color === "force"' in page.read_text()
+    assert main(["render", str(path), "--to", str(tmp_path / "v.gif"), "--color", "force"]) == 2

@@ -27,6 +27,7 @@ from .runio import sigterm_as_interrupt
 __all__ = ["DemoSettings", "Experiment", "plan_experiments", "run_demo"]
 
 ROBOT = "pyramid34"
+FORCE_ROBOT = "pyramid34-forces"  # pyramid34 with the statics parameters of docs/statics.md
 COSTS = ("min-rate", "sparse", "formation")
 TARGETS = ("cube", "l-shape")
 
@@ -76,6 +77,14 @@ def plan_experiments(settings: DemoSettings) -> list[Experiment]:
             if method == "paper":
                 args.append("--no-recovery")
             plan.append(Experiment(f"locomotion/{cost}-{method}", "locomotion", cost, method, (*args, *loco_limit), d))
+    # Statics (docs/statics.md): the formation S on pyramid34 with force parameters, its forces
+    # measured (method "forces") and then kept within the limits by the step ("force-limits").
+    for method, flags in (("forces", []), ("force-limits", ["--force-limits"])):
+        d = out / "forces" / f"formation-{method}"
+        args = ["locomote", FORCE_ROBOT, "--path", "s-curve", "--cost", "formation", *flags, "--out", str(d), "--quiet"]
+        plan.append(
+            Experiment(f"forces/formation-{method}", "locomotion", "formation", method, (*args, *loco_limit), d)
+        )
     for target in TARGETS:
         for method in ("paper", "aligned"):
             d = out / "morph" / f"{target}-{method}"
@@ -158,6 +167,8 @@ def _run_one(exp: Experiment, settings: DemoSettings) -> dict[str, Any]:
         tail = (exp.out / "run.log").read_text(errors="replace").strip().splitlines()[-1:] or [""]
         result["error"] = f"exit status {rc}: {tail[0]}"
     traj = exp.out / "trajectory.npz"
+    if exp.method.startswith("force") and traj.exists():  # the force history and its figure
+        _larkit(["forces", str(traj), "--out", str(exp.out)], exp.out / "forces.log")
     result["renders"] = {}
     if settings.render and traj.exists() and state != "done":
         for suffix in (".html", ".gif"):

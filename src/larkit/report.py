@@ -149,6 +149,9 @@ def _sections(
         if r.get("error"):
             blocks.append(("p", f"{r['key']}: {r['error']}"))
     sections.append(("Locomotion", blocks))
+    forced = [r for r in exps if str(r.get("method", "")).startswith("force")]
+    if forced:
+        sections.append(("Forces", _forces_blocks(forced, out)))
     morph = [r for r in exps if r["kind"] == "morph"]
     table = []
     for r in morph:
@@ -227,6 +230,58 @@ def _sections(
         )
     )
     return sections
+
+
+def _forces_blocks(runs: list[dict[str, Any]], out: Path) -> list:
+    """The "Forces" section: the statics of the formation S with and without the force limits."""
+    table = []
+    for r in runs:
+        s = r.get("summary") or {}
+        f = s.get("forces") or {}
+        table.append(
+            [
+                r["method"],
+                _fmt(s.get("completed")),
+                _fmt(s.get("steps")),
+                _fmt(s.get("com_path_rms_error_m")),
+                _fmt(f.get("max_compression_N")),
+                _fmt(f.get("max_tension_N")),
+                _fmt(s.get("max_friction_utilisation")),
+                _fmt(f.get("max_friction_utilisation") and f["max_friction_utilisation"] * f.get("mu", 0.5)),
+                _fmt(s.get("min_normal_force_N")),
+                _fmt(s.get("forces_ok")),
+            ]
+        )
+    blocks: list = [
+        (
+            "p",
+            "The formation S on pyramid34-forces (1 kg joints, 1.5 kg actuators, ±500 N limits, μ = 0.5; the "
+            "parameters and their grounds are in docs/statics.md): linear-elastic statics of every frame with the "
+            "contacts pinned. 'forces' measures the paper's run; 'force-limits' keeps every frame within the "
+            "limits, the friction cone and f_n ≥ 0 (`--force-limits`).",
+        ),
+        (
+            "table",
+            [
+                "run",
+                "completed",
+                "steps",
+                "RMS path error (m)",
+                "peak compression (N)",
+                "peak tension (N)",
+                "friction utilisation",
+                "friction needed",
+                "min normal force (N)",
+                "within limits",
+            ],
+            table,
+        ),
+    ]
+    for r in runs:
+        fig = Path(r.get("out", "")) / "forces.png"
+        if fig.exists():
+            blocks.append(("figure", str(fig.relative_to(out)), f"{r['method']}: force history and friction"))
+    return blocks
 
 
 def _markdown(sections: list[tuple[str, list]]) -> str:

@@ -37,7 +37,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("trajectory", help="a trajectory .npz written by larkit")
     p.add_argument("--to", required=True, metavar="OUT", help="output file: .png, .gif, .mp4 or .html")
-    p.add_argument("--color", choices=("length", "rate"), default="length", help="colour actuators by length or rate")
+    p.add_argument(
+        "--color",
+        choices=("length", "rate", "force"),
+        default="length",
+        help="colour actuators by length, rate or static force (force: .html only, docs/statics.md)",
+    )
     p.add_argument("--fps", type=_fps, default=None, help="frames per second of an animation or playback (default 20)")
     p.add_argument(
         "--max-frames",
@@ -60,6 +65,18 @@ def run_render(args: argparse.Namespace) -> int:
     if out.suffix.lower() not in RENDER_SUFFIXES:  # before loading: a typo should not cost a load
         raise InputError(f"{out}: unknown render suffix '{out.suffix}'; use one of {', '.join(RENDER_SUFFIXES)}")
     traj = load_trajectory(args.trajectory)
-    path = render(traj, out, color=args.color, fps=args.fps, max_frames=args.max_frames)
+    if args.color == "force":
+        if out.suffix.lower() != ".html":
+            raise InputError(f"--color force: only the .html viewer colours by force, not {out.suffix}")
+        from ..render._data import view
+        from ..render.html import write_html
+        from ..statics.history import force_history
+
+        forces = force_history(traj).axial_force
+        kw = {} if args.max_frames is None else {"max_frames": args.max_frames}
+        fps = 20.0 if args.fps is None else args.fps
+        path = write_html(view(traj), out, color="force", fps=fps, axial_force=forces, **kw)
+    else:
+        path = render(traj, out, color=args.color, fps=args.fps, max_frames=args.max_frames)
     print(f"wrote {path} ({path.stat().st_size / 1024:.0f} KiB)")
     return 0

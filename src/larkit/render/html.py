@@ -45,7 +45,12 @@ def _r(a: np.ndarray) -> Any:
 
 
 def viewer_data(
-    tv: TrajectoryView, *, color: str = "length", fps: float = 20.0, max_frames: int = 2000
+    tv: TrajectoryView,
+    *,
+    color: str = "length",
+    fps: float = 20.0,
+    max_frames: int = 2000,
+    axial_force: np.ndarray | None = None,
 ) -> dict[str, Any]:
     """The JSON document the viewer reads: the selected frames of ``tv`` and how to draw them.
 
@@ -58,6 +63,9 @@ def viewer_data(
         Playback frames per second.
     max_frames : int
         At most this many frames, evenly spaced, first and last kept.
+    axial_force : ndarray (T, m), optional
+        Actuator forces (N, tension positive; :mod:`larkit.statics`): adds the colouring
+        ``"force"`` (and ``axial_force`` rows), which ``color`` may then select.
 
     Returns
     -------
@@ -66,7 +74,8 @@ def viewer_data(
         ``length_rates`` ``(T', m)``, ``frames`` the source frame indices; see
         ``docs/outputs.md`` for every key.
     """
-    colour_values(tv, color)
+    if color != "force" or axial_force is None:
+        colour_values(tv, color)
     if not (np.isfinite(fps) and 0 < fps <= 120):
         raise InputError(f"--fps: expected a frame rate in (0, 120], got {fps}")
     frames = pick_frames(tv.n_frames, max_frames)
@@ -92,6 +101,12 @@ def viewer_data(
     for mode in ("length", "rate"):
         _, vmin, vmax, cmap_name, label = colour_values(tv, mode)
         colours[mode] = {"min": vmin, "max": vmax, "label": label, "lut": _lut(cmap_name)}
+    force_rows = None
+    if axial_force is not None:
+        f = np.nan_to_num(np.asarray(axial_force, dtype=np.float64)[frames])  # NaN: a non-rigid frame
+        top = float(np.max(np.abs(f))) or 1.0
+        colours["force"] = {"min": -top, "max": top, "label": "axial force (N, tension +)", "lut": _lut("coolwarm")}
+        force_rows = _r(f)
     colours["default"] = color  # type: ignore[assignment]
     return {
         "format": "larkit-viewer",
@@ -125,6 +140,7 @@ def viewer_data(
         "follow": bool(travel > 0.5 * span),
         "fps": float(fps),
         "color": colours,
+        **({"axial_force": force_rows} if force_rows is not None else {}),
     }
 
 
@@ -134,10 +150,16 @@ def _embed_json(doc: dict[str, Any]) -> str:
 
 
 def write_html(
-    tv: TrajectoryView, out: Path, *, color: str = "length", fps: float = 20.0, max_frames: int = 2000
+    tv: TrajectoryView,
+    out: Path,
+    *,
+    color: str = "length",
+    fps: float = 20.0,
+    max_frames: int = 2000,
+    axial_force: np.ndarray | None = None,
 ) -> Path:
-    """Write the viewer page for ``tv`` to ``out`` and return the path."""
-    doc = viewer_data(tv, color=color, fps=fps, max_frames=max_frames)
+    """Write the viewer page for ``tv`` to ``out`` and return the path (``axial_force``: see :func:`viewer_data`)."""
+    doc = viewer_data(tv, color=color, fps=fps, max_frames=max_frames, axial_force=axial_force)
     template = (VIEWER_DIR / "viewer.html").read_text(encoding="utf-8")
     title = " - ".join(p for p in (tv.robot_name, tv.task) if p) or "larkit trajectory"
     meta = (

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Callable
+from dataclasses import replace
 
 import numpy as np
 
@@ -16,7 +17,15 @@ from ..errors import InputError
 from ..model import ActuatorLimits, Robot
 from ._lattice import nearest_neighbour_edges, octet_points, pyramid_layers_points
 
-__all__ = ["DEFAULT_LIMITS", "PYRAMID34_REMOVED_EDGES", "get_robot", "list_robots", "octet_lattice", "pyramid34"]
+__all__ = [
+    "DEFAULT_LIMITS",
+    "FORCE_LIMITS",
+    "PYRAMID34_REMOVED_EDGES",
+    "get_robot",
+    "list_robots",
+    "octet_lattice",
+    "pyramid34",
+]
 
 #: Limits for unit-edge built-in robots (m, m/s). Members of 0.5-2.0 m (4:1, well inside
 #: the >10:1 of pneumatic reel actuators, and spanning the 1.15-2.4 m of built
@@ -24,6 +33,11 @@ __all__ = ["DEFAULT_LIMITS", "PYRAMID34_REMOVED_EDGES", "get_robot", "list_robot
 #: non-adjacent members of the lattice are 0.71 m apart at rest), 0.87 m/s rate limit
 #: (the reel actuators' measured top speed).
 DEFAULT_LIMITS = ActuatorLimits(min_length=0.5, max_length=2.0, diameter=0.1, rate_limit=0.87, min_angle=0.0)
+
+#: :data:`DEFAULT_LIMITS` with the statics parameters of docs/statics.md (assumptions, stated
+#: there): a 1.5 kg electric lead-screw actuator of 0.5-2 m rated 500 N either way, the
+#: default stiffness. With the 1 kg joints the robot weighs 196 kg.
+FORCE_LIMITS = replace(DEFAULT_LIMITS, mass=1.5, max_compression=500.0, max_tension=500.0)
 
 #: The nine edges removed from the 117-edge 15-10-6-3 lattice stack to make ``pyramid34``:
 #: a matching (no joint loses more than one actuator) chosen greedily to keep the
@@ -126,6 +140,10 @@ _BUILTINS: dict[str, tuple[str, Callable[[], Robot]]] = {
         lambda: _fig2("overbraced"),
     ),
     "pyramid34": ("the paper's robot: 34 vertices, 108 actuators, 12 redundant", pyramid34),
+    "pyramid34-forces": (
+        "pyramid34 with force parameters: 1.5 kg actuators, +-500 N limits (docs/statics.md)",
+        lambda: pyramid34(limits=FORCE_LIMITS),
+    ),
 }
 
 _OCTET = re.compile(r"^octet-(\d+)x(\d+)x(\d+)$")

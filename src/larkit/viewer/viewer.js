@@ -22,6 +22,7 @@
     lastTick: 0, acc: 0,
   };
   slider.max = String(T - 1);
+  if (data.color.force) { var fo = document.createElement("option"); fo.value = fo.textContent = "force"; colorSel.appendChild(fo); }
   colorSel.value = state.color;
   followBox.checked = state.follow;
 
@@ -133,7 +134,7 @@
     for (var e = 0; e < m; e++) order[e] = e;
     var depth = function (e) { return proj[data.edges[e][0]][2] + proj[data.edges[e][1]][2]; };
     order.sort(function (a, b) { return depth(b) - depth(a); });
-    var values = state.color === "rate" ? data.length_rates[k] : data.lengths[k];
+    var values = state.color === "rate" ? data.length_rates[k] : state.color === "force" ? data.axial_force[k] : data.lengths[k];
     ctx.lineCap = "round";
     ctx.lineWidth = Math.max(1.5, 2.5 * state.zoom) * dpr;
     for (var oi = 0; oi < m; oi++) {
