@@ -270,3 +270,16 @@ def test_unilateral_tips_when_the_com_leaves_the_support() -> None:
     with pytest.raises(NotRigidError, match="tips"):
         solve_statics(robot, pos, c, contact_model="unilateral")
     assert solve_statics(robot, pos, c).min_normal_force < 0  # pinned, it pulls
+
+
+@pytest.mark.parametrize("name", ["pyramid34", "octet-6x5x2"])
+def test_without_sigma_the_forces_are_the_same(name: str) -> None:
+    robot = get_robot(name)
+    c = np.flatnonzero(robot.positions[:, 2] < 1e-9)
+    a = solve_statics(robot, robot.positions, c)
+    b = solve_statics(robot, robot.positions, c, sigma=False)
+    assert b.rigid and np.isnan(b.sigma_min) and a.sigma_min > 0
+    np.testing.assert_allclose(b.axial_force, a.axial_force, rtol=1e-10, atol=1e-10 * a.weight)
+    flex = get_robot("tetrahedron")
+    with pytest.raises(NotRigidError):
+        solve_statics(flex, flex.positions, [0, 1], sigma=False)

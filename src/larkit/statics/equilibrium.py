@@ -26,8 +26,9 @@ from ..tolerances import TOL
 
 __all__ = ["StaticsResult", "joint_loads", "solve_statics", "supported_split"]
 
-#: Above this many free coordinates the supported stiffness is factorised sparse.
-DENSE_LIMIT = 600
+#: Above this many free coordinates the supported stiffness is factorised sparse (a dense
+#: Cholesky and eigvalsh of 600 coordinates cost ~180 ms, the sparse LU ~20 ms).
+DENSE_LIMIT = 300
 
 
 @dataclass(frozen=True)
@@ -186,7 +187,8 @@ class _Factor:
             self.cho = scipy.linalg.cho_factor(self.K, check_finite=False)
         else:
             self.K = K
-            self.lu = spla.splu(K, permc_spec="MMD_AT_PLUS_A")
+            # K is symmetric positive definite: a symmetric ordering, pivots on the diagonal.
+            self.lu = spla.splu(K, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
 
     def solve(self, b: np.ndarray) -> np.ndarray:
         if self.dense:
@@ -199,8 +201,14 @@ class _Factor:
             return float(scipy.linalg.eigvalsh(self.K, subset_by_index=[0, 0])[0])
         N = self.K.shape[0]
         op = spla.LinearOperator((N, N), matvec=self.lu.solve, dtype=np.float64)
-        mu = spla.eigsh(op, k=1, which="LA", v0=np.ones(N), tol=1e-6, return_eigenvectors=False)
+        mu = spla.eigsh(op, k=1, which="LA", v0=np.ones(N), tol=1e-4, return_eigenvectors=False)
         return float(1.0 / mu[0])
+
+    def pivot_min(self) -> float:
+        """A cheap lower bound on the scale of K's smallest eigenvalue: its smallest pivot."""
+        if self.dense:
+            return float(np.min(np.diag(self.cho[0])) ** 2)
+        return float(np.min(np.abs(self.lu.U.diagonal())))
 
 
 def _nan_result(robot: Robot, contacts: np.ndarray, normals: np.ndarray, sigma: float, weight: float) -> StaticsResult:
@@ -221,6 +229,7 @@ def solve_statics(
     normals: np.ndarray | None = None,
     on_flexible: str = "raise",
     contact_model: str = "pinned",
+    sigma: bool = True,
 ) -> StaticsResult:
     """Axial forces and contact reactions of ``robot`` at ``positions``, ``contacts`` pinned.
 
@@ -242,6 +251,10 @@ def solve_statics(
         assumed). ``"unilateral"``: contacts that would pull lift off (are released one
         at a time, the hardest pull first) so every remaining contact pushes; when the
         rest cannot hold the robot it tips (``rigid`` False).
+    sigma : bool
+        Compute ``sigma_min`` (Lanczos through the factorisation, ~50 solves: most of the
+        cost on large lattices). False: ``sigma_min`` is NaN and a flexible support is
+        detected by a vanishing pivot of the factorisation only (exact flexes, not near ones).
     on_flexible : {"raise", "nan"}
         What to do when the supported framework is not infinitesimally rigid: raise
         :class:`NotRigidError`, or return a result with ``rigid=False`` and NaN forces.
@@ -280,7 +293,7 @@ def solve_statics(
     weight = float(-loads.sum())
     R = rigidity_matrix(pos, robot.edges).tocsc()
     if contact_model == "pinned":
-        res = _solve_pinned(robot, R, loads, c, nrm, weight)
+        res = _solve_pinned(robot, R, loads, c, nrm, weight, sigma)
     else:
         # Unilateral contacts, release only: free the contact that pulls hardest and solve
         # again, until every held contact pushes. A released contact is not taken back (an
@@ -288,7 +301,7 @@ def solve_statics(
         # displacement (~1e-4 m at k = 1e5 N/m): docs/statics.md.
         active = np.ones(len(c), dtype=bool)
         while True:
-            res = _solve_pinned(robot, R, loads, c[active], nrm[active], weight)
+            res = _solve_pinned(robot, R, loads, c[active], nrm[active], weight, sigma)
             fn = res.normal_force if res.rigid else np.zeros(0)
             if not fn.size or fn.min() >= -TOL.statics_pull_rtol * weight:
                 break
@@ -305,7 +318,7 @@ def solve_statics(
 
 
 def _solve_pinned(
-    robot: Robot, R: sp.csc_matrix, loads: np.ndarray, c: np.ndarray, nrm: np.ndarray, weight: float
+    robot: Robot, R: sp.csc_matrix, loads: np.ndarray, c: np.ndarray, nrm: np.ndarray, weight: float, want_sigma: bool
 ) -> StaticsResult:
     n = robot.n_vertices
     free, held = supported_split(n, c)
@@ -321,10 +334,13 @@ def _solve_pinned(
         K = (Rf.T @ Rf).tocsc() * k
         try:
             fac = _Factor(K)
-            sigma = math.sqrt(max(fac.lambda_min() / k, 0.0))
+            if want_sigma:
+                sigma = math.sqrt(max(fac.lambda_min() / k, 0.0))
+            else:  # a vanishing pivot: an exact flex; sigma itself is not computed
+                sigma = math.nan if fac.pivot_min() / k > tol**2 else 0.0
         except (np.linalg.LinAlgError, RuntimeError):  # not positive definite / exactly singular
             sigma = 0.0
-    if sigma <= tol:
+    if not sigma > tol and not math.isnan(sigma):
         return _nan_result(robot, c, nrm, sigma, weight)
     uf = fac.solve(loads[free])
     t = k * (Rf @ uf)
