@@ -153,3 +153,16 @@ def test_locomote_cli_flags(tmp_path) -> None:
     assert s["force_limits"] and s["forces"]["mu"] == 0.6 and s["forces_ok"]
     assert {"max_friction_utilisation", "min_normal_force_N", "worst_frame", "worst_actuator"} <= set(s)
     assert main(["locomote", "pyramid34", "--mu", "-1", "--out", str(out), "--quiet"]) == 2
+
+
+def test_a_tip_is_a_roll_not_a_force_violation() -> None:
+    """Unilateral contacts: a pose whose CoM is past the support has no FORCE rows (the
+    controller rolls it); pinned, the same pose is held by contacts that pull."""
+    robot = get_robot("pyramid34").with_limits(max_compression=1e4, max_tension=1e4)
+    pos = robot.positions.copy()
+    c = tuple(int(v) for v in np.flatnonzero(pos[:, 2] < 1e-9))
+    pos[:, 0] += 2.0 * pos[:, 2]  # CoM past the base triangle's edge (test_statics)
+    g, _, mem, _ = _rows(robot, pos, ForceOptions(contacts=c, contact_model="unilateral"))
+    assert g.size == 0
+    g, _, mem, _ = _rows(robot, pos, ForceOptions(contacts=c))
+    assert g.min() < 0 and np.any((mem[:, 0] == FORCE_NORMAL) & (g < 0))

@@ -11,7 +11,8 @@ step's margin means the same for each:
   over the number of contacts;
 * contact pressure: ``g = f_n / W_c`` (a contact must push, not pull);
 * when the framework with its contacts is not infinitesimally rigid: one row ``g = -1``
-  without gradient (no force is defined there).
+  without gradient (no force is defined there); with unilateral contacts, a pose that tips
+  once the pulling contacts are released has no rows: it is a roll, not a force violation.
 
 Gradients come from :func:`larkit.statics.functional_gradient`: the derivative of the
 equilibrium solution with respect to the positions.
@@ -125,6 +126,10 @@ def force_block(
         on_flexible="nan",
         contact_model=options.contact_model,
     )
+    if not res.rigid and options.contact_model == "unilateral" and len(res.lifted):
+        # The feet that carry it cannot hold it: it tips. That is a roll (section IV), which
+        # the controller carries out and whose landing it checks, not a force violation.
+        return Block(np.zeros(0), np.zeros((0, 3), np.int64), np.zeros((0, N), np.int64), np.zeros((0, N)))
     if not res.rigid:
         return Block(np.array([-1.0]), np.array([[FORCE_RIGID, -1, -1]]), np.zeros((1, 1), np.int64), np.zeros((1, 1)))
     lim = robot.limits
