@@ -24,7 +24,8 @@ def quick_demo(tmp_path_factory: pytest.TempPathFactory) -> Path:
         timeout=900,
     )
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert "[10/10]" in proc.stdout  # progress is shown as experiments finish
+    n = len(plan_experiments(DemoSettings(out=out, quick=True)))
+    assert f"[{n}/{n}]" in proc.stdout  # progress is shown as experiments finish
     return out
 
 
@@ -53,13 +54,14 @@ def test_report_has_every_section_and_every_file_it_names(quick_demo: Path) -> N
 
 def test_results_table_has_every_run(quick_demo: Path) -> None:
     results = json.loads((quick_demo / "results.json").read_text())
-    assert len(results["experiments"]) == 10
+    assert len(results["experiments"]) == len(plan_experiments(DemoSettings(out=quick_demo, quick=True)))
     assert not [r["key"] for r in results["experiments"] if r.get("error")]
     md = (quick_demo / "report.md").read_text()
     for cost in COSTS:
         assert f"| {cost} | paper |" in md and f"| {cost} | recovery |" in md
     for target in TARGETS:
         assert f"| {target} | paper |" in md and f"| {target} | aligned |" in md
+    assert "| forces |" in md and "| force-limits |" in md  # the Forces section's table
     # Every run is checked by the independent checker and is feasible.
     for r in results["experiments"]:
         assert r["summary"]["max_constraint_violation"] <= 1e-6, r["key"]

@@ -16,7 +16,7 @@ from .runio import write_text_atomic
 
 __all__ = ["REPORT_SECTIONS", "write_report"]
 
-REPORT_SECTIONS = ("Robot", "Locomotion", "Shape morphing", "Animations and viewers", "Reproducibility")
+REPORT_SECTIONS = ("Robot", "Locomotion", "Forces", "Shape morphing", "Animations and viewers", "Reproducibility")
 
 
 def _fmt(v: Any, digits: int = 3) -> str:
