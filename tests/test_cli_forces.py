@@ -102,3 +102,19 @@ def test_viewer_colours_by_force(tmp_path: Path) -> None:
     assert doc["color"]["force"]["max"] == pytest.approx(np.abs(expect).max(), rel=1e-6)
     assert 'state.color === "force"' in page.read_text()
     assert main(["render", str(path), "--to", str(tmp_path / "v.gif"), "--color", "force"]) == 2
+
+
+def test_carry_per_frame(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """--carry: the tripod on ice slides elastically on every frame, yet a base tension holds it."""
+    from larkit.statics import carriable
+
+    robot = _tripod()
+    path = _apex_walk(tmp_path, robot, mu=0.01)
+    assert main(["forces", str(path), "--out", str(tmp_path / "f"), "--carry", "--json", "--no-figure"]) == 1
+    s = json.loads(capsys.readouterr().out)
+    assert "friction needed" in s["violation"] and s["carriable_every_frame"] and s["frames_not_carriable"] == 0
+    with np.load(tmp_path / "f" / "forces.npz") as d:
+        pos = robot.positions.copy()
+        pos[3, 0] = -0.3
+        ref = carriable(robot, pos, [0, 1, 2], mu=0.01)
+        assert d["carry_ratio"][0] == pytest.approx(ref.load_ratio, rel=1e-6) and d["carriable"].all()

@@ -26,6 +26,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         default="pinned",
         help="pinned: contacts hold and may pull (default); unilateral: contacts that would pull lift off",
     )
+    p.add_argument(
+        "--carry",
+        action="store_true",
+        help="also ask per frame whether any self-stress carries the load within the limits and friction (SOCP)",
+    )
     p.add_argument("--out", metavar="DIR", help="output directory (default: beside the trajectory)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--no-figure", action="store_true", help="skip the figure")
@@ -50,7 +55,9 @@ def run_forces(args: argparse.Namespace) -> int:
         robot = resolve_robot(args.robot)  # its graph must match; its positions are not used
     out = Path(args.out) if args.out else Path(args.trajectory).resolve().parent
     out.mkdir(parents=True, exist_ok=True)
-    hist = force_history(traj, robot, mu=args.mu, out=out / "forces.npz", contact_model=args.contact_model)
+    hist = force_history(
+        traj, robot, mu=args.mu, out=out / "forces.npz", contact_model=args.contact_model, carry=args.carry
+    )
     summary = force_summary(hist)
     write_json_atomic(out / "forces.json", summary)
     if not args.no_figure and hist.frames:
@@ -76,6 +83,11 @@ def format_summary(s: dict) -> str:
         f"{num(s['min_normal_force_N'], '.4g')} N, smallest sigma {num(s['min_sigma'], '.3g')}",
         f"  worst frame {s['worst_frame']}, actuator {s['worst_actuator']}",
     ]
+    if "carriable_every_frame" in s:
+        lines.append(
+            f"  some self-stress carries the load within the limits on every frame: {s['carriable_every_frame']} "
+            f"({s['frames_not_carriable']} frames not), best load ratio max {num(s['max_carry_ratio'], '.3g')}"
+        )
     if s["violation"]:
         lines.append(f"  {s['violation']}")
     return "\n".join(lines)

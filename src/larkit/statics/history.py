@@ -83,6 +83,7 @@ class ForceHistory:
                 sigma_min=self.sigma_min[:k],
                 load_ratio=self.load_ratio[:k],
                 rigid=self.rigid[:k],
+                **{key: self.extra[key][:k] for key in ("carry_ratio", "carriable") if key in self.extra},
                 mu=np.array(self.mu),
                 complete=np.array(k == self.axial_force.shape[0]),
             )
@@ -107,6 +108,7 @@ def force_history(
     out: str | Path | None = None,
     save_every: int = 50,
     contact_model: str = "pinned",
+    carry: bool = False,
 ) -> ForceHistory:
     """Solve the statics of every frame of ``traj``.
 
@@ -122,6 +124,11 @@ def force_history(
         m/s^2.
     contact_model : {"pinned", "unilateral"}
         As :func:`larkit.statics.solve_statics`.
+    carry : bool
+        Also solve, per frame, whether some self-stress carries the load within the
+        limits and the exact friction cones (:func:`larkit.statics.carriable`, an SOCP):
+        ``extra["carry_ratio"] (T,)``, the smallest achievable load ratio (inf: no
+        equilibrium fits the cones; NaN without force limits) and ``extra["carriable"]``.
     out : path, optional
         Write ``forces.npz`` there every ``save_every`` frames and at the end (also on an
         interrupt), so nothing computed is lost.
@@ -157,6 +164,9 @@ def force_history(
         robot,
         extra={"contact_model": contact_model},
     )
+    if carry:
+        hist.extra["carry_ratio"] = np.full(T, np.nan)
+        hist.extra["carriable"] = np.zeros(T, dtype=bool)
     from ..locomotion.contacts import contact_vertices
 
     try:
@@ -180,6 +190,12 @@ def force_history(
                 hist.friction_utilisation[k] = s.friction_utilisation(mu)
                 hist.min_normal_force[k] = s.min_normal_force
                 hist.load_ratio[k] = s.load_ratios()
+            if carry:
+                from .carrying import carriable
+
+                cr = carriable(robot, pos, c, mu=mu, gravity=gravity, normals=ground_normals(pos, c, terrain))
+                hist.extra["carry_ratio"][k] = cr.load_ratio
+                hist.extra["carriable"][k] = cr.feasible
             hist.frames = k + 1
             if out is not None and save_every and hist.frames % save_every == 0:
                 hist.save(out)
@@ -258,6 +274,17 @@ def force_summary(hist: ForceHistory) -> dict[str, Any]:
         "non_rigid_frames": int(np.count_nonzero(~hist.rigid[:k])),
         "violation": problems[0][1] if problems else None,
         "contact_model": hist.extra.get("contact_model", "pinned"),
+        **(
+            {
+                "carriable_every_frame": bool(np.all(hist.extra["carriable"][:k])),
+                "max_carry_ratio": _nanmax(
+                    np.where(np.isinf(hist.extra["carry_ratio"][:k]), np.nan, hist.extra["carry_ratio"][:k])
+                ),
+                "frames_not_carriable": int(np.count_nonzero(~hist.extra["carriable"][:k])),
+            }
+            if "carriable" in hist.extra
+            else {}
+        ),
     }
 
 
