@@ -151,7 +151,7 @@ def carriable(
     status = str(sol.status)
     if "Infeasible" in status:
         return CarryResult(False, math.inf if limited else math.nan, None, None, status)
-    if not status.endswith("Solved"):
+    if not status.endswith("Solved"):  # AlmostSolved counts: its tolerances are still 1e-4
         raise SolverError(f"clarabel: {status} on the carrying problem")
     x = np.asarray(sol.x)
     ratio = float(x[-1]) if limited else math.nan

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, SolverError
 from ..model import Robot
 from ..runio import atomic_open
 from ..trajectory import Trajectory
@@ -193,9 +193,13 @@ def force_history(
             if carry:
                 from .carrying import carriable
 
-                cr = carriable(robot, pos, c, mu=mu, gravity=gravity, normals=ground_normals(pos, c, terrain))
-                hist.extra["carry_ratio"][k] = cr.load_ratio
-                hist.extra["carriable"][k] = cr.feasible
+                try:
+                    cr = carriable(robot, pos, c, mu=mu, gravity=gravity, normals=ground_normals(pos, c, terrain))
+                except SolverError:  # an undecided frame: NaN ratio, not counted as carriable
+                    hist.extra["carry_failed"] = hist.extra.get("carry_failed", 0) + 1
+                else:
+                    hist.extra["carry_ratio"][k] = cr.load_ratio
+                    hist.extra["carriable"][k] = cr.feasible
             hist.frames = k + 1
             if out is not None and save_every and hist.frames % save_every == 0:
                 hist.save(out)
@@ -281,6 +285,7 @@ def force_summary(hist: ForceHistory) -> dict[str, Any]:
                     np.where(np.isinf(hist.extra["carry_ratio"][:k]), np.nan, hist.extra["carry_ratio"][:k])
                 ),
                 "frames_not_carriable": int(np.count_nonzero(~hist.extra["carriable"][:k])),
+                "frames_carry_undecided": int(hist.extra.get("carry_failed", 0)),
             }
             if "carriable" in hist.extra
             else {}
