@@ -41,6 +41,11 @@ def plot_force_history(hist: ForceHistory, time: np.ndarray, out: str | Path, *,
         need = hist.friction_utilisation[:k] * hist.mu
         ax2.plot(tt, need, lw=1.2, label="friction needed  max |f_t| / f_n")
         ax2.axhline(hist.mu, **LIMIT_STYLE, label=f"mu = {hist.mu:g}")
+        finite = need[np.isfinite(need)]
+        if finite.size and finite.max() > 10 * hist.mu:
+            ax2.set_yscale("log")  # near a pull the demand diverges; keep mu readable
+        if np.any(~np.isfinite(need) & hist.rigid[:k]):
+            ax2.set_title("missing: frames where a contact pulls (f_n <= 0)", fontsize=8)
         ax2.set_xlabel("time (s)")
         ax2.set_ylabel("friction coefficient")
         ax2.legend(fontsize=7, loc="best")
