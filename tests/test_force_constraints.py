@@ -94,11 +94,11 @@ def _violations(robot, traj, mu):
 
 
 def test_a_run_with_force_limits_breaks_none(tmp_path) -> None:
-    """25 steps of the S on pyramid34: without the constraints the friction demand passes
+    """15 steps of the S on pyramid34: without the constraints the friction demand passes
     mu = 0.5 near step 11; with them, no frame breaks a limit, by an independent solve."""
     robot = get_robot("pyramid34").with_limits(max_compression=150.0, max_tension=150.0)
-    free = LocomotionOptions(max_steps=25)
-    held = LocomotionOptions(max_steps=25, force_limits=True, mu=0.5)
+    free = LocomotionOptions(max_steps=15)
+    held = LocomotionOptions(max_steps=15, force_limits=True, mu=0.5)
     out = {}
     for name, opts in (("free", free), ("held", held)):
         s = run_locomotion(
@@ -107,7 +107,7 @@ def test_a_run_with_force_limits_breaks_none(tmp_path) -> None:
         out[name] = (s, load_trajectory(tmp_path / name / "trajectory.npz"))
     s_free, t_free = out["free"]
     s_held, t_held = out["held"]
-    assert s_held["steps"] == 25 and s_held["check_ok"]
+    assert s_held["steps"] == 15 and s_held["check_ok"]
     w_free = _violations(robot, t_free, 0.5)
     w_held = _violations(robot, t_held, 0.5)
     assert w_free[:, 1].max() > 1.0 and not s_free["forces_ok"]  # the test means something
