@@ -57,8 +57,8 @@ def evaluate_subset(
     cols = np.zeros((k, 12), dtype=np.int64)  # 12 columns a row, short rows padded (zeros on a used column)
     vals = np.zeros((k, 12))
     kind, mem = cs.kind, cs.members
-    if np.any(kind == int(ConstraintKind.ANGLE)):
-        raise ValueError("evaluate_subset: ANGLE rows are not supported")
+    if np.any((kind == int(ConstraintKind.ANGLE)) | (kind == int(ConstraintKind.FORCE))):
+        raise ValueError("evaluate_subset: ANGLE and FORCE rows are not supported")
 
     def put(rows: np.ndarray, v: np.ndarray, c: np.ndarray, jv: np.ndarray) -> None:
         w = c.shape[1]

@@ -19,6 +19,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..kinematics import contact_matrix
+from ..terrain import contact_vertices, height_above_ground
 from ..tolerances import TOL
 
 __all__ = [
@@ -28,27 +29,6 @@ __all__ = [
     "height_above_ground",
     "support_polygon",
 ]
-
-
-def height_above_ground(positions: np.ndarray, terrain: object | None = None) -> np.ndarray:
-    """Height of each vertex above the terrain, ``z - h(x, y)``, shape ``(n,)``, metres.
-
-    ``terrain`` is a :class:`larkit.terrain.Terrain` (``None``: the plane ``z = 0``).
-    """
-    positions = np.asarray(positions, dtype=np.float64)
-    if terrain is None:
-        return positions[:, 2].copy()
-    return positions[:, 2] - terrain.height(positions[:, :2])  # type: ignore[attr-defined]
-
-
-def contact_vertices(
-    positions: np.ndarray, terrain: object | None = None, atol: float = TOL.contact_atol
-) -> np.ndarray:
-    """Indices (sorted, int64) of the vertices within ``atol`` (m) of the terrain.
-
-    A vertex slightly below the ground (round-off of a roll) also counts as a contact.
-    """
-    return np.flatnonzero(height_above_ground(positions, terrain) <= atol).astype(np.int64)
 
 
 def contact_rows(n_vertices: int, contacts: np.ndarray) -> sp.csr_matrix:
