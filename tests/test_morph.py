@@ -16,7 +16,7 @@ from larkit.check import check_trajectory
 from larkit.cli import main
 from larkit.errors import InputError
 from larkit.morphing.metrics import surface_samples
-from larkit.morphing.morph import Morpher, MorphOptions, run_loop
+from larkit.morphing.morph import Morpher, MorphOptions, iterate
 from larkit.morphing.outer_mesh import outer_mesh
 from larkit.morphing.placement import align_target
 from larkit.morphing.rundir import resume_morph, run_morph
@@ -33,8 +33,13 @@ def _loop(robot, q, faces, options, path):  # type: ignore[no-untyped-def]
     w = TrajectoryWriter(path, robot, task="morph", static={"target_points": q, "faces": faces}, flush_every_s=1e18)
     ev = mo.evaluate(robot.positions, 0)
     w.append(0.0, robot.positions, **mo.record(ev, 0))
-    stop = run_loop(mo, w, energies=[ev.terms.total])
-    return stop, w.close()
+    frames = iterate(mo, robot.positions.copy(), 0.0, 0, [ev.terms.total])
+    while True:
+        try:
+            f = next(frames)
+        except StopIteration as end:
+            return end.value, w.close()
+        w.append(f.time, f.positions, length_rates=f.length_rates, **f.records)
 
 
 def test_target_on_its_own_surface_stays_put(tmp_path: Path) -> None:

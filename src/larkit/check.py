@@ -19,6 +19,8 @@ A constraint value ``g`` counts as satisfied when ``g >= -atol``, ``atol`` by de
 from __future__ import annotations
 
 import math
+import sys
+import types
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -370,3 +372,14 @@ def check_trajectory(traj: Trajectory, atol: float = TOL.feasibility_atol) -> Ch
         g = traj.rate_limit - np.abs(traj.length_rates)
         results.append(_result("rate_limit", g, members_e, one_edge, atol, "m/s"))
     return CheckReport(results, T, atol, traj.complete, "", notes)
+
+
+class _CallableModule(types.ModuleType):
+    """``larkit.check(traj)``: the module is also the function, so the top-level name works
+    whether or not ``larkit.check`` was imported as a module first."""
+
+    def __call__(self, traj: Trajectory, atol: float = TOL.feasibility_atol) -> CheckReport:
+        return check_trajectory(traj, atol)
+
+
+sys.modules[__name__].__class__ = _CallableModule

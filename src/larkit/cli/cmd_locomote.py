@@ -3,16 +3,18 @@
 Exit status: 0 the last waypoint was reached; 1 the run stopped before it (no feasible
 step, a step limit) or its trajectory failed the independent check; 2 bad input; 130
 interrupted (the trajectory and a summary marked incomplete are saved: ``--resume DIR``).
+A thin layer over :func:`larkit.locomote` and :func:`larkit.resume`.
 """
 
 from __future__ import annotations
 
 import argparse
-import math
 from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
+
+__all__ = ["DEFAULTS", "format_summary", "parse_fault", "parse_terrain", "register", "run_locomote"]
 
 #: Defaults of the run options (None in argparse, so --resume can tell what was given).
 DEFAULTS: dict[str, Any] = {
@@ -61,40 +63,17 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def parse_terrain(spec: str, robot_positions: Any) -> Any:
-    """``flat`` | ``slope:DEG`` | ``step:H`` to a terrain (None for flat)."""
-    from ..terrain import Slope, Step
+    """``flat`` | ``slope:DEG`` | ``step:H`` to a terrain (see :func:`larkit.locomotion.setup.parse_terrain`)."""
+    from ..locomotion.setup import parse_terrain as parse
 
-    kind, _, value = spec.partition(":")
-    if kind == "flat" and not value:
-        return None
-    if kind in ("slope", "step") and value:
-        try:
-            number = float(value)
-        except ValueError:
-            raise InputError(f"--terrain {spec}: {value!r} is not a number") from None
-        if not math.isfinite(number):
-            raise InputError(f"--terrain {spec}: must be finite")
-        if kind == "slope":
-            if not -60.0 < number < 60.0:
-                raise InputError(f"--terrain {spec}: slope angle must be in (-60, 60) degrees")
-            return Slope.from_angle(math.radians(number))
-        if not 0 < abs(number) <= 1.0:
-            raise InputError(f"--terrain {spec}: step height must be nonzero and at most 1 m")
-        return Step(height_m=number, position=float(robot_positions[:, 0].max()) + 0.25, ramp=0.05)
-    raise InputError(f"--terrain {spec!r}: expected flat, slope:DEG or step:H")
+    return parse(spec, robot_positions)
 
 
 def parse_fault(spec: str) -> tuple[int, float]:
-    """``K@T`` (or ``K``, failing from the start) to ``(actuator, time)``."""
-    k, _, t = spec.partition("@")
-    try:
-        actuator = int(k)
-        when = float(t) if t else 0.0
-    except ValueError:
-        raise InputError(f"--fail-actuator {spec!r}: expected K@T (an actuator index and a time in s)") from None
-    if actuator < 0 or not math.isfinite(when) or when < 0:
-        raise InputError(f"--fail-actuator {spec!r}: K must be >= 0 and T a time >= 0 s")
-    return actuator, when
+    """``K@T`` to ``(actuator, time)`` (see :func:`larkit.locomotion.setup.parse_fault`)."""
+    from ..locomotion.setup import parse_fault as parse
+
+    return parse(spec)
 
 
 def _given(args: argparse.Namespace) -> list[str]:
@@ -103,11 +82,7 @@ def _given(args: argparse.Namespace) -> list[str]:
 
 
 def run_locomote(args: argparse.Namespace) -> int:
-    import numpy as np
-
-    from ..locomotion.controller import LocomotionOptions
-    from ..locomotion.paths import resolve_path
-    from ..locomotion.rundir import resume_locomotion, run_locomotion
+    from ..api import locomote, resume
 
     progress = not args.quiet
     if args.resume:
@@ -115,39 +90,21 @@ def run_locomote(args: argparse.Namespace) -> int:
         if args.robot or given or args.out:
             what = "ROBOT" if args.robot else ("--out" if args.out else "--" + given[0].replace("_", "-"))
             raise InputError(f"--resume: {what} cannot be given; the run's own settings (DIR/run.json) are used")
-        summary = resume_locomotion(args.resume, progress=progress)
-        out = Path(args.resume)
+        run = resume(args.resume, kind="locomotion", progress=progress)
     else:
         if not args.robot:
             raise InputError("ROBOT: give a built-in robot name or a robot file (or --resume DIR)")
-        from ..robot_io import resolve_robot
+        from ..locomotion.setup import as_robot
 
-        robot = resolve_robot(args.robot)
+        robot = as_robot(args.robot)
         v = {k: (getattr(args, k) if getattr(args, k) is not None else d) for k, d in DEFAULTS.items()}
-        fault = parse_fault(v["fail_actuator"]) if v["fail_actuator"] else (None, 0.0)
-        options = LocomotionOptions(
-            cost=v["cost"],
-            dt=v["dt"],
-            speed=v["speed"],
-            max_steps=v["max_steps"],
-            waypoint_tol=v["waypoint_tol"],
-            recovery=not v["no_recovery"],
-            fail_actuator=fault[0],
-            fail_time=fault[1],
-            min_sigma=v["min_sigma"],
-        )
-        options.check(robot)
-        terrain = parse_terrain(v["terrain"], robot.positions)
-        spec = v["path"]
-        if spec != "s-curve":
-            resolve_path(spec, np.zeros(2))  # a bad waypoint file fails before the run starts
-        out = Path(args.out or f"locomote-{robot.name}-{options.cost}")
-        summary = run_locomotion(
-            robot, lambda com: resolve_path(spec, com), options, out, terrain=terrain, progress=progress
-        )
+        out = Path(args.out or f"locomote-{robot.name}-{v['cost']}")
+        recovery = not v.pop("no_recovery")
+        run = locomote(robot, **v, recovery=recovery, out=out, progress=progress)
+    assert run.out is not None
     if not args.quiet:
-        print(format_summary(summary, out))
-    return 0 if summary.get("completed") and summary.get("check_ok") is not False else 1
+        print(format_summary(run.summary, run.out))
+    return 0 if run.ok else 1
 
 
 def format_summary(s: dict[str, Any], out: Path) -> str:

@@ -3,7 +3,8 @@
 Exit status: 0 the morph ended (converged or at its iteration limit) and its trajectory
 passed the independent check; 1 it stopped without a feasible step or failed the check;
 2 bad input; 130 interrupted (the trajectory and a summary marked incomplete are saved:
-``--resume DIR`` continues to the same result as an uninterrupted run).
+``--resume DIR`` continues to the same result as an uninterrupted run). A thin layer over
+:func:`larkit.morph` and :func:`larkit.resume`.
 """
 
 from __future__ import annotations
@@ -71,8 +72,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run_morph_cmd(args: argparse.Namespace) -> int:
-    from ..morphing.morph import MorphOptions
-    from ..morphing.rundir import resume_morph, run_morph
+    from ..api import morph, resume
 
     progress = not args.quiet
     if args.resume:
@@ -80,41 +80,24 @@ def run_morph_cmd(args: argparse.Namespace) -> int:
         if args.robot or given:
             what = "ROBOT" if args.robot else "--" + given[0].replace("_", "-")
             raise InputError(f"--resume: {what} cannot be given; the run's own settings (DIR/run.json) are used")
-        summary = resume_morph(args.resume, progress=progress, figures=not args.no_figures)
-        out = Path(args.resume)
+        run = resume(args.resume, kind="morph", progress=progress, figures=not args.no_figures)
     else:
         if not args.robot:
             raise InputError("ROBOT: give a built-in robot name or a robot file (or --resume DIR)")
         if not args.target:
             raise InputError("--target: give cube, l-shape or a point-cloud / mesh file")
-        from ..robot_io import resolve_robot
+        from ..locomotion.setup import as_robot
 
-        robot = resolve_robot(args.robot)
-        kw: dict[str, Any] = {k: getattr(args, k) for k in ("iterations", "dt", "kappa", "kappa_final")}
-        kw["scaled"] = args.descent == "scaled"
-        options = MorphOptions(**{k: v for k, v in kw.items() if v is not None}).check()
-        if args.points is not None and args.points < 4:
-            raise InputError(f"--points: must be at least 4, got {args.points}")
-        if args.scale is not None and not (args.scale > 0 and args.scale < 1e6):
-            raise InputError(f"--scale: must be a positive number, got {args.scale}")
+        robot = as_robot(args.robot)
+        kw: dict[str, Any] = {k: getattr(args, k) for k in _RUN_OPTIONS if getattr(args, k) is not None}
+        kw.pop("out", None)
         name = Path(args.target).stem if Path(args.target).suffix else args.target
         out = Path(args.out or f"morph-{robot.name}-{name}")
-        summary = run_morph(
-            robot,
-            args.target,
-            options,
-            out,
-            placement=args.placement or "paper",
-            scale=args.scale,
-            n_points=args.points if args.points is not None else 2000,
-            seed=args.seed if args.seed is not None else 0,
-            progress=progress,
-            figures=not args.no_figures,
-        )
+        run = morph(robot, **kw, out=out, progress=progress, figures=not args.no_figures)
+    assert run.out is not None
     if not args.quiet:
-        print(format_summary(summary, out))
-    ok = summary["stop_reason"] in ("converged", "iteration_limit") and summary.get("check_ok") is not False
-    return 0 if ok else 1
+        print(format_summary(run.summary, run.out))
+    return 0 if run.ok else 1
 
 
 def format_summary(s: dict[str, Any], out: Path) -> str:

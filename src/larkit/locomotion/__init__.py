@@ -11,6 +11,7 @@ from .controller import COSTS, LocomotionOptions
 from .paths import WaypointFileError, WaypointPath, distance_to_polyline, load_waypoints, resolve_path, s_curve
 from .rolling import Pivot, RollError, RollResult, choose_pivot, roll_until_supported, rotate_about_axis, settle
 from .rundir import resume_locomotion, run_locomotion
+from .setup import frames
 
 __all__ = [
     "COSTS",
@@ -25,6 +26,7 @@ __all__ = [
     "contact_rows",
     "contact_vertices",
     "distance_to_polyline",
+    "frames",
     "height_above_ground",
     "load_waypoints",
     "resolve_path",

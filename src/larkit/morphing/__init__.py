@@ -10,6 +10,7 @@ from .metrics import ShapeDistances, shape_distances
 from .outer_mesh import OuterMesh, outer_mesh
 from .placement import Similarity, align_target
 from .projection import B_matrix, Projection, barycentric_matrix, closest_points
+from .setup import frames
 from .targets import BUILTIN_TARGETS, load_target, place_target, sample_surface
 
 __all__ = [
@@ -25,6 +26,7 @@ __all__ = [
     "closest_points",
     "descent_direction",
     "energy",
+    "frames",
     "gershgorin_bound",
     "load_target",
     "outer_mesh",

@@ -16,13 +16,15 @@ Each iteration at configuration ``x_k``:
 
 The state of the loop is the configuration and the iteration number only, both stored with
 every frame, so a run resumed from its last saved frame repeats an uninterrupted run bit
-for bit (:mod:`larkit.morphing.rundir`).
+for bit (:mod:`larkit.rundir`). :func:`iterate` is the loop as a generator of frames: it
+writes, draws and checks nothing.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+import time as _time
+from collections.abc import Generator
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
@@ -30,12 +32,13 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..errors import InputError
+from ..frames import Frame, Stop
 from ..model import Robot
 from .energy import EnergyTerms, descent_direction, energy_from_projection, gershgorin_rows, spring_matrix
 from .metrics import ShapeDistances, shape_distances
 from .projection import Projection, closest_points
 
-__all__ = ["Evaluation", "MorphOptions", "Morpher", "Stop", "run_loop"]
+__all__ = ["Evaluation", "MorphOptions", "Morpher", "Stop", "iterate"]
 
 
 @dataclass(frozen=True)
@@ -151,14 +154,6 @@ class Evaluation:
     distances: ShapeDistances | None
 
 
-@dataclass
-class Stop:
-    """Why a morph stopped: ``converged``, ``iteration_limit``, ``infeasible``, ``interrupted``, ``error``."""
-
-    reason: str
-    details: dict[str, Any]
-
-
 class Morpher:
     """One robot morphing to one target: the per-iteration work, stateless between calls.
 
@@ -246,36 +241,32 @@ def _converged(energies: list[float], options: MorphOptions, iteration: int) -> 
     return bool(old - new <= options.tol * max(old, 1e-300))
 
 
-def run_loop(
-    morpher: Morpher,
-    writer: Any,
-    *,
-    energies: list[float],
-    on_frame: Callable[[int], None] | None = None,
-) -> Stop:
-    """Iterate from the writer's last frame until the morph stops.
+def iterate(
+    morpher: Morpher, positions: np.ndarray, time: float, iteration: int, energies: list[float]
+) -> Generator[Frame, None, Stop]:
+    """Iterate from a frame until the morph stops: yield each new frame, return the Stop.
 
     Parameters
     ----------
     morpher : Morpher
-    writer : larkit.trajectory.TrajectoryWriter
-        Holds at least the start frame (with its :meth:`Morpher.record` values).
+    positions : ndarray, shape (n, 3)
+        The last frame's positions (m).
+    time : float
+        Its time (s).
+    iteration : int
+        Its iteration number.
     energies : list of float
-        The energies of the frames so far (extended in place).
-    on_frame : callable, optional
-        Called with the iteration number after each appended frame (progress, flushing).
+        The energies of the frames so far (extended in place: the convergence test).
 
     Returns
     -------
     Stop
     """
     opts = morpher.options
-    traj = writer.trajectory()
-    pos = traj.positions[-1].copy()
-    t = float(traj.time[-1])
-    it = int(traj.extra["iteration"][-1])
+    pos, t, it = positions, float(time), int(iteration)
     ev = morpher.evaluate(pos, it)
     while True:
+        t0 = _time.perf_counter()
         if _converged(energies, opts, it):
             return Stop("converged", {"iteration": it, "time": t})
         if it >= opts.iterations:
@@ -287,7 +278,7 @@ def run_loop(
         t = t + float(res.dt)
         pos = np.asarray(res.positions, dtype=np.float64)
         ev = morpher.evaluate(pos, it)
-        writer.append(t, pos, length_rates=res.L_dot, **morpher.record(ev, it))
         energies.append(ev.terms.total)
-        if on_frame is not None:
-            on_frame(it)
+        yield Frame(
+            t, pos, length_rates=res.L_dot, records=morpher.record(ev, it), step_time_s=_time.perf_counter() - t0
+        )

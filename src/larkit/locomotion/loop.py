@@ -1,0 +1,141 @@
+"""The locomotion loop as a generator of frames (paper section IV): no files, no figures, no checker.
+
+:func:`steps` continues from a :class:`LoopState` (the start, or the last frame of a saved
+run) and yields one :class:`~larkit.frames.Frame` per step; its return value is the
+:class:`~larkit.frames.Stop`. The loop's whole state is stored with every frame (the
+``ctl_*`` records, see :func:`frame_state`), so a run resumed from its last saved frame
+continues exactly as the uninterrupted run would have.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Generator
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+
+from ..frames import Frame, Stop
+from .contacts import contact_vertices
+from .controller import Controller, clearance_at, contact_mask
+from .recovery import RecoveryState
+
+__all__ = ["STATE_KEYS", "LoopState", "frame_state", "sigma_at", "start_frame", "steps"]
+
+#: Per-frame records the loop needs to go on from a frame.
+STATE_KEYS = ("ctl_waypoint", "ctl_level", "ctl_left", "ctl_events", "roll_count", "step_level")
+
+
+@dataclass
+class LoopState:
+    """Where the loop goes on from: the last frame's positions ``(n, 3)`` (m), time (s),
+    step index, current waypoint index and recovery state."""
+
+    positions: np.ndarray
+    time: float
+    step: int
+    waypoint: int
+    recovery: RecoveryState
+
+    @classmethod
+    def of(cls, traj: Any) -> LoopState:
+        """The state after the last frame of a recorded locomotion trajectory."""
+        x = traj.extra
+        return cls(
+            traj.positions[-1].copy(),
+            float(traj.time[-1]),
+            traj.n_frames - 1,
+            int(x["ctl_waypoint"][-1]),
+            RecoveryState(int(x["ctl_level"][-1]), int(x["ctl_left"][-1]), int(x["ctl_events"][-1])),
+        )
+
+
+def frame_state(waypoint: int, rstate: RecoveryState, rolls: int, level: int, clearance: float) -> dict[str, Any]:
+    """The controller state stored with a frame (what the loop needs to go on from it), and
+    a lower bound of the smallest clearance over the step into it (left out for a robot
+    without two actuators sharing no joint).
+
+    The bound is the step's certified one, tight when actuators come close but loose when
+    they are far apart; it is stored as ``clearance_bound``, not ``min_clearance``, so
+    that Fig. 5 (``plot_constraint_history``) draws the exact clearance of every frame.
+    """
+    out: dict[str, Any] = {
+        "ctl_waypoint": np.int64(waypoint),
+        "ctl_level": np.int64(rstate.level),
+        "ctl_left": np.int64(rstate.left),
+        "ctl_events": np.int64(rstate.events),
+        "roll_count": np.int64(rolls),
+        "step_level": np.int64(level),
+    }
+    if math.isfinite(clearance):
+        out["clearance_bound"] = np.float64(clearance)
+    return out
+
+
+def sigma_record(ctl: Controller, sigma: float | None, positions: np.ndarray) -> dict[str, Any]:
+    """``sigma_min`` of a frame (the step's, at the start of the step into it; computed at
+    the frame when the step gives none), recorded when the run keeps it above ``min_sigma``."""
+    if ctl.options.min_sigma is None:
+        return {}
+    return {"sigma_min": np.float64(sigma_at(ctl, positions) if sigma is None else sigma)}
+
+
+def sigma_at(ctl: Controller, positions: np.ndarray) -> float:
+    """Smallest singular value of ``H = [R; C]`` with the contacts of ``positions`` held."""
+    from ..kinematics import rigidity_matrix
+    from ..step.sigma import held_rows, sigma_min
+
+    A_eq, _ = ctl.equalities(positions, contact_vertices(positions, ctl.terrain), None, 0.0)
+    R = rigidity_matrix(positions, ctl.robot.edges)
+    return float(sigma_min(sp.vstack([R, held_rows(A_eq, R.shape[1])], format="csr"))[0])
+
+
+def start_frame(ctl: Controller, start: np.ndarray) -> Frame:
+    """Frame 0: the settled start ``(n, 3)`` with its contacts and the initial controller state."""
+    robot = ctl.robot
+    records = {
+        **frame_state(waypoint=0, rstate=RecoveryState(), rolls=0, level=-1, clearance=clearance_at(robot, start)),
+        **sigma_record(ctl, None, start),
+    }
+    return Frame(
+        0.0, start, contacts=contact_mask(robot.n_vertices, contact_vertices(start, ctl.terrain)), records=records
+    )
+
+
+def steps(ctl: Controller, state: LoopState) -> Generator[Frame, None, Stop]:
+    """Step from ``state`` until the run stops; yield each new frame, return the Stop.
+
+    The caller sets the locked length of a faulty actuator first
+    (:meth:`Controller.restore_fault`, from the frames so far).
+    """
+    pos, t, k, wp, rstate = state.positions, state.time, state.step, state.waypoint, state.recovery
+    W = len(ctl.path.waypoints)
+    while True:
+        wp = ctl.next_waypoint(pos, wp)
+        if wp == W:
+            return Stop("completed", {"time": t, "waypoints_reached": W})
+        if k >= ctl.options.max_steps:
+            return Stop("max_steps", {"time": t, "waypoints_reached": wp, "max_steps": ctl.options.max_steps})
+        rec, rstate, stop = ctl.step(pos, t, wp, rstate)
+        if rec is None:
+            assert stop is not None
+            stop.details["waypoints_reached"] = wp
+            stop.details["step"] = k
+            return Stop(stop.reason, stop.details)
+        k += 1
+        pos, t = rec.positions, rec.time
+        records = {
+            **frame_state(waypoint=wp, rstate=rstate, rolls=rec.n_rolls, level=rec.level, clearance=rec.min_clearance),
+            **sigma_record(ctl, rec.sigma_min, pos),
+        }
+        yield Frame(
+            t,
+            pos,
+            length_rates=rec.L_dot,
+            contacts=contact_mask(len(pos), rec.contacts),
+            rolled=rec.n_rolls > 0,
+            records=records,
+            step_time_s=rec.step_time_s,
+        )
