@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -133,3 +134,39 @@ def test_resume_with_the_other_task_names_the_right_command(tmp_path: Path, caps
     capsys.readouterr()
     _one_line_error(capsys, ["locomote", "--resume", str(morph)], "larkit morph --resume", str(morph))
     _one_line_error(capsys, ["morph", "--resume", str(loco)], "larkit locomote --resume", str(loco))
+
+
+RUN_CASES = sorted(EXPECTED["runs"].items())
+
+
+def test_every_damaged_run_folder_is_listed() -> None:
+    assert set(EXPECTED["runs"]) == {p.name for p in (CORPUS / "runs").iterdir()}
+
+
+@pytest.mark.parametrize(("name", "expected"), RUN_CASES, ids=[n for n, _ in RUN_CASES])
+def test_resume_of_a_damaged_run_folder(tmp_path: Path, capsys, name: str, expected: list[str]) -> None:
+    command, message = expected
+    source = CORPUS / "runs" / name
+    target = tmp_path / name
+    if source.is_dir():
+        shutil.copytree(source, target)  # a resume may write: never into the corpus
+    else:
+        shutil.copy(source, target)
+    before = {p.name: p.read_bytes() for p in target.iterdir()} if target.is_dir() else None
+    _one_line_error(capsys, [command, "--resume", str(target), "--quiet"], message, name)
+    if before is not None:  # refused before anything was written
+        assert {p.name: p.read_bytes() for p in target.iterdir()} == before
+
+
+@pytest.mark.parametrize("command", ["locomote", "morph"])
+def test_resume_of_an_empty_or_missing_folder(tmp_path: Path, capsys, command: str) -> None:
+    _one_line_error(capsys, [command, "--resume", str(tmp_path), "--quiet"], "not a run folder (no run.json)", "run")
+    gone = tmp_path / "gone"
+    _one_line_error(capsys, [command, "--resume", str(gone), "--quiet"], "no such folder", str(gone))
+
+
+def test_a_damaged_run_folder_gives_no_traceback_from_the_console_script(tmp_path: Path) -> None:
+    shutil.copytree(CORPUS / "runs" / "loco-run-waypoints-abc", tmp_path / "r")
+    proc = _larkit("locomote", "--resume", str(tmp_path / "r"), "--quiet")
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr

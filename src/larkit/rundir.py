@@ -332,6 +332,8 @@ def open_run(out: str | Path, kind: str | None = None) -> tuple[Task, Any, dict[
     if not traj_file.is_file():
         raise InputError(f"--resume {out}: no {_TRAJECTORY} (nothing to resume from)")
     traj = load_trajectory(traj_file)
+    if traj.task != found:
+        raise InputError(f"{traj_file}: a {traj.task!r} trajectory, not a {found} one")
     cls = _task_class(TASKS[found])
     try:
         task = cls.from_run(run, traj)
@@ -411,7 +413,9 @@ def resume(
         return traj, previous
     folder = Path(out)
     with sigterm_as_interrupt():
-        writer = TrajectoryWriter.resume(folder / _TRAJECTORY, task.robot, flush_every_s=_NEVER)
+        # The task's static keys stay static even when their length equals the frame count.
+        static = tuple(task.static())
+        writer = TrajectoryWriter.resume(folder / _TRAJECTORY, task.robot, flush_every_s=_NEVER, static_keys=static)
         wall = previous.get("wall_time_s")
         return _drive(
             task,

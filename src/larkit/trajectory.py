@@ -555,14 +555,20 @@ class TrajectoryWriter:
 
     @classmethod
     def resume(
-        cls, path: str | os.PathLike[str], robot: Robot | None = None, *, flush_every_s: float = 1.0
+        cls,
+        path: str | os.PathLike[str],
+        robot: Robot | None = None,
+        *,
+        flush_every_s: float = 1.0,
+        static_keys: tuple[str, ...] = (),
     ) -> TrajectoryWriter:
         """Reopen an (incomplete) trajectory file to append more frames to it.
 
         The frames already on disk are kept bit for bit; the caller continues from
         ``writer.trajectory().positions[-1]`` at time ``time[-1]``. ``robot`` defaults to
         the one recorded in the file. The static keys are taken from the file; an extra
-        key whose first dimension is the number of frames counts as a per-frame record.
+        key whose first dimension is the number of frames counts as a per-frame record,
+        unless it is named in ``static_keys`` (a static ``(2,)`` array of a 2-frame run).
         """
         traj = load_trajectory(path)
         robot = robot if robot is not None else traj.robot(-1)
@@ -571,7 +577,7 @@ class TrajectoryWriter:
         static: dict[str, Any] = {k: getattr(traj, k) for k in ("terrain", "target_points", "faces", "waypoints")}
         static = {k: v for k, v in static.items() if v is not None}
         T = traj.n_frames
-        per_frame = {k: v for k, v in traj.extra.items() if v.ndim >= 1 and v.shape[0] == T}
+        per_frame = {k: v for k, v in traj.extra.items() if k not in static_keys and v.ndim >= 1 and v.shape[0] == T}
         static.update({k: v for k, v in traj.extra.items() if k not in per_frame})
         writer = cls(path, robot, task=traj.task or "", static=static, flush_every_s=flush_every_s)
         writer._static.update(
