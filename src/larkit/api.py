@@ -81,7 +81,7 @@ def locomote(
     robot: Robot | str,
     *,
     path: Any = "s-curve",
-    cost: str = "formation",
+    cost: Any = "formation",
     dt: float = 0.1,
     speed: float = 0.2,
     max_steps: int = 3000,
@@ -106,8 +106,10 @@ def locomote(
     path : str, WaypointPath, array_like (w, 2) or callable
         ``"s-curve"`` (the paper's S, relative to the start), a CSV/JSON waypoint file,
         waypoints x, y (m, absolute), or a function of the start's centre of mass.
-    cost : str
-        ``"min-rate"`` (eq. 14), ``"sparse"`` (L1) or ``"formation"`` (eq. 17).
+    cost : str or Objective
+        ``"min-rate"`` (eq. 14), ``"sparse"`` (L1) or ``"formation"`` (eq. 17), or an
+        objective of your own (:class:`larkit.objectives.Objective`; in memory only: its
+        folder could not be resumed).
     dt, speed : float
         Time step (s) and centre-of-mass speed (m/s).
     max_steps : int
@@ -147,6 +149,8 @@ def locomote(
     from .rundir import execute
     from .runio import sigterm_as_interrupt
 
+    if out is not None and not isinstance(cost, str):
+        raise InputError("cost: an objective of your own runs in memory only (out=None): its folder could not resume")
     with sigterm_as_interrupt() if out is not None else contextlib.nullcontext():
         setup = prepare(
             robot,

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Generator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -109,7 +109,7 @@ def prepare(
     robot: Robot | str,
     *,
     path: PathSpec = "s-curve",
-    cost: str = "formation",
+    cost: Any = "formation",
     dt: float = 0.1,
     speed: float = 0.2,
     max_steps: int = 3000,
@@ -122,6 +122,11 @@ def prepare(
 ) -> Setup:
     """Check every input of a locomotion run and place the robot (see :func:`larkit.locomote`).
 
+    ``cost`` may also be an objective of your own (an object with a ``name`` and a
+    ``qp_data(robot, positions, R)`` method, :class:`larkit.objectives.Objective`): the
+    run uses it where a named cost would be used (the recovery ladder still falls back
+    to the formation cost).
+
     Raises
     ------
     InputError
@@ -133,6 +138,13 @@ def prepare(
     from .loop import sigma_at
 
     robot = as_robot(robot)
+    objective = None
+    if not isinstance(cost, str):
+        from ..objectives import Objective
+
+        if not isinstance(cost, Objective) or not isinstance(cost.name, str):
+            raise InputError(f"cost: expected a cost name or an objective (name, qp_data), got {type(cost).__name__}")
+        objective, cost = cost, "formation"  # the options are checked with a named cost
     if isinstance(fail_actuator, str):
         fail_actuator, fail_time = parse_fault(fail_actuator)
     options = LocomotionOptions(
@@ -156,6 +168,9 @@ def prepare(
     require_feasible_start(robot, start, ConstraintOptions(terrain=terrain))
     placed = make_path(centre_of_mass(start, robot.masses))
     ctl = Controller(robot, placed, options, terrain)
+    if objective is not None:
+        options = replace(options, cost=objective.name)
+        ctl.options, ctl._cost = options, objective
     if options.min_sigma is not None and (sigma0 := sigma_at(ctl, start)) < options.min_sigma:
         raise InputError(
             f"--min-sigma {options.min_sigma:g}: the start's smallest singular value of H is already "
