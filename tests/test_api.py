@@ -192,3 +192,13 @@ def test_a_folder_run_resumes_and_a_finished_one_is_left_as_is(tmp_path: Path) -
     assert again.summary == run.summary == json.loads((out / "summary.json").read_text())
     assert {p.name: (p.stat().st_mtime_ns, p.read_bytes()) for p in out.iterdir()} == stamp
     assert os.path.samefile(again.out, out)  # type: ignore[arg-type]
+
+
+def test_one_way_of_cleaning_old_files(tmp_path: Path) -> None:
+    # a folder that held a locomotion run, reused for a morph: nothing of the old run may pass for the new one
+    out = tmp_path / "r"
+    out.mkdir()
+    for name in ("fig3_snapshots.png", "fig4_com_path.png", "fig7_snapshots.png", "summary.json", "run.json"):
+        (out / name).write_text("old")
+    larkit.morph("octahedron", **MORPH, out=out, figures=False, check=False)
+    assert sorted(p.name for p in out.iterdir()) == ["run.json", "summary.json", "trajectory.npz"]
