@@ -202,3 +202,28 @@ def test_one_way_of_cleaning_old_files(tmp_path: Path) -> None:
         (out / name).write_text("old")
     larkit.morph("octahedron", **MORPH, out=out, figures=False, check=False)
     assert sorted(p.name for p in out.iterdir()) == ["run.json", "summary.json", "trajectory.npz"]
+
+
+def test_task_loops_import_no_file_io_no_plotting_no_checker() -> None:
+    import ast
+
+    src = Path(__file__).parent.parent / "src" / "larkit"
+    loops = [
+        "locomotion/loop.py",
+        "locomotion/controller.py",
+        "locomotion/rolling.py",
+        "locomotion/recovery.py",
+        "morphing/morph.py",
+        "frames.py",
+    ]
+    forbidden = ("trajectory", "runio", "rundir", "plotting", "render", "viewer", "export", "check", "report")
+    for rel in loops:
+        tree = ast.parse((src / rel).read_text())
+        names = [
+            (n.module or "") if isinstance(n, ast.ImportFrom) else a.name
+            for n in ast.walk(tree)
+            if isinstance(n, (ast.Import, ast.ImportFrom))
+            for a in n.names
+        ]
+        bad = [m for m in names if m.split(".")[-1] in forbidden or "matplotlib" in m]
+        assert not bad, (rel, bad)
