@@ -73,6 +73,7 @@ class Task(Protocol):
     ) -> dict[str, Any]: ...
     def figures(self, traj: Any, out: Path) -> None: ...
     def progress(self, traj: Any) -> dict[str, Any]: ...
+    def postfix(self, frame: Frame) -> dict[str, Any] | None: ...
 
 
 def worst_constraint(traj: Any) -> dict[str, Any]:
@@ -247,6 +248,8 @@ def _drive(
                 _record(writer, frame)
                 step_times.append(frame.step_time_s)
                 bar.update(1)
+                if not bar.disable and len(step_times) % 10 == 0 and (post := task.postfix(frame)):
+                    bar.set_postfix(**post)
                 if time.perf_counter() - last_flush >= flush_every_s:
                     writer.flush()
                     write_summary(False)

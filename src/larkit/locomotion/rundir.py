@@ -202,6 +202,10 @@ class LocomotionTask:
     def figures(self, traj: Any, out: Path) -> None:
         _figures(traj, self.run, out)
 
+    def postfix(self, frame: Frame) -> dict[str, Any] | None:
+        wp = int(frame.records["ctl_waypoint"])
+        return {"waypoint": f"{wp}/{len(self.setup.path.waypoints)}"}
+
     def progress(self, traj: Any) -> dict[str, Any]:
         cost = self.setup.options.cost
         return {

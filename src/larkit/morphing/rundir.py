@@ -144,6 +144,9 @@ class MorphTask:
         plot_snapshots(traj, out / FILES["snapshots"], n=6)
         plot_morph_history(_history(traj), out / FILES["history"])
 
+    def postfix(self, frame: Frame) -> dict[str, Any] | None:
+        return {"E": f"{float(frame.records['energy']):.4g}"}
+
     def progress(self, traj: Any) -> dict[str, Any]:
         it = int(traj.extra["iteration"][-1])
         return {
