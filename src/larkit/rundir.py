@@ -285,10 +285,16 @@ def _one_line(exc: BaseException) -> str:
     return " ".join(str(exc).split())
 
 
+def _no_constant(name: str) -> Any:
+    # larkit writes strict JSON (write_json_atomic): a NaN or Infinity means a damaged file,
+    # and would fail the summary written from it later.
+    raise ValueError(f"{name} is not a number larkit writes")
+
+
 def _read_json(path: Path, what: str) -> Any:
     try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
+        return json.loads(path.read_text(encoding="utf-8"), parse_constant=_no_constant)
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
         raise InputError(f"{path}: not a readable {what} ({type(exc).__name__}: {_one_line(exc)})") from None
 
 

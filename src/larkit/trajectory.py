@@ -294,7 +294,9 @@ def load_trajectory(path: str | os.PathLike[str]) -> Trajectory:
                     raise _err(where, key, f"cannot be read without pickle ({exc})") from None
     except TrajectoryError:
         raise
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError) as exc:
+    # zipfile raises NotImplementedError (an unknown compression method) and RuntimeError
+    # (an encrypted entry) for damaged headers too.
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError, NotImplementedError, RuntimeError) as exc:
         if not zipfile.is_zipfile(path):  # numpy would suggest unpickling it: never for a trajectory
             raise TrajectoryError(f"{where}: not a readable .npz trajectory (not a zip archive)") from None
         raise TrajectoryError(f"{where}: not a readable .npz trajectory ({exc})") from None

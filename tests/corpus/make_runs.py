@@ -85,6 +85,12 @@ DAMAGES: dict[str, tuple[str, Callable[[Path], None], str, str]] = {
     "loco-run-dt-string": ("loco", _edit_run(_set(("options", "dt"), "fast")), "locomote", "--dt"),
     "loco-run-cost-number": ("loco", _edit_run(_set(("options", "cost"), 3)), "locomote", "--cost"),
     "loco-run-unknown-option": ("loco", _edit_run(_set(("options", "colour"), "red")), "locomote", "colour"),
+    "loco-run-option-missing": ("loco", _edit_run(lambda r: _drop("cost")(r["options"])), "locomote", "lacks 'cost'"),
+    "loco-run-recovery-number": ("loco", _edit_run(_set(("options", "recovery"), 2)), "locomote", "'recovery' must be"),
+    "loco-run-nan": ("loco", _text("run.json", '{"version": NaN, "path": {}}'), "locomote", "NaN is not a number"),
+    "morph-run-nan-option": (
+        "morph", _edit_run(_set(("options",), {"": float("nan")})), "morph", "NaN is not",
+    ),
     "loco-run-fault-string": ("loco", _edit_run(_set(("options", "fail_actuator"), "x")), "locomote", "TypeError"),
     "loco-run-terrain-bad": ("loco", _edit_run(_set(("terrain",), {"kind": "moon"})), "locomote", "run.json"),
     "loco-run-version": ("loco", _edit_run(_set(("version",), 2)), "locomote", "unsupported version 2"),

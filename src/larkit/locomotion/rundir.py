@@ -163,10 +163,18 @@ class LocomotionTask:
         path = WaypointPath(
             p["name"], _finite(p["waypoints"], (None, 2), "'waypoints'"), _finite(p["start"], (2,), "'start'")
         )
-        if not isinstance(run["options"], dict):
+        given = run["options"]
+        if not isinstance(given, dict):
             raise InputError("'options' must be an object")
-        options = LocomotionOptions(**run["options"])
+        # Every option is written by larkit (min_sigma since issue 10): a missing one is damage.
+        missing = [f for f in LocomotionOptions.__dataclass_fields__ if f not in given and f != "min_sigma"]
+        if missing:
+            raise InputError(f"'options' lacks {missing[0]!r}")
+        options = LocomotionOptions(**given)
         options.check(robot)
+        if not isinstance(options.recovery, bool):
+            raise InputError(f"'recovery' must be true or false, got {options.recovery!r}")
+        run = {**run, "options": options.to_dict()}
         terrain = None if run["terrain"] is None else terrain_from_spec(run["terrain"])
         ctl = Controller(robot, path, options, terrain)
         return cls(Setup(robot, path, options, terrain, traj.positions[0], ctl), run)
