@@ -165,7 +165,7 @@ def main() -> None:
         expected["not-a-folder.txt"] = ["locomote", "a file, not a run folder"]
     data = json.loads((HERE / "expected.json").read_text())
     data["runs"] = expected
-    (HERE / "expected.json").write_text(json.dumps(data, indent=1) + "\n")
+    (HERE / "expected.json").write_text(json.dumps(data, indent=2) + "\n")
 
 
 if __name__ == "__main__":
