@@ -99,13 +99,9 @@ def summarize(
 
 
 def _figures(traj: Any, run: dict[str, Any], out: Path) -> None:
-    from ..plotting import plot_com_paths, plot_constraint_history, plot_snapshots
+    from ..runfigures import locomotion_figures
 
-    polyline = np.vstack([np.asarray(run["path"]["start"])[None, :], np.asarray(run["path"]["waypoints"])])
-    label = run["options"]["cost"] + ("" if run["options"]["recovery"] else " (no recovery)")
-    plot_com_paths({label: traj}, polyline, out / FILES["com_path"])
-    plot_constraint_history(traj, out / FILES["constraints"])
-    plot_snapshots(traj, out / FILES["snapshots"], n=6)
+    locomotion_figures(traj, run, out, FILES)
 
 
 def _run_config(setup: Setup) -> dict[str, Any]:

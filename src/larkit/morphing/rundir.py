@@ -38,11 +38,6 @@ FILES = {
 STATE_KEYS = ("iteration", "energy", "energy_dist", "energy_spring", "kappa", "chamfer", "hausdorff")
 
 
-def _history(traj: Any) -> dict[str, np.ndarray]:
-    x = traj.extra
-    return {k: np.asarray(x[k]) for k in ("iteration", "energy", "chamfer", "hausdorff") if k in x}
-
-
 def _summary(
     traj: Any, run: dict[str, Any], stop: Stop | None, *, complete: bool, wall: float, step_ms: list
 ) -> dict[str, Any]:
@@ -139,10 +134,9 @@ class MorphTask:
         return _summary(traj, self.run, stop, complete=complete, wall=wall_time_s, step_ms=ms)
 
     def figures(self, traj: Any, out: Path) -> None:
-        from ..plotting import plot_morph_history, plot_snapshots
+        from ..runfigures import morph_figures
 
-        plot_snapshots(traj, out / FILES["snapshots"], n=6)
-        plot_morph_history(_history(traj), out / FILES["history"])
+        morph_figures(traj, out, FILES)
 
     def postfix(self, frame: Frame) -> dict[str, Any] | None:
         return {"E": f"{float(frame.records['energy']):.4g}"}
