@@ -2,6 +2,12 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import time
+from pathlib import Path
+from typing import Any
+
 import numpy as np
 import pytest
 
@@ -37,3 +43,30 @@ def random_framework(rng: np.random.Generator, n: int, density: float = 0.6) -> 
                 edges.add((i, j))
     limits = ActuatorLimits(min_length=0.0, max_length=100.0, diameter=0.0)
     return Robot("random", pos, np.array(sorted(edges)), limits)
+
+
+def start_paused(
+    cmd: list[str], marker: Path, at_frame: int, *, only_in: str = "", env: dict[str, str] | None = None, **popen: Any
+) -> subprocess.Popen:
+    """Start ``cmd`` with the writer's test pause at frame ``at_frame``; return once it is paused.
+
+    The run flushes its ``at_frame``-th frame, writes ``marker`` and waits for a signal
+    (``larkit.runio.pause_hook_due``), so the test signals at a known point whatever the
+    machine's speed. Raises AssertionError if the process ends before it pauses.
+    """
+    full_env = {**(env if env is not None else os.environ), "MPLBACKEND": "Agg"}
+    full_env.update(
+        {
+            "LARKIT_TEST_PAUSE_AT": str(at_frame),
+            "LARKIT_TEST_PAUSE_IN": only_in,
+            "LARKIT_TEST_PAUSE_MARKER": str(marker),
+        }
+    )
+    proc = subprocess.Popen(cmd, env=full_env, **popen)
+    while not marker.exists():  # event, not a sleep-and-hope: the marker is written once paused
+        if proc.poll() is not None:
+            raise AssertionError(
+                f"{cmd[:4]} ended (status {proc.returncode}) before its test pause at frame {at_frame}"
+            )
+        time.sleep(0.02)
+    return proc

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+from conftest import start_paused
 from larkit.demo import COSTS, TARGETS, DemoSettings, plan_experiments
 from larkit.report import REPORT_SECTIONS
 
@@ -68,25 +69,20 @@ def test_results_table_has_every_run(quick_demo: Path) -> None:
 def test_sigterm_then_resume_finishes_the_demo(tmp_path: Path) -> None:
     """End a real demo with SIGTERM after two experiments; --resume reuses them and finishes."""
     import signal
-    import time
 
     out = tmp_path / "demo"
     args = [sys.executable, "-m", "larkit", "demo", "--quick", "--no-render", "--jobs", "1", "--out", str(out)]
-    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    deadline = time.monotonic() + 300
-    while time.monotonic() < deadline:
-        try:
-            if len(json.loads((out / "results.json").read_text())["experiments"]) >= 2:
-                break
-        except (OSError, json.JSONDecodeError, KeyError):
-            pass
-        time.sleep(0.1)
+    # With one job the experiments run in plan order; the third pauses at its 3rd frame
+    # until signalled, so exactly two are finished whatever the machine's speed.
+    third = plan_experiments(DemoSettings(out=out))[2]
+    where = f"{third.out.parent.name}/{third.out.name}/"
+    proc = start_paused(args, tmp_path / "paused", 3, only_in=where, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     proc.send_signal(signal.SIGTERM)
     assert proc.wait(timeout=120) == 130
-    assert "continue with --resume" in (proc.stdout.read() if proc.stdout else "")
+    assert b"continue with --resume" in (proc.stdout.read() if proc.stdout else b"")
     first = json.loads((out / "results.json").read_text())
     finished = {r["key"] for r in first["experiments"]}
-    assert 2 <= len(finished) < 10
+    assert len(finished) == 2 and third.key not in finished
     assert "Status: running" in (out / "report.md").read_text()
     rc = subprocess.run([*args, "--resume"], capture_output=True, text=True, timeout=600)
     assert rc.returncode == 0, rc.stdout + rc.stderr

@@ -8,12 +8,12 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from conftest import start_paused
 from larkit.check import check_trajectory
 from larkit.cli import main
 from larkit.errors import InputError
@@ -208,28 +208,20 @@ def test_cli_run_and_resume_flags(tmp_path, capsys):
 
 def test_sigterm_leaves_a_readable_run_that_resumes_to_the_same_end(tmp_path):
     """End a real run with SIGTERM, then resume it: same trajectory as an uninterrupted run."""
-    # pyramid34 for 600 steps: seconds of loop, so the signal lands inside it.
-    args = [sys.executable, "-m", "larkit", "locomote", "pyramid34", "--max-steps", "600", "--quiet"]
+    args = [sys.executable, "-m", "larkit", "locomote", "pyramid34", "--max-steps", "60", "--quiet"]
     env = {**os.environ, "MPLBACKEND": "Agg"}
     ref = tmp_path / "ref"
     subprocess.run([*args, "--out", str(ref)], env=env, check=False, timeout=300)
     killed = tmp_path / "killed"
-    proc = subprocess.Popen([*args, "--out", str(killed)], env=env)
     summary = killed / FILES["summary"]
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline:  # wait for the first flush after a few steps
-        try:
-            if json.loads(summary.read_text()).get("steps", 0) >= 5:
-                break
-        except (OSError, json.JSONDecodeError):
-            pass
-        time.sleep(0.05)
+    # The run pauses after its 6th frame until signalled: no race with the machine's speed.
+    proc = start_paused([*args, "--out", str(killed)], tmp_path / "paused", 6, env=env)
     proc.send_signal(signal.SIGTERM)
     assert proc.wait(timeout=60) == 130
     s = json.loads(summary.read_text())
     assert s["complete"] is False and s["stop_reason"] == "interrupted"
     part = load_trajectory(killed / FILES["trajectory"])
-    assert not part.complete and 1 <= part.n_frames <= 601
+    assert not part.complete and part.n_frames == 6
     assert check_trajectory(part).ok
     assert main(["locomote", "--resume", str(killed), "--quiet"]) in (0, 1)
     a, b = load_trajectory(ref / FILES["trajectory"]), load_trajectory(killed / FILES["trajectory"])

@@ -6,12 +6,12 @@ import json
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from conftest import start_paused
 from larkit.check import check_trajectory
 from larkit.cli import main
 from larkit.errors import InputError
@@ -120,19 +120,11 @@ def test_sigterm_leaves_a_readable_run_that_resumes_to_the_same_result(tmp_path:
     out = tmp_path / "killed"
     cmd = [sys.executable, "-m", "larkit", "morph", "pyramid34", "--target", "cube", "--points", "200"]
     cmd += ["--iterations", "100", "--no-figures", "--quiet", "--out", str(out)]
-    proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 120
+    # The run pauses after its 5th frame until signalled: no race with the machine's speed.
+    proc = start_paused(cmd, tmp_path / "paused", 5, stderr=subprocess.PIPE, text=True)
     try:
-        while time.monotonic() < deadline and proc.poll() is None:
-            try:
-                if load_trajectory(out / "trajectory.npz").n_frames >= 2:
-                    break
-            except (InputError, OSError):
-                pass
-            time.sleep(0.05)
-        assert proc.poll() is None, "the run ended before it could be interrupted"
         proc.send_signal(signal.SIGTERM)
-        rc = proc.wait(timeout=60)
+        rc = proc.wait(timeout=120)
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -141,7 +133,7 @@ def test_sigterm_leaves_a_readable_run_that_resumes_to_the_same_result(tmp_path:
     summary = json.loads((out / "summary.json").read_text())
     assert summary["complete"] is False and summary["stop_reason"] == "interrupted"
     part = load_trajectory(out / "trajectory.npz")
-    assert 2 <= part.n_frames < 101 and check_trajectory(part).ok
+    assert part.n_frames == 5 and not part.complete and check_trajectory(part).ok
     assert main(["morph", "--resume", str(out), "--quiet", "--no-figures"]) == 0
     ref = tmp_path / "ref"
     run_morph(get_robot("pyramid34"), "cube", MorphOptions(iterations=100), ref, n_points=200, figures=False)

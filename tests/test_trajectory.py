@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 import subprocess
 import sys
 import textwrap
@@ -13,6 +14,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
+from conftest import start_paused
 from larkit.errors import InputError
 from larkit.model import ActuatorLimits, Robot
 from larkit.terrain import Step
@@ -122,26 +124,36 @@ def test_exception_inside_context_keeps_frames(tmp_path: Path) -> None:
     assert back.n_frames == 3 and not back.complete
 
 
-def test_killed_process_leaves_readable_file(tmp_path: Path) -> None:
-    # SIGKILL: no Python cleanup at all; the file holds the frames of the last flush
-    path = tmp_path / "run.npz"
-    script = textwrap.dedent(f"""
-        import os, signal, numpy as np
+def _writer_script(path: Path, flush_every_s: float) -> str:
+    return textwrap.dedent(f"""
+        import numpy as np
         from larkit.model import ActuatorLimits, Robot
         from larkit.trajectory import TrajectoryWriter
         pos = np.array({POS.tolist()}); edges = np.array({EDGES.tolist()})
         r = Robot("tet", pos, edges, ActuatorLimits(0.5, 2.0, 0.05))
-        w = TrajectoryWriter({str(path)!r}, r, task="morph", flush_every_s=0.0)
-        for k in range(40):
-            w.append(0.1 * k, pos + 0.001 * k)
-            if k == 24:
-                os.kill(os.getpid(), signal.SIGKILL)
+        with TrajectoryWriter({str(path)!r}, r, task="morph", flush_every_s=float({str(flush_every_s)!r})) as w:
+            for k in range(40):
+                w.append(0.1 * k, pos + 0.001 * k)
     """)
-    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, timeout=120)
-    assert proc.returncode != 0
+
+
+@pytest.mark.parametrize(("sig", "flush_every_s"), [(signal.SIGKILL, 0.0), (signal.SIGINT, float("inf"))])
+def test_signalled_process_leaves_readable_file(tmp_path: Path, sig: signal.Signals, flush_every_s: float) -> None:
+    # SIGKILL: no Python cleanup at all, the file holds the frames of the last flush.
+    # SIGINT: KeyboardInterrupt, the writer's context flushes and marks the file incomplete.
+    # The writer pauses after its 25th frame until signalled (the test hook), so no race.
+    path = tmp_path / "run.npz"
+    proc = start_paused([sys.executable, "-c", _writer_script(path, flush_every_s)], tmp_path / "paused", 25)
+    proc.send_signal(sig)
+    assert proc.wait(timeout=120) != 0
     back = load_trajectory(path)
     assert back.n_frames == 25 and not back.complete
     np.testing.assert_allclose(back.positions[-1], POS + 0.024)
+
+
+def test_pause_hook_is_inert_without_its_variable(tmp_path: Path) -> None:
+    proc = subprocess.run([sys.executable, "-c", _writer_script(tmp_path / "run.npz", 0.0)], timeout=120, check=True)
+    assert proc.returncode == 0 and load_trajectory(tmp_path / "run.npz").n_frames == 40
 
 
 def test_resume_gives_the_uninterrupted_trajectory(tmp_path: Path) -> None:

@@ -14,11 +14,18 @@ import os
 import signal
 import tempfile
 import threading
+import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any
 
-__all__ = ["atomic_open", "sigterm_as_interrupt", "write_json_atomic", "write_text_atomic"]
+__all__ = ["atomic_open", "pause_hook_due", "sigterm_as_interrupt", "write_json_atomic", "write_text_atomic"]
+
+#: Test-only hook (see :func:`pause_hook_due`): the environment variables it reads.
+PAUSE_AT_ENV = "LARKIT_TEST_PAUSE_AT"
+PAUSE_IN_ENV = "LARKIT_TEST_PAUSE_IN"
+PAUSE_MARKER_ENV = "LARKIT_TEST_PAUSE_MARKER"
+_paused_once = False
 
 
 @contextlib.contextmanager
@@ -65,3 +72,49 @@ def sigterm_as_interrupt() -> Iterator[None]:
         yield
     finally:
         signal.signal(signal.SIGTERM, old)
+
+
+def pause_hook_due(path: str | os.PathLike[str], n_frames: int) -> bool:
+    """Test-only hook: pause a run at a known frame until a signal arrives.
+
+    An interrupt test cannot race the run it interrupts if the run waits for it. When the
+    environment variable ``LARKIT_TEST_PAUSE_AT=k`` is set, the first trajectory writer
+    in this process whose file name contains ``LARKIT_TEST_PAUSE_IN`` (any, if unset)
+    and which has just flushed its ``k``-th frame writes the marker file
+    ``LARKIT_TEST_PAUSE_MARKER`` (default: the trajectory's path + ``.paused``) and then
+    blocks until a signal handler raises (Ctrl-C, SIGTERM under
+    :func:`sigterm_as_interrupt`) or a signal kills the process. The test waits for the
+    marker, then signals. Without the variable this returns at once.
+
+    Parameters
+    ----------
+    path : path
+        The trajectory file just flushed.
+    n_frames : int
+        How many frames it now holds.
+
+    Returns
+    -------
+    bool
+        Whether the caller must flush before this pauses (True only for the frame named).
+    """
+    global _paused_once
+    at = os.environ.get(PAUSE_AT_ENV)
+    if at is None or _paused_once or str(n_frames) != at.strip():
+        return False
+    if os.environ.get(PAUSE_IN_ENV, "") not in str(path):
+        return False
+    _paused_once = True
+    return True
+
+
+def pause_hook_wait(path: str | os.PathLike[str]) -> None:
+    """Write the pause marker and block until a signal ends the wait (see :func:`pause_hook_due`)."""
+    marker = Path(os.environ.get(PAUSE_MARKER_ENV) or f"{path}.paused")
+    write_text_atomic(marker, f"{os.getpid()}\n")
+    # Short sleeps, not signal.pause(): a signal landing between the marker and the wait
+    # would be missed by pause(); a sleep returns to the interpreter, which runs the handler.
+    deadline = time.monotonic() + 600.0  # a test that never signals must not leave a process forever
+    while time.monotonic() < deadline:
+        time.sleep(0.02)
+    raise RuntimeError(f"{PAUSE_AT_ENV}: no signal arrived within 600 s of the pause marker {marker}")

@@ -27,7 +27,7 @@ import numpy as np
 
 from .errors import InputError
 from .model import ActuatorLimits, Robot
-from .runio import atomic_open
+from .runio import atomic_open, pause_hook_due, pause_hook_wait
 from .terrain import Terrain, terrain_from_spec
 
 __all__ = [
@@ -511,8 +511,11 @@ class TrajectoryWriter:
         # Rewriting a big file takes time: flush at most every 4x the last flush's cost too,
         # so saving never takes more than ~20% of a run.
         every = max(self.flush_every_s, 4.0 * self._flush_cost) if self.flush_every_s > 0 else 0.0
-        if _time.monotonic() - self._last_flush >= every:
+        pause = pause_hook_due(self.path, self.n_frames)
+        if pause or _time.monotonic() - self._last_flush >= every:
             self.flush()
+        if pause:
+            pause_hook_wait(self.path)
 
     def trajectory(self, *, complete: bool = False) -> Trajectory:
         """The frames appended so far as a :class:`Trajectory`."""
