@@ -18,7 +18,14 @@ from conftest import start_paused
 from larkit.errors import InputError
 from larkit.model import ActuatorLimits, Robot
 from larkit.terrain import Step
-from larkit.trajectory import Trajectory, TrajectoryError, TrajectoryWriter, load_trajectory, save_trajectory
+from larkit.trajectory import (
+    Trajectory,
+    TrajectoryError,
+    TrajectoryWriter,
+    chunk_folder,
+    load_trajectory,
+    save_trajectory,
+)
 
 POS = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1.0]])
 EDGES = np.array([[0, 1], [0, 2], [0, 3], [1, 2], [1, 3], [2, 3]])
@@ -329,3 +336,118 @@ def test_fuzz_one_key(tmp_path: Path, key: str, value: np.ndarray) -> None:
         assert str(path) in str(exc)
     else:
         assert traj.n_frames >= 1 and traj.positions.shape[2] == 3
+
+
+def _same(a: Trajectory, b: Trajectory) -> None:
+    for f in ("positions", "time", "lengths", "com", "length_rates", "contacts", "rolled"):
+        np.testing.assert_array_equal(getattr(a, f), getattr(b, f), err_msg=f)
+    assert a.extra.keys() == b.extra.keys()
+    for k in a.extra:
+        np.testing.assert_array_equal(a.extra[k], b.extra[k], err_msg=k)
+
+
+@pytest.mark.parametrize("rates_from", [1, 6])
+def test_chunked_flushes_read_back_as_the_frames_so_far(tmp_path: Path, rates_from: int) -> None:
+    """Every flush after the first writes only the new frames; a reader sees all of them."""
+    T = 23
+    t, pos, rates = frames(T, seed=3)
+    path = tmp_path / "run.npz"
+    w = TrajectoryWriter(path, robot(), task="locomotion", flush_every_s=float("inf"))
+    sizes = []
+    for k in range(T):
+        given = rates[k] if k >= rates_from else None
+        w.append(t[k], pos[k], length_rates=given, contacts=pos[k, :, 2] < 0.005, rolled=k % 5 == 0, gap=np.float64(-k))
+        if k % 4 == 3 or k == 0:
+            w.flush()
+            back = load_trajectory(path)
+            assert not back.complete and back.n_frames == k + 1
+            _same(back, w.trajectory())
+            if k > 3:
+                chunks = sorted(chunk_folder(path).glob("chunk-*.npz"))
+                sizes.append(chunks[-1].stat().st_size)
+    base_size = path.stat().st_size
+    assert max(sizes) < 1.2 * min(sizes), sizes  # a flush writes only the new frames: O(new), not O(T)
+    assert base_size < 2 * min(sizes) + 4000
+    final = w.close()
+    assert not chunk_folder(path).exists()
+    back = load_trajectory(path)
+    assert back.complete
+    _same(back, final)
+    np.testing.assert_array_equal(back.length_rates[rates_from - 1 : -1], rates[rates_from:])
+
+
+def test_chunks_of_another_session_or_after_a_gap_are_ignored(tmp_path: Path) -> None:
+    path = tmp_path / "run.npz"
+    t, pos, _ = frames(12)
+    w = TrajectoryWriter(path, robot(), task="morph", flush_every_s=0)
+    for k in range(8):
+        w.append(t[k], pos[k])
+    stale = chunk_folder(path) / "chunk-99999999.npz"
+    np.savez(stale, chunk_id=np.array("someone-else"), start=np.array(8), positions=pos[8:10], time=t[8:10])
+    gap = chunk_folder(path) / "chunk-99999998.npz"
+    np.savez(gap, chunk_id=np.array(w._chunk_id), start=np.array(9), positions=pos[9:10], time=t[9:10])
+    back = load_trajectory(path)
+    assert back.n_frames == 8
+    _same(back, w.trajectory())
+    (chunk_folder(path) / "chunk-00000003.npz").write_bytes(b"garbage")
+    with pytest.raises(TrajectoryError, match=r"chunk-00000003\.npz: not a readable trajectory chunk"):
+        load_trajectory(path)
+
+
+def test_resume_after_chunked_flushes_gives_the_uninterrupted_trajectory(tmp_path: Path) -> None:
+    T = 30
+    t, pos, rates = frames(T, seed=5)
+
+    def append(w: TrajectoryWriter, k: int) -> None:
+        w.append(t[k], pos[k], length_rates=rates[k] if k else None, contacts=pos[k, :, 2] < 0.005, rolled=k == 7)
+
+    full = TrajectoryWriter(tmp_path / "full.npz", robot(), task="locomotion", flush_every_s=float("inf"))
+    for k in range(T):
+        append(full, k)
+    ref = full.close()
+    path = tmp_path / "part.npz"
+    w = TrajectoryWriter(path, robot(), task="locomotion", flush_every_s=0)
+    for k in range(13):
+        append(w, k)
+    del w  # killed: 13 frames on disk as a base file and 12 chunks
+    assert len(list(chunk_folder(path).glob("chunk-*.npz"))) == 12
+    w2 = TrajectoryWriter.resume(path, flush_every_s=0)
+    assert w2.n_frames == 13
+    for k in range(13, T):
+        append(w2, k)
+    _same(load_trajectory(path), w2.trajectory())
+    _same(w2.close(), ref)
+    _same(load_trajectory(path), ref)
+
+
+def test_sigkill_in_the_middle_of_a_chunk_write_keeps_every_flushed_frame(tmp_path: Path) -> None:
+    """A real SIGKILL while numpy is writing the 6th chunk: half a temporary file, never a broken one."""
+    path = tmp_path / "run.npz"
+    script = textwrap.dedent(f"""
+        import os, signal, numpy as np
+        import larkit.trajectory as tr
+        from larkit.model import ActuatorLimits, Robot
+        pos = np.array({POS.tolist()}); edges = np.array({EDGES.tolist()})
+        r = Robot("tet", pos, edges, ActuatorLimits(0.5, 2.0, 0.05))
+        real = np.savez
+        calls = []
+        def savez(fh, **arrays):
+            calls.append(1)
+            if len(calls) == 7:  # the base file, then chunks 1..5; die inside chunk 6
+                fh.write(b"PK\\x03\\x04 half a zip")
+                fh.flush()
+                os.kill(os.getpid(), signal.SIGKILL)
+            real(fh, **arrays)
+        tr.np.savez = savez
+        w = tr.TrajectoryWriter({str(path)!r}, r, task="morph", flush_every_s=0.0)
+        for k in range(40):
+            w.append(0.1 * k, pos + 0.001 * k, length_rates=np.full(6, 0.01 * k) if k else None)
+    """)
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, timeout=120)
+    assert proc.returncode == -signal.SIGKILL, proc.stderr
+    assert list(chunk_folder(path).glob(".*.tmp")), "the kill should have left a half-written temporary file"
+    back = load_trajectory(path)
+    assert back.n_frames == 6 and not back.complete
+    np.testing.assert_allclose(back.positions, POS[None] + 0.001 * np.arange(6)[:, None, None])
+    np.testing.assert_allclose(back.length_rates[:5], 0.01 * np.arange(1, 6)[:, None] * np.ones(6))
+    np.testing.assert_array_equal(back.length_rates[5], 0)

@@ -5,11 +5,15 @@ The format is documented key by key in ``docs/trajectory-format.md``. A trajecto
 optional per-frame records (centre of mass, lengths, commanded rates, contacts, rolls,
 anything a task adds) and static data (terrain, target shape, waypoints).
 
-:class:`TrajectoryWriter` keeps the frames in memory and atomically rewrites the file
-(write a temporary file in the same directory, fsync, rename) at most every
-``flush_every_s`` seconds and on :meth:`~TrajectoryWriter.close`, so the file on disk is
-always a complete, readable trajectory of the frames appended up to its last flush. It
-is marked ``complete = False`` until closed.
+:class:`TrajectoryWriter` keeps the frames in memory and saves them as it goes, at most
+every ``flush_every_s`` seconds and on :meth:`~TrajectoryWriter.close`. Saving is O(T)
+over a run, not O(T^2): the first flush writes the ``.npz`` (marked ``complete = False``);
+each later flush writes only the new frames, as one small chunk file in the hidden folder
+``.<name>.chunks/`` beside it; :meth:`~TrajectoryWriter.close` merges everything into the
+final ``.npz`` (marked complete) and removes the chunks. Every file is written atomically
+(temporary file in the same directory, fsync, rename), and :func:`load_trajectory` merges
+the chunks of an incomplete file, so what is on disk is a complete, readable trajectory of
+the frames appended up to the last flush at every moment, even after a SIGKILL.
 """
 
 from __future__ import annotations
@@ -17,7 +21,9 @@ from __future__ import annotations
 import json
 import math
 import os
+import shutil
 import time as _time
+import uuid
 import zipfile
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -35,6 +41,7 @@ __all__ = [
     "Trajectory",
     "TrajectoryError",
     "TrajectoryWriter",
+    "chunk_folder",
     "load_trajectory",
     "save_trajectory",
 ]
@@ -44,7 +51,14 @@ FORMAT_VERSION = 1
 _REQUIRED = ("positions", "edges", "time", "min_length", "max_length", "diameter")
 _SCALARS = ("min_length", "max_length", "diameter", "rate_limit", "min_angle")
 _STRINGS = ("robot_name", "task", "terrain")
-_META = ("complete", "format_version")
+_META = ("complete", "format_version", "chunk_id")
+_CHUNK_META = ("chunk_id", "start", "prev_length_rates")
+
+
+def chunk_folder(path: str | os.PathLike[str]) -> Path:
+    """The hidden folder beside an incomplete trajectory ``path`` that holds its later frames."""
+    path = Path(path)
+    return path.parent / f".{path.name}.chunks"
 
 
 class TrajectoryError(InputError):
@@ -235,7 +249,7 @@ def _known_keys() -> set[str]:
     return {f.name for f in fields(Trajectory)} | set(_META)
 
 
-def _to_arrays(tr: Trajectory) -> dict[str, np.ndarray]:
+def _to_arrays(tr: Trajectory, chunk_id: str | None = None) -> dict[str, np.ndarray]:
     out: dict[str, np.ndarray] = {}
     for f in fields(Trajectory):
         if f.name in ("extra", "complete"):
@@ -246,6 +260,8 @@ def _to_arrays(tr: Trajectory) -> dict[str, np.ndarray]:
         out[f.name] = np.asarray(value) if not isinstance(value, str) else np.array(value)
     out["complete"] = np.array(bool(tr.complete))
     out["format_version"] = np.array(FORMAT_VERSION)
+    if chunk_id is not None:
+        out["chunk_id"] = np.array(chunk_id)
     out.update(tr.extra)
     return out
 
@@ -303,6 +319,7 @@ def load_trajectory(path: str | os.PathLike[str]) -> Trajectory:
         raise _err(where, missing[0], "missing (required: " + ", ".join(_REQUIRED) + ")")
     kwargs: dict[str, Any] = {}
     extra: dict[str, np.ndarray] = {}
+    chunk_id: str | None = None
     for key, arr in data.items():
         if key in _STRINGS:
             if arr.shape != () or arr.dtype.kind != "U":
@@ -312,6 +329,10 @@ def load_trajectory(path: str | os.PathLike[str]) -> Trajectory:
             kwargs[key] = arr[()] if arr.shape == () else arr
         elif key == "complete":
             kwargs["complete"] = bool(arr) if arr.shape == () else True
+        elif key == "chunk_id":
+            if arr.shape != () or arr.dtype.kind != "U":
+                raise _err(where, key, "expected a string")
+            chunk_id = str(arr[()])
         elif key == "format_version":
             if arr.shape != () or arr.dtype.kind not in "iu" or int(arr) > FORMAT_VERSION:
                 raise _err(where, key, f"unsupported format version {arr!r} (this larkit reads <= {FORMAT_VERSION})")
@@ -319,7 +340,61 @@ def load_trajectory(path: str | os.PathLike[str]) -> Trajectory:
             kwargs[key] = arr
         else:
             extra[key] = arr
+    if chunk_id is not None and not kwargs.get("complete", True):
+        _merge_chunks(path, chunk_id, kwargs, extra)
     return Trajectory(**kwargs, extra=extra).validate(where)
+
+
+def _merge_chunks(path: Path, chunk_id: str, kwargs: dict[str, Any], extra: dict[str, np.ndarray]) -> None:
+    """Append the frames of ``path``'s chunk files (written by later flushes) in place.
+
+    Only chunks of this file's writer session (same ``chunk_id``) that continue the frames
+    exactly (``start`` equal to the frames so far) are taken, in order; a chunk left by an
+    older session, or after a gap, is ignored, so the result is always the frames of one
+    unbroken sequence of flushes.
+    """
+    folder = chunk_folder(path)
+    if not folder.is_dir():
+        return
+    T = int(np.asarray(kwargs["positions"]).shape[0])
+    both = {**kwargs, **extra}
+    pieces: dict[str, list[np.ndarray]] = {}
+    prev_rates: list[tuple[int, np.ndarray]] = []
+    for chunk in sorted(folder.glob("chunk-*.npz")):
+        try:
+            with np.load(chunk, allow_pickle=False) as npz:
+                part = {k: npz[k] for k in npz.files}
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError) as exc:
+            raise TrajectoryError(f"{chunk}: not a readable trajectory chunk ({exc})") from None
+        if str(part.get("chunk_id", "")) != chunk_id or int(part.get("start", -1)) != T:
+            continue
+        if "positions" not in part:
+            raise TrajectoryError(f"{chunk}: key 'positions' missing")
+        n = int(part["positions"].shape[0])
+        for key in set(part) - set(_CHUNK_META):  # the chunk names the per-frame keys
+            if key not in pieces:
+                first = both.get(key)
+                if first is None and key == "length_rates":  # no command before this chunk
+                    first = np.zeros((T, *part[key].shape[1:]))
+                if first is None or np.asarray(first).ndim < 1 or np.asarray(first).shape[0] != T:
+                    raise TrajectoryError(f"{chunk}: key '{key}' is not a per-frame record of the trajectory")
+                pieces[key] = [np.asarray(first)]
+            pieces[key].append(part[key])
+        missing = set(pieces) - set(part)
+        if missing - {"length_rates"}:
+            raise TrajectoryError(f"{chunk}: key '{sorted(missing)[0]}' missing")
+        if "length_rates" in missing:
+            pieces["length_rates"].append(np.zeros((n, *pieces["length_rates"][0].shape[1:])))
+        if "prev_length_rates" in part and T:
+            prev_rates.append((T - 1, part["prev_length_rates"]))
+        T += n
+    for key, arrays in pieces.items():
+        merged = np.concatenate(arrays)
+        if key == "length_rates":
+            merged = np.array(merged, dtype=np.float64)
+            for row, value in prev_rates:
+                merged[row] = value
+        (kwargs if key in _known_keys() else extra)[key] = merged
 
 
 class _Buffer:
@@ -414,6 +489,9 @@ class TrajectoryWriter:
         self._flush_cost = 0.0
         self._closed = False
         self._result: Trajectory | None = None
+        self._flushed = 0  # frames on disk (the base file plus its chunks)
+        self._chunk_id = uuid.uuid4().hex
+        self._n_chunks = 0
 
     @property
     def n_frames(self) -> int:
@@ -531,18 +609,44 @@ class TrajectoryWriter:
         return Trajectory(**kwargs, complete=complete, extra=extra)
 
     def flush(self) -> None:
-        """Atomically rewrite the file with every frame appended so far (marked incomplete)."""
+        """Save the frames appended since the last flush (the file stays marked incomplete).
+
+        The first flush writes the ``.npz`` with every frame; each later one writes only
+        the new frames as a chunk file (see the module notes), so a run's saving is O(T).
+        """
         start = _time.monotonic()
-        if self.n_frames:
-            save_trajectory(self.trajectory(complete=False), self.path)
+        if self.n_frames > self._flushed:
+            if self._flushed == 0:
+                self._write_base()
+            else:
+                self._write_chunk()
+            self._flushed = self.n_frames
         self._last_flush = _time.monotonic()
         self._flush_cost = self._last_flush - start
 
+    def _write_base(self) -> None:
+        traj = self.trajectory(complete=False)
+        traj.validate(str(self.path))
+        _atomic_savez(self.path, _to_arrays(traj, self._chunk_id))
+        shutil.rmtree(chunk_folder(self.path), ignore_errors=True)  # another session's chunks
+
+    def _write_chunk(self) -> None:
+        a, b = self._flushed, self.n_frames
+        part: dict[str, np.ndarray] = {
+            k: buf.view()[a:b] for k, buf in self._buf.items() if k != "length_rates" or self._rates_given
+        }
+        if self._rates_given:  # row a-1 on disk was zero: the command from frame a-1 to a came with frame a
+            part["prev_length_rates"] = self._buf["length_rates"].view()[a - 1]
+        part.update(chunk_id=np.array(self._chunk_id), start=np.array(a))
+        self._n_chunks += 1
+        _atomic_savez(chunk_folder(self.path) / f"chunk-{self._n_chunks:08d}.npz", part)
+
     def close(self) -> Trajectory:
-        """Write the final file (marked complete) and return the trajectory."""
+        """Write the final file (marked complete, chunks merged) and return the trajectory."""
         if self._result is None:
             self._result = self.trajectory(complete=True)
             save_trajectory(self._result, self.path)
+            shutil.rmtree(chunk_folder(self.path), ignore_errors=True)
             self._closed = True
         return self._result
 
