@@ -11,7 +11,7 @@ import pytest
 import scipy.sparse as sp
 
 from larkit.constraints import ConstraintKind, ConstraintOptions, evaluate_constraints
-from larkit.errors import InputError, SolverError
+from larkit.errors import InputError
 from larkit.kinematics import com_matrix, contact_matrix, rigidity_matrix
 from larkit.objectives import Formation, MinRate, SparseRate, Tracking
 from larkit.robots import get_robot
@@ -215,18 +215,6 @@ def test_infeasible_rate_limit_reported(pyramid) -> None:
     res = next_config(pyramid, pos, MinRate(), 0.1, A_eq=A, b_eq=b)
     assert res.status == "infeasible"
     assert "rate limit" in res.reason and "actuator rate limits" in res.involved
-
-
-def test_solver_failure_becomes_infeasible(pyramid, monkeypatch) -> None:
-    import larkit.step.driver as step
-
-    def broken(*args, **kwargs):
-        raise SolverError("backend exploded")
-
-    monkeypatch.setattr(step, "solve_qp", broken)
-    pos, A, b = instance(pyramid, 0)
-    res = next_config(pyramid, pos, SparseRate(), 0.1, A_eq=A, b_eq=b)
-    assert res.status == "infeasible" and "backend exploded" in res.reason
 
 
 def test_tracking_feasible_target_is_returned_exactly(pyramid) -> None:

@@ -25,6 +25,11 @@ class Tolerances:
     step_margin: float = 1e-4
     #: A vertex within this height (metres) of the ground counts as in contact.
     contact_atol: float = 1e-6
+    #: An "infeasible" QP answer is confirmed only when no point violates its rows by less
+    #: than this, relative to ``max(1, |b|, |h|)`` (``step/infeasibility.py``): the residual
+    #: ``solve_qp`` accepts in an optimum (its ``check_tol``), so a point below it is one the
+    #: step would have taken, and the answer was a solver failure.
+    infeasible_violation_rtol: float = 1e-6
     #: Coordinates whose magnitude exceeds this (metres) are rejected as nonsense.
     max_coordinate: float = 1e6
 

@@ -290,6 +290,10 @@ class Controller:
             )
             if res.ok:
                 break
+            if res.status == "solver_failure":  # not infeasibility: no recovery level can help
+                com = centre_of_mass(positions, self.robot.masses)
+                why = {"time": t, "com": com.tolist(), "waypoint": waypoint, "why": res.reason}
+                return None, rstate, Stop("solver_failure", {**why, "level": attempt.level})
             failures.append(
                 {
                     "level": attempt.level,

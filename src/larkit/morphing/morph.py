@@ -282,7 +282,8 @@ def run_loop(
             return Stop("iteration_limit", {"iteration": it, "time": t})
         res = morpher.step(pos, ev)
         if not res.ok:
-            return Stop("infeasible", {"iteration": it, "time": t, "why": res.reason or res.message})
+            reason = "solver_failure" if res.status == "solver_failure" else "infeasible"
+            return Stop(reason, {"iteration": it, "time": t, "why": res.reason or res.message})
         it += 1
         t = t + float(res.dt)
         pos = np.asarray(res.positions, dtype=np.float64)

@@ -21,7 +21,8 @@ remaining equality rows enter through a small Schur complement, so the matrix fa
 the reduced Hessian ``P_ff`` (sparse Cholesky), not the indefinite KKT matrix.
 
 The solver never declares a problem infeasible: when it cannot certify an optimum (a
-singular working set, an iteration limit, a residual above tolerance) it returns ``None``
+singular working set, an iteration limit, an inequality or equality residual above
+tolerance) it returns ``None``
 and the caller falls back to a general backend, which decides.
 """
 
@@ -269,6 +270,15 @@ class SchurQP:
         x0[self.free] = xu
         self.x0 = x0
         self._Y: dict[int, np.ndarray] = {}
+        self._A, self._b = A, b  # to verify A x = b in every answer
+
+    def equality_ok(self, x: np.ndarray, tol: float) -> bool:
+        """Whether ``|A x - b| <= tol * max(1, |b|)``: a factorisation gone wrong (a CG
+        solve stopped early, a near-singular Schur complement) shows here first."""
+        if not self._A.shape[0]:
+            return True
+        res = float(np.max(np.abs(self._A @ x - self._b)))
+        return res <= tol * max(1.0, float(np.max(np.abs(self._b))))  # NaN fails too
 
     def _project(self, B: np.ndarray) -> np.ndarray:
         """Columns ``P_ff^{-1} B`` projected onto the null space of the remaining equality rows."""
@@ -359,7 +369,7 @@ class SchurQP:
                 z[F] = lam
                 # Verify the optimum: every multiplier non-negative, every row satisfied.
                 x = self.x0 - (self._columns(G, np.array(F), keys[np.array(F)], Gd) @ lam if F else 0.0)
-                if np.all(lam >= -1e-12) and (r == 0 or np.max(G @ x - h) <= tol):
+                if np.all(lam >= -1e-12) and (r == 0 or np.max(G @ x - h) <= tol) and self.equality_ok(x, tol):
                     return x, z, {int(keys[i]): float(v) for i, v in zip(F, lam, strict=True)}
                 return None
             # Add the most violated rows, several at once when many are violated (new
@@ -411,7 +421,10 @@ def solve(problem: QPProblem, *, tol: float = 1e-9) -> QPResult | None:
         qp = SchurQP(problem.P, problem.q, problem.A, problem.b)
     except np.linalg.LinAlgError:
         return None
-    out = qp.solve(G, h, tol=tol)
+    try:
+        out = qp.solve(G, h, tol=tol)
+    except np.linalg.LinAlgError:  # a refactorisation inside the solve failed
+        return None
     if out is None:
         return None
     x, z, work = out

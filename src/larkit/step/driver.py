@@ -25,6 +25,7 @@ from ..qp import QPProblem, solve_qp
 from ..qp.schur import SchurQP
 from ..tolerances import TOL
 from .certify import certify_segment, motion_bounds
+from .infeasibility import confirm_infeasible
 from .local import evaluate_subset
 from .sigma import held_rows, sigma_min, sigma_min_gradient
 from .structure import static_for
@@ -94,8 +95,9 @@ def next_config(
     Raises
     ------
     InputError
-        Bad arguments. A QP backend's failure never raises: it is reported as an
-        infeasible step with the reason.
+        Bad arguments. A QP backend's failure never raises: an "infeasible" answer is
+        confirmed by a second method (``step/infeasibility.py``) and reported as
+        ``"infeasible"`` when confirmed, ``"solver_failure"`` (both answers) when not.
     """
     t_start = time.perf_counter()
     pos, A, b = _check_args(robot, positions, objective, dt, A_eq, b_eq, options)
@@ -163,9 +165,9 @@ def next_config(
     general = options.fallback_backend if options.backend == "fast" else options.backend
     timings["setup"] = time.perf_counter() - t_start
 
-    def infeasible(reason: str, involved: list[str], rounds: int) -> StepResult:
+    def infeasible(reason: str, involved: list[str], rounds: int, status: str = "infeasible") -> StepResult:
         return StepResult(
-            "infeasible",
+            status,
             np.zeros(N),
             np.zeros(m),
             pos.copy(),
@@ -183,6 +185,7 @@ def next_config(
 
     warm: dict[int, float] | None = None
     state = {"relaxed": False}
+    last: dict[str, QPProblem] = {}  # the last QP the general backend saw, for the confirmation
 
     def solve(dt_cur: float, salt: int, with_rate: bool = True) -> tuple[str, np.ndarray | None, np.ndarray | None]:
         nonlocal warm
@@ -199,7 +202,11 @@ def next_config(
         out = None
         if fast is not None and with_rate:
             keys = np.concatenate([rate_keys, 10**9 * (salt + 1) + np.arange(n_cut)]) if n_cut else rate_keys
-            out = fast.solve(G, h, keys=keys, warm=warm, tol=options.tol)
+            try:
+                out = fast.solve(G, h, keys=keys, warm=warm, tol=options.tol)
+            except np.linalg.LinAlgError as exc:  # e.g. the CG path's refactorisation: the general backend decides
+                messages.append(f"own QP solver failed ({exc}): general backend used")
+                out = None
             if out is not None:
                 warm = out[2]
                 timings["qp"] += time.perf_counter() - t0
@@ -209,8 +216,9 @@ def next_config(
             h2 = np.concatenate([data.h_extra if data.h_extra is not None else np.zeros(0), h])
         else:
             G2, h2 = G, h
+        last["problem"] = QPProblem(data.P, data.q, A_full, b, G2, h2)
         try:
-            res = solve_qp(QPProblem(data.P, data.q, A_full, b, G2, h2), general, tol=options.tol)
+            res = solve_qp(last["problem"], general, tol=options.tol)
         except SolverError as exc:
             timings["qp"] += time.perf_counter() - t0
             return f"solver failure: {exc}", None, None
@@ -245,8 +253,11 @@ def next_config(
                 status, v_full, slack = solve(dt_cur, halving)
             if status != "optimal":
                 involved = sorted(set(cuts.labels))
-                if status.startswith("solver failure"):
-                    return infeasible(status, involved, rounds)
+                # A solver failure is not infeasibility: a second method must confirm it.
+                conf = confirm_infeasible(last["problem"], status)
+                if not conf.infeasible:
+                    return infeasible(conf.describe(), involved, rounds, status="solver_failure")
+                messages.append(f"infeasibility confirmed by the phase-1 LP ({conf.second})")
                 reason = "no motion satisfies the equalities and the linearised constraints"
                 if has_rate and solve(dt_cur, halving, with_rate=False)[0] == "optimal":
                     reason = f"the actuator rate limit |L_dot| <= {vmax:g} m/s cannot be met with the other constraints"

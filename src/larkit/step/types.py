@@ -85,7 +85,9 @@ class StepResult:
     Attributes
     ----------
     status : str
-        ``"ok"`` or ``"infeasible"``.
+        ``"ok"``, ``"infeasible"`` (confirmed by a second method, ``step/infeasibility.py``)
+        or ``"solver_failure"`` (the QP backend failed or called the problem infeasible,
+        and the second method disagreed; ``reason`` gives both answers).
     x_dot : ndarray (3n,)
         Vertex velocities (m/s); zeros when infeasible.
     L_dot : ndarray (m,)
