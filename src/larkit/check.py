@@ -129,10 +129,10 @@ class CheckReport:
 
     def format_table(self) -> str:
         head = f"{self.source or 'trajectory'}: {self.n_frames} frames" + ("" if self.complete else " (incomplete run)")
-        lines = [head, f"  {'constraint':<11} {'worst g':>13}  {'frame':>6}  {'status':<9} where"]
+        lines = [head, f"  {'constraint':<19} {'worst g':>13}  {'frame':>6}  {'status':<9} where"]
         for r in self.results:
             status = "ok" if r.ok else f"VIOLATED ({r.n_violations})"
-            lines.append(f"  {r.name:<11} {r.worst:>11.4g} {r.unit:<4}{r.frame:>5}  {status:<9} {r.where}")
+            lines.append(f"  {r.name:<19} {r.worst:>11.4g} {r.unit:<4}{r.frame:>5}  {status:<9} {r.where}")
         lines += [f"  note: {n}" for n in self.notes]
         verdict = "feasible" if self.ok else "INFEASIBLE"
         lines.append(f"  {verdict} (tolerance {self.atol:g})")
@@ -303,7 +303,7 @@ def _pair_describer(edges: np.ndarray) -> Any:
     return describe
 
 
-def check_trajectory(traj: Trajectory, atol: float = TOL.feasibility_atol) -> CheckReport:
+def check_trajectory(traj: Trajectory, atol: float = TOL.feasibility_atol, *, between: bool = True) -> CheckReport:
     """Check every frame of ``traj`` against every constraint class.
 
     Parameters
@@ -311,6 +311,11 @@ def check_trajectory(traj: Trajectory, atol: float = TOL.feasibility_atol) -> Ch
     traj : Trajectory
     atol : float
         A value ``g >= -atol`` counts as satisfied (m, rad or m/s).
+    between : bool
+        Also check every transition between frames (:mod:`larkit.check_between`):
+        ``min_length_between``, ``clearance_between``, ``ground_between``,
+        ``angle_between``, ``rate_from_positions``, and for rolls ``roll_lengths``,
+        ``roll_rigid``, ``roll_lands``.
 
     Returns
     -------
@@ -369,4 +374,8 @@ def check_trajectory(traj: Trajectory, atol: float = TOL.feasibility_atol) -> Ch
     if traj.length_rates is not None and traj.rate_limit is not None:
         g = traj.rate_limit - np.abs(traj.length_rates)
         results.append(_result("rate_limit", g, members_e, one_edge, atol, "m/s"))
+    if between and T > 1:  # every transition too: straight-line steps and rigid rolls (check_between.py)
+        from .check_between import check_between
+
+        results.extend(check_between(traj, atol, notes))
     return CheckReport(results, T, atol, traj.complete, "", notes)

@@ -46,7 +46,10 @@ __all__ = [
     "save_trajectory",
 ]
 
-FORMAT_VERSION = 1
+#: 2 (issue 14): a frame marked ``rolled`` is reached by one rigid roll alone (the
+#: commanded step before it ends in its own frame); in version 1 a rolled frame also
+#: carried that step's commanded length change. Version 1 files still load.
+FORMAT_VERSION = 2
 
 _REQUIRED = ("positions", "edges", "time", "min_length", "max_length", "diameter")
 _SCALARS = ("min_length", "max_length", "diameter", "rate_limit", "min_angle")
@@ -92,6 +95,8 @@ class Trajectory:
     waypoints : ndarray (w, 2) or None
     complete : bool
         False while a run is still writing (or was interrupted).
+    format_version : int
+        The file's format version (1 or 2, see :data:`FORMAT_VERSION`).
     extra : dict of str to ndarray
         Any other key; per-frame ones have first dimension ``T``.
     """
@@ -117,6 +122,7 @@ class Trajectory:
     faces: np.ndarray | None = None
     waypoints: np.ndarray | None = None
     complete: bool = True
+    format_version: int = FORMAT_VERSION
     extra: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
@@ -229,6 +235,8 @@ def _validate(tr: Trajectory, where: str) -> None:
             raise _err(where, "faces", f"expected integer indices, got dtype {faces.dtype}")
         _check_shape(where, "faces", faces, (None, 3))
         tr.faces = faces.astype(np.int64)
+    if not isinstance(tr.format_version, int | np.integer) or not 1 <= int(tr.format_version) <= FORMAT_VERSION:
+        raise _err(where, "format_version", f"expected 1..{FORMAT_VERSION}, got {tr.format_version!r}")
     for key in _STRINGS:
         value = getattr(tr, key)
         if value is not None and not isinstance(value, str):
@@ -252,14 +260,14 @@ def _known_keys() -> set[str]:
 def _to_arrays(tr: Trajectory, chunk_id: str | None = None) -> dict[str, np.ndarray]:
     out: dict[str, np.ndarray] = {}
     for f in fields(Trajectory):
-        if f.name in ("extra", "complete"):
+        if f.name in ("extra", "complete", "format_version"):
             continue
         value = getattr(tr, f.name)
         if value is None:
             continue
         out[f.name] = np.asarray(value) if not isinstance(value, str) else np.array(value)
     out["complete"] = np.array(bool(tr.complete))
-    out["format_version"] = np.array(FORMAT_VERSION)
+    out["format_version"] = np.array(int(tr.format_version))
     if chunk_id is not None:
         out["chunk_id"] = np.array(chunk_id)
     out.update(tr.extra)
@@ -334,12 +342,14 @@ def load_trajectory(path: str | os.PathLike[str]) -> Trajectory:
                 raise _err(where, key, "expected a string")
             chunk_id = str(arr[()])
         elif key == "format_version":
-            if arr.shape != () or arr.dtype.kind not in "iu" or int(arr) > FORMAT_VERSION:
-                raise _err(where, key, f"unsupported format version {arr!r} (this larkit reads <= {FORMAT_VERSION})")
+            if arr.shape != () or arr.dtype.kind not in "iu" or not 1 <= int(arr) <= FORMAT_VERSION:
+                raise _err(where, key, f"unsupported format version {arr!r} (this larkit reads 1..{FORMAT_VERSION})")
+            kwargs["format_version"] = int(arr)
         elif key in _known_keys():
             kwargs[key] = arr
         else:
             extra[key] = arr
+    kwargs.setdefault("format_version", 1)  # files before the key existed
     if chunk_id is not None and not kwargs.get("complete", True):
         _merge_chunks(path, chunk_id, kwargs, extra)
     return Trajectory(**kwargs, extra=extra).validate(where)
@@ -490,6 +500,7 @@ class TrajectoryWriter:
         self._closed = False
         self._result: Trajectory | None = None
         self._flushed = 0  # frames on disk (the base file plus its chunks)
+        self.format_version = FORMAT_VERSION  # a resumed file keeps its own
         self._chunk_id = uuid.uuid4().hex
         self._n_chunks = 0
 
@@ -606,7 +617,7 @@ class TrajectoryWriter:
         kwargs.update({k: v for k, v in self._static.items() if v is not None})
         extra = {k: v for k, v in data.items() if k not in _known_keys()}
         extra.update(self._extra_static)
-        return Trajectory(**kwargs, complete=complete, extra=extra)
+        return Trajectory(**kwargs, complete=complete, format_version=self.format_version, extra=extra)
 
     def flush(self) -> None:
         """Save the frames appended since the last flush (the file stays marked incomplete).
@@ -717,4 +728,5 @@ class TrajectoryWriter:
                 buf.append(row)
             writer._buf[key] = buf
         writer._rates_given = traj.length_rates is not None
+        writer.format_version = traj.format_version
         return writer

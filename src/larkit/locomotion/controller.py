@@ -162,6 +162,11 @@ class StepRecord:
     min_clearance: float
     step_time_s: float
     sigma_min: float | None = None
+    #: When the step ended with the CoM outside the support polygon: the commanded step's
+    #: end (``positions`` is then the configuration after the last roll) and the
+    #: configuration after each roll. A trajectory records each as its own frame.
+    commanded: np.ndarray | None = None
+    roll_frames: tuple[np.ndarray, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -327,7 +332,10 @@ class Controller:
         except RollError as exc:
             com = centre_of_mass(new, self.robot.masses)
             return None, rstate, Stop("roll_failed", {"time": t, "com": com.tolist(), "why": str(exc)})
+        commanded = new
         new = _lift(rolled.positions, self.terrain) if rolled.rolled else new
+        # each roll a frame of its own; the lift (a vertical translation by round-off) goes with the last
+        roll_frames = (*rolled.frames[:-1], new) if rolled.rolled else ()
         record = StepRecord(
             positions=new,
             time=t + float(res.dt),
@@ -338,8 +346,21 @@ class Controller:
             min_clearance=clear if math.isfinite(clear := float(res.min_clearance)) else clearance_at(self.robot, new),
             step_time_s=time.perf_counter() - t0,
             sigma_min=None if res.sigma_min is None else float(res.sigma_min),
+            commanded=commanded if rolled.rolled else None,
+            roll_frames=roll_frames,
         )
         return record, after_step(rstate, attempt), None
+
+    def pending_roll(self, positions: np.ndarray) -> tuple[np.ndarray, ...]:
+        """The roll frames still owed after ``positions`` (empty when it is supported).
+
+        A run interrupted between a commanded step's frame and its roll frames resumes
+        by recording these first, so it ends as an uninterrupted run does.
+        """
+        rolled = roll_until_supported(positions, self.robot.masses, self.terrain)
+        if not rolled.rolled:
+            return ()
+        return (*rolled.frames[:-1], _lift(rolled.positions, self.terrain))
 
 
 def contact_mask(n: int, contacts: np.ndarray) -> np.ndarray:

@@ -87,12 +87,16 @@ class RollResult:
     pivots : tuple of Pivot
     contacts : ndarray of int
         Contacts of the final configuration.
+    frames : tuple of ndarray (n, 3)
+        The configuration after each roll, in order (the last is ``positions``): a
+        trajectory records each roll as its own frame.
     """
 
     positions: np.ndarray
     angles: tuple[float, ...] = ()
     pivots: tuple[Pivot, ...] = field(default_factory=tuple)
     contacts: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    frames: tuple[np.ndarray, ...] = ()
 
     @property
     def rolled(self) -> bool:
@@ -288,6 +292,7 @@ def roll_until_supported(
     pos = np.array(positions, dtype=np.float64)
     angles: list[float] = []
     pivots: list[Pivot] = []
+    frames: list[np.ndarray] = []
     for _ in range(max_rolls + 1):
         contacts = contact_vertices(pos, terrain, atol)
         if contacts.size == 0:
@@ -295,7 +300,7 @@ def roll_until_supported(
         polygon = support_polygon(pos, contacts)
         com = centre_of_mass(pos, masses)
         if polygon.contains(com[:2], atol):
-            return RollResult(pos, tuple(angles), tuple(pivots), contacts)
+            return RollResult(pos, tuple(angles), tuple(pivots), contacts, tuple(frames))
         if len(angles) == max_rolls:
             break
         pivot = choose_pivot(pos, com, polygon)
@@ -303,6 +308,7 @@ def roll_until_supported(
         if not np.isfinite(angle) or angle > np.pi:
             raise RollError(f"roll about vertices {pivot.vertices}: no vertex lands within half a turn")
         pos = rotate_about_axis(pos, pivot.point, pivot.axis, angle)
+        frames.append(pos)
         angles.append(angle)
         pivots.append(pivot)
     raise RollError(f"roll: the centre of mass is still unsupported after {max_rolls} rolls")

@@ -96,11 +96,12 @@ def summarize(
         ),
         "waypoints_reached": reached,
         "waypoints_total": len(waypoints),
-        "steps": T - 1,
+        "steps": T - 1 - int(np.count_nonzero(traj.rolled)) if _rolls_are_frames(traj) else T - 1,
         "rolls": int(np.sum(x["roll_count"])),
-        "roll_steps": int(np.count_nonzero(traj.rolled)),
+        "roll_steps": _roll_steps(traj),
         "recoveries": int(x["ctl_events"][-1]),
         "recovery_steps": int(np.count_nonzero(x["step_level"] > 0)),
+        "steps_by_cost": _steps_by_cost(traj, run["options"]["cost"]),
         "time_s": float(traj.time[-1]),
         "com_path_rms_error_m": float(np.sqrt(np.mean(err**2))),
         "com_path_max_error_m": float(np.max(err)),
@@ -121,6 +122,74 @@ def summarize(
             max_constraint_violation=viol, check_ok=ok, worst_constraint=where, check_time_s=time.perf_counter() - t0
         )
     return summary
+
+
+def _steps_by_cost(traj: Any, cost: str) -> dict[str, int]:
+    """How many commanded steps used each objective: recovery levels switch to the
+    formation cost and to the nominal shape (``recovery.LEVELS``)."""
+    from .recovery import LEVELS
+
+    level = np.asarray(traj.extra["step_level"])[1:]
+    if _rolls_are_frames(traj):
+        level = level[~np.asarray(traj.rolled, dtype=bool)[1:]]
+    out: dict[str, int] = {}
+    for lv, count in zip(*np.unique(level, return_counts=True), strict=True):
+        if 0 <= lv < len(LEVELS):
+            name = cost if LEVELS[int(lv)].objective == "cost" else LEVELS[int(lv)].objective
+            out[name] = out.get(name, 0) + int(count)
+    return out
+
+
+def _rolls_are_frames(traj: Any) -> bool:
+    """Format 2: each roll is a frame of its own, after the commanded step's frame."""
+    return int(getattr(traj, "format_version", 1)) >= 2
+
+
+def _roll_steps(traj: Any) -> int:
+    """Commanded steps that ended in a roll."""
+    r = np.asarray(traj.rolled, dtype=bool)
+    if not _rolls_are_frames(traj):
+        return int(np.count_nonzero(r))
+    return int(np.count_nonzero(r[1:] & ~r[:-1]))
+
+
+def _append_step(writer: Any, ctl: Controller, rec: Any, wp: int, rstate: RecoveryState) -> None:
+    """The frames of one step: the commanded step's end, then one frame per roll (if any)."""
+    state = {"waypoint": wp, "rstate": rstate, "clearance": rec.min_clearance}
+    if rec.commanded is None:
+        frames = [(rec.positions, False, rec.L_dot)]
+    else:
+        frames = [(rec.commanded, False, rec.L_dot)] + [(p, True, None) for p in rec.roll_frames]
+    for i, (p, rolled, rates) in enumerate(frames):
+        writer.append(
+            rec.time,
+            p,
+            length_rates=rates,
+            contacts=contact_mask(len(p), contact_vertices(p, ctl.terrain))
+            if i < len(frames) - 1
+            else contact_mask(len(p), rec.contacts),
+            rolled=rolled,
+            **_frame_state(rolls=int(rolled), level=rec.level if not rolled else -1, **state),
+            **_sigma_record(ctl, rec.sigma_min, p),
+        )
+
+
+def _append_rolls(writer: Any, ctl: Controller, frames: tuple[np.ndarray, ...]) -> None:
+    """Roll frames owed after the last frame (a run interrupted between a step and its rolls)."""
+    x = writer.trajectory().extra
+    last = {k: x[k][-1] for k in ("ctl_waypoint", "ctl_level", "ctl_left", "ctl_events")}
+    rstate = RecoveryState(int(last["ctl_level"]), int(last["ctl_left"]), int(last["ctl_events"]))
+    clearance = float(x["clearance_bound"][-1]) if "clearance_bound" in x else math.inf
+    t = float(writer.trajectory().time[-1])
+    for p in frames:
+        writer.append(
+            t,
+            p,
+            contacts=contact_mask(len(p), contact_vertices(p, ctl.terrain)),
+            rolled=True,
+            **_frame_state(int(last["ctl_waypoint"]), rstate, 1, -1, clearance),
+            **_sigma_record(ctl, float(x["sigma_min"][-1]) if "sigma_min" in x else None, p),
+        )
 
 
 def _figures(traj: Any, run: dict[str, Any], out: Path) -> None:
@@ -174,9 +243,15 @@ def _loop(
     traj = writer.trajectory()
     x = traj.extra
     ctl.restore_fault(traj.time, traj.lengths)
+    if _rolls_are_frames(traj) and traj.n_frames > 1 and not traj.rolled[-1]:
+        owed = ctl.pending_roll(traj.positions[-1])
+        if owed:  # interrupted between a step's frame and its roll frames: finish the roll first
+            _append_rolls(writer, ctl, owed)
+            traj = writer.trajectory()
+            x = traj.extra
     pos = traj.positions[-1].copy()
     t = float(traj.time[-1])
-    k = traj.n_frames - 1
+    k = traj.n_frames - 1 - (int(np.count_nonzero(traj.rolled)) if _rolls_are_frames(traj) else 0)
     wp = int(x["ctl_waypoint"][-1])
     rstate = RecoveryState(int(x["ctl_level"][-1]), int(x["ctl_left"][-1]), int(x["ctl_events"][-1]))
     W = len(ctl.path.waypoints)
@@ -222,17 +297,20 @@ def _loop(
                     break
                 k += 1
                 pos, t = rec.positions, rec.time
-                writer.append(
-                    t,
-                    pos,
-                    length_rates=rec.L_dot,
-                    contacts=contact_mask(len(pos), rec.contacts),
-                    rolled=rec.n_rolls > 0,
-                    **_frame_state(
-                        waypoint=wp, rstate=rstate, rolls=rec.n_rolls, level=rec.level, clearance=rec.min_clearance
-                    ),
-                    **_sigma_record(ctl, rec.sigma_min, pos),
-                )
+                if writer.format_version >= 2:
+                    _append_step(writer, ctl, rec, wp, rstate)
+                else:  # a version-1 run resumed: its rolled frames carry the step too
+                    writer.append(
+                        t,
+                        pos,
+                        length_rates=rec.L_dot,
+                        contacts=contact_mask(len(pos), rec.contacts),
+                        rolled=rec.n_rolls > 0,
+                        **_frame_state(
+                            waypoint=wp, rstate=rstate, rolls=rec.n_rolls, level=rec.level, clearance=rec.min_clearance
+                        ),
+                        **_sigma_record(ctl, rec.sigma_min, pos),
+                    )
                 step_times.append(rec.step_time_s)
                 rolls += rec.n_rolls
                 bar.update(1)

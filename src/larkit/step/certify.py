@@ -16,7 +16,10 @@ step's own certifier, used until (or instead of) ``larkit.constraints.sweep``:
 * constraints not in the candidate set had ``g >= within`` at the start and move at most
   ``motion_bound`` (metres): certified when ``within > motion_bound``.
 
-ANGLE rows are checked at the end points only (documented limitation).
+* joint angles (when ``min_angle > 0``): the angle between the actuators ``u(t)``,
+  ``w(t)`` of a joint changes at rate at most ``|du|/min|u| + |dw|/min|w|`` (the exact
+  smallest lengths along the motion, as above), bisected like clearance; rows outside the
+  candidate set are certified when ``within`` exceeds the largest such change.
 """
 
 from __future__ import annotations
@@ -24,12 +27,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sp
 
 from ..constraints import ConstraintKind, ConstraintSet, segment_distance
 from ..model import Robot
 from ..terrain import FlatGround, Slope, Terrain
 
-__all__ = ["SegmentCertificate", "certify_segment", "motion_bounds"]
+__all__ = ["SegmentCertificate", "certify_segment", "end_rate_cuts", "motion_bounds"]
 
 
 @dataclass(frozen=True)
@@ -119,6 +123,7 @@ def certify_segment(
     max_depth: int = 12,
     atol: float = 1e-12,
     values1: np.ndarray | None = None,
+    min_angle: float = 0.0,
 ) -> SegmentCertificate:
     """Certify every constraint along ``p(t) = p0 + t (p1 - p0)``, ``t in [0, 1]``.
 
@@ -140,6 +145,8 @@ def certify_segment(
         Values ``>= -atol`` count as satisfied (round-off of vertices held at a bound).
     values1 : ndarray (len(cand),), optional
         ``cand``'s values at ``p1`` when the caller has them (saves two evaluations).
+    min_angle : float, rad
+        The joint-angle bound; ``cand``'s ANGLE rows are certified when it is positive.
     """
     lim = robot.limits
     e = robot.edges
@@ -204,6 +211,9 @@ def certify_segment(
             worst.append(tw[bad])
             uncovered |= within - gmove < 0
 
+    if min_angle > 0:
+        uncovered |= _certify_angles(p0, dp, e, cand, Lmin, within, min_angle, max_depth, atol, minima, failing, worst)
+
     min_distance = float("nan")
     if clearance:
         rows = cand.of_kind(ConstraintKind.CLEARANCE)
@@ -239,3 +249,95 @@ def certify_segment(
     w = np.concatenate(worst) if worst else np.zeros(0)
     ok = f.size == 0 and not uncovered and all(v >= -atol for v in minima.values())
     return SegmentCertificate(ok, minima, f.astype(np.int64), w, bool(uncovered), min_distance)
+
+
+def _angle(u: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Angles (rad) between rows of ``u`` and ``w``, by atan2 (accurate near 0 and pi)."""
+    cross = np.linalg.norm(np.cross(u, w), axis=1)
+    return np.arctan2(cross, np.einsum("ij,ij->i", u, w))
+
+
+def _certify_angles(
+    p0: np.ndarray,
+    dp: np.ndarray,
+    e: np.ndarray,
+    cand: ConstraintSet,
+    Lmin: np.ndarray,
+    within: float,
+    min_angle: float,
+    max_depth: int,
+    atol: float,
+    minima: dict,
+    failing: list[np.ndarray],
+    worst: list[np.ndarray],
+) -> bool:
+    """Joint angles along the motion (module notes); returns whether rows outside ``cand`` are uncovered."""
+    b = dp[e[:, 0]] - dp[e[:, 1]]
+    with np.errstate(divide="ignore"):
+        turn = np.where(Lmin > 0, np.linalg.norm(b, axis=1) / Lmin, np.inf)  # |d(unit vector)/dt| bound
+    outside = within - 2.0 * float(np.max(turn, initial=0.0))
+    rows = cand.of_kind(ConstraintKind.ANGLE)
+    v, ka, kb = cand.members[rows, 0], cand.members[rows, 1], cand.members[rows, 2]
+    oa = np.where(e[ka, 0] == v, e[ka, 1], e[ka, 0])
+    ob = np.where(e[kb, 0] == v, e[kb, 1], e[kb, 0])
+    u0, du = p0[oa] - p0[v], dp[oa] - dp[v]
+    w0, dw = p0[ob] - p0[v], dp[ob] - dp[v]
+    lip = turn[ka] + turn[kb]
+
+    def g_angle(r: np.ndarray, t: np.ndarray) -> np.ndarray:
+        tt = t[:, None]
+        return _angle(u0[r] + tt * du[r], w0[r] + tt * dw[r]) - min_angle
+
+    kk = np.arange(rows.size)
+    lbd, tw = _lipschitz_min(g_angle, lip, g_angle(kk, np.zeros(rows.size)), g_angle(kk, np.ones(rows.size)), max_depth)
+    minima[ConstraintKind.ANGLE] = float(min(np.min(lbd, initial=np.inf), outside))
+    bad = lbd < -atol
+    failing.append(rows[bad])
+    worst.append(tw[bad])
+    return outside < 0
+
+
+def end_rate_cuts(
+    p0: np.ndarray, p1: np.ndarray, edges: np.ndarray, vmax: float, dt: float, atol: float = 1e-9
+) -> tuple[sp.csr_matrix, np.ndarray, list[str]] | None:
+    r"""Linearised cuts for actuators whose rate at the END of the straight step exceeds ``vmax``.
+
+    The QP bounds ``|R x_dot|``: the rate at the start of the straight-line motion. Along
+    it, ``dL/ds = d(s).D/|d(s)|`` is monotone in the angle between ``d(s)`` and ``D``, so
+    the largest rate is at an end; at ``s = 1`` it is ``(|d_1| - d_0 . d_1/|d_1|) / dt``,
+    larger than at the start by about ``dt |v_perp|^2 / L`` (40 % next to a roll in the
+    paper's S). The constraint ``g(x_1) = vmax dt -+ (|d_1| - d_0 . u_1) >= 0`` is a
+    function of the end configuration alone, with gradient ``-+(u_1 - (d_0 - (d_0 . u_1) u_1)/|d_1|)``
+    with respect to ``d_1``, so it is cut like any position constraint.
+
+    Returns
+    -------
+    (J, c, labels) or None
+        Rows ``J x_1 >= c`` (the cut's linearisation at ``p1``), one per violated
+        actuator and sign; ``None`` when every end rate is within ``vmax (1 + atol)``.
+    """
+    d0 = p0[edges[:, 0]] - p0[edges[:, 1]]
+    d1 = p1[edges[:, 0]] - p1[edges[:, 1]]
+    n1 = np.linalg.norm(d1, axis=1)
+    u1 = d1 / np.where(n1 > 0, n1, 1.0)[:, None]
+    proj = np.einsum("ij,ij->i", d0, u1)
+    change = n1 - proj  # dt times the rate at the end, signed (lengthening positive)
+    limit = vmax * dt * (1.0 + atol)
+    bad = np.flatnonzero(np.abs(change) > limit)
+    if bad.size == 0:
+        return None
+    sign = np.sign(change[bad])
+    grad_d1 = u1[bad] - (d0[bad] - proj[bad, None] * u1[bad]) / n1[bad, None]  # d(change)/d(d1)
+    g = vmax * dt - sign * change[bad]  # < 0: violated
+    N = 3 * p0.shape[0]
+    rows = np.repeat(np.arange(bad.size), 6)
+    i, j = edges[bad, 0], edges[bad, 1]
+    cols = np.stack([3 * i, 3 * i + 1, 3 * i + 2, 3 * j, 3 * j + 1, 3 * j + 2], axis=1).reshape(-1)
+    vals = np.concatenate([-sign[:, None] * grad_d1, sign[:, None] * grad_d1], axis=1).reshape(-1)
+    J = sp.csr_matrix((vals, (rows, cols)), shape=(bad.size, N))
+    c = -g + J @ p1.reshape(-1)  # J x >= c  <=>  g + J (x - x_1) >= 0
+    labels = [
+        f"rate limit along the step, actuator {int(k)} ({'+' if sg > 0 else '-'}{vmax:g} m/s)"
+        for k, sg in zip(bad, sign, strict=True)
+    ]
+    return J, c, labels

@@ -24,7 +24,7 @@ from ..model import Robot
 from ..qp import QPProblem, solve_qp
 from ..qp.schur import SchurQP
 from ..tolerances import TOL
-from .certify import certify_segment, motion_bounds
+from .certify import certify_segment, end_rate_cuts, motion_bounds
 from .infeasibility import confirm_infeasible
 from .local import evaluate_subset
 from .sigma import held_rows, sigma_min, sigma_min_gradient
@@ -305,6 +305,12 @@ def next_config(
                 xn = p_new.reshape(-1)
                 cuts.add(J_new, -g_new + J_new @ xn, margin, 1.0, names)
                 continue
+            # The rate limit along the straight line, not only at its start (eq. 5 is linear in x_dot).
+            if has_rate:
+                rate_cut = end_rate_cuts(pos, p_new, robot.edges, float(vmax), dt_cur)  # type: ignore[arg-type]
+                if rate_cut is not None:
+                    cuts.add(rate_cut[0], rate_cut[1], 0.0, 1.0, rate_cut[2])
+                    continue
             # Between steps: certify the straight-line motion.
             t0 = time.perf_counter()
             min_clear = float("nan")
@@ -349,6 +355,7 @@ def next_config(
                     ground=constraints.ground,
                     clearance=constraints.clearance,
                     values1=None if exhaustive else g_all,
+                    min_angle=min_angle,
                 )
                 cert_ok = cert.ok
                 min_clear = cert.min_distance
@@ -365,6 +372,15 @@ def next_config(
                         cand = evaluate(pos, W)
                     for sub, label, t in failing:
                         y = pos + t * dt_cur * x_dot.reshape(n, 3)
+                        if sub.kind[0] == int(ConstraintKind.ANGLE):  # not in evaluate_subset: the full layer
+                            cs_y = evaluate_constraints(robot, y, constraints, within=W)
+                            hit = np.flatnonzero(
+                                (cs_y.kind == sub.kind[0]) & np.all(cs_y.members == sub.members[0], axis=1)
+                            )
+                            if hit.size:
+                                Ji = take_rows(cs_y.jacobian, hit[:1])
+                                cuts.add(Ji, -cs_y.values[hit[:1]] + Ji @ y.reshape(-1), margin, max(t, 1e-3), [label])
+                            continue
                         gi, Ji = evaluate_subset(robot, sub, y, terrain)
                         cuts.add(Ji, -gi + Ji @ y.reshape(-1), margin, max(t, 1e-3), [label])
             timings["certify"] += time.perf_counter() - t0
