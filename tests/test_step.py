@@ -462,3 +462,49 @@ def test_step_fast_paths_match_coo_assembly(pyramid, seed) -> None:
     ref = next_config(robot, pos, _MinRateCOO(), 0.1, A_eq=A, b_eq=b)
     assert a.status == ref.status and a.rounds == ref.rounds
     assert np.max(np.abs(a.x_dot - ref.x_dot)) <= 1e-12
+
+
+def test_certification_catches_a_joint_angle_closing_and_reopening() -> None:
+    """Issue 22: both ends of the step keep the angle, its middle does not; certify='own' must refuse."""
+    from larkit.model import ActuatorLimits, Robot
+
+    lim = ActuatorLimits(min_length=0.1, max_length=5.0, diameter=0.01, min_angle=0.15)
+    p0 = np.array([[0, 0, 0.3], [1, 0, 0.3], [2, 0.5, 0.3]])
+    p1 = np.array([[0, 0, 0.3], [1, 0, 0.3], [2, -0.5, 0.3]])  # angle at vertex 0: 0.245 rad, 0 half way, 0.245
+    robot = Robot("vee", p0, np.array([[0, 1], [0, 2]]), lim)
+    opts = ConstraintOptions(ground=False, clearance=False)
+    cand = evaluate_constraints(robot, p0, opts, within=10.0)
+    args = {"within": 10.0, "terrain": None, "ground": False, "clearance": False}
+    cert = certify_segment(robot, p0, p1, cand, **args, min_angle=0.15)
+    angle_rows = cand.of_kind(ConstraintKind.ANGLE)
+    assert not cert.ok and set(cert.failing) <= set(angle_rows) and cert.failing.size
+    assert cert.minima[ConstraintKind.ANGLE] < -0.1
+    assert abs(float(cert.worst_t[0]) - 0.5) < 0.05  # found where the angle closes
+    # independent check by dense sampling: the violation is real
+    s = np.linspace(0, 1, 1001)
+    u = (p0[1] - p0[0])[None]
+    w = (p0[2] + s[:, None] * (p1[2] - p0[2])) - p0[0]
+    ang = np.arccos(np.clip(np.sum(u * w, 1) / np.linalg.norm(w, axis=1), -1, 1))
+    assert ang.min() < 0.15 and ang[0] > 0.15 and ang[-1] > 0.15
+    # a motion that keeps the angle open is certified, and without min_angle nothing is checked
+    p_ok = np.array([[0, 0, 0.3], [1, 0, 0.3], [2, 0.8, 0.3]])
+    assert certify_segment(robot, p0, p_ok, cand, **args, min_angle=0.15).ok
+    assert certify_segment(robot, p0, p1, cand, **args).ok
+
+
+def test_a_step_through_a_closing_joint_angle_is_cut_or_rejected() -> None:
+    from larkit.model import ActuatorLimits, Robot
+
+    lim = ActuatorLimits(min_length=0.1, max_length=5.0, diameter=0.01, min_angle=0.15)
+    p0 = np.array([[0, 0, 0.3], [1, 0, 0.3], [2, 0.5, 0.3], [0.5, 1.5, 0.3]])
+    robot = Robot("vee", p0, np.array([[0, 1], [0, 2], [0, 3], [1, 3]]), lim)
+    target = p0.copy()
+    target[2, 1] = -0.5  # straight through the closed angle at vertex 0
+    x_star = (target - p0).reshape(-1) / 0.1
+    res = next_config(robot, p0, Tracking(x_star), 0.1, constraints=ConstraintOptions(ground=False))
+    if res.ok:  # whatever it took, the straight line to it keeps every joint angle (dense independent check)
+        for s in np.linspace(0, 1, 401):
+            p = p0 + s * (res.positions - p0)
+            u, w = p[1] - p[0], p[2] - p[0]
+            assert np.arccos(np.clip(u @ w / np.linalg.norm(u) / np.linalg.norm(w), -1, 1)) >= 0.15 - 1e-6
+        assert not np.allclose(res.positions, target)

@@ -27,13 +27,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse as sp
 
 from ..constraints import ConstraintKind, ConstraintSet, segment_distance
 from ..model import Robot
 from ..terrain import FlatGround, Slope, Terrain
 
-__all__ = ["SegmentCertificate", "certify_segment", "end_rate_cuts", "motion_bounds"]
+__all__ = ["SegmentCertificate", "certify_segment", "end_rate_excess", "motion_bounds"]
 
 
 @dataclass(frozen=True)
@@ -297,47 +296,33 @@ def _certify_angles(
     return outside < 0
 
 
-def end_rate_cuts(
-    p0: np.ndarray, p1: np.ndarray, edges: np.ndarray, vmax: float, dt: float, atol: float = 1e-9
-) -> tuple[sp.csr_matrix, np.ndarray, list[str]] | None:
-    r"""Linearised cuts for actuators whose rate at the END of the straight step exceeds ``vmax``.
+def end_rate_excess(
+    p0: np.ndarray, p1: np.ndarray, edges: np.ndarray, vmax: float, dt: float, rtol: float = 1e-9
+) -> tuple[np.ndarray, np.ndarray] | None:
+    r"""Rate rows ``[R; -R]`` whose actuator exceeds ``vmax`` at the END of the straight step.
 
     The QP bounds ``|R x_dot|``: the rate at the start of the straight-line motion. Along
     it, ``dL/ds = d(s).D/|d(s)|`` is monotone in the angle between ``d(s)`` and ``D``, so
     the largest rate is at an end; at ``s = 1`` it is ``(|d_1| - d_0 . d_1/|d_1|) / dt``,
     larger than at the start by about ``dt |v_perp|^2 / L`` (40 % next to a roll in the
-    paper's S). The constraint ``g(x_1) = vmax dt -+ (|d_1| - d_0 . u_1) >= 0`` is a
-    function of the end configuration alone, with gradient ``-+(u_1 - (d_0 - (d_0 . u_1) u_1)/|d_1|)``
-    with respect to ``d_1``, so it is cut like any position constraint.
+    paper's S, before this check). The driver tightens those rows by their excess and
+    solves again, until every end rate is within ``vmax (1 + rtol)``.
 
     Returns
     -------
-    (J, c, labels) or None
-        Rows ``J x_1 >= c`` (the cut's linearisation at ``p1``), one per violated
-        actuator and sign; ``None`` when every end rate is within ``vmax (1 + atol)``.
+    (rows, excess) or None
+        Row indices into ``[R; -R]`` (``k`` lengthening, ``m + k`` shortening) and the
+        excess of each (m/s); ``None`` when there is none.
     """
     d0 = p0[edges[:, 0]] - p0[edges[:, 1]]
     d1 = p1[edges[:, 0]] - p1[edges[:, 1]]
     n1 = np.linalg.norm(d1, axis=1)
-    u1 = d1 / np.where(n1 > 0, n1, 1.0)[:, None]
-    proj = np.einsum("ij,ij->i", d0, u1)
-    change = n1 - proj  # dt times the rate at the end, signed (lengthening positive)
-    limit = vmax * dt * (1.0 + atol)
-    bad = np.flatnonzero(np.abs(change) > limit)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rate = (n1 - np.einsum("ij,ij->i", d0, d1) / n1) / dt  # signed rate at the end, m/s
+    rate = np.nan_to_num(rate, nan=0.0)
+    bad = np.flatnonzero(np.abs(rate) > vmax * (1.0 + rtol))
     if bad.size == 0:
         return None
-    sign = np.sign(change[bad])
-    grad_d1 = u1[bad] - (d0[bad] - proj[bad, None] * u1[bad]) / n1[bad, None]  # d(change)/d(d1)
-    g = vmax * dt - sign * change[bad]  # < 0: violated
-    N = 3 * p0.shape[0]
-    rows = np.repeat(np.arange(bad.size), 6)
-    i, j = edges[bad, 0], edges[bad, 1]
-    cols = np.stack([3 * i, 3 * i + 1, 3 * i + 2, 3 * j, 3 * j + 1, 3 * j + 2], axis=1).reshape(-1)
-    vals = np.concatenate([-sign[:, None] * grad_d1, sign[:, None] * grad_d1], axis=1).reshape(-1)
-    J = sp.csr_matrix((vals, (rows, cols)), shape=(bad.size, N))
-    c = -g + J @ p1.reshape(-1)  # J x >= c  <=>  g + J (x - x_1) >= 0
-    labels = [
-        f"rate limit along the step, actuator {int(k)} ({'+' if sg > 0 else '-'}{vmax:g} m/s)"
-        for k, sg in zip(bad, sign, strict=True)
-    ]
-    return J, c, labels
+    m = edges.shape[0]
+    rows = np.where(rate[bad] > 0, bad, m + bad)
+    return rows, np.abs(rate[bad]) - vmax

@@ -24,7 +24,7 @@ from ..model import Robot
 from ..qp import QPProblem, solve_qp
 from ..qp.schur import SchurQP
 from ..tolerances import TOL
-from .certify import certify_segment, end_rate_cuts, motion_bounds
+from .certify import certify_segment, end_rate_excess, motion_bounds
 from .infeasibility import confirm_infeasible
 from .local import evaluate_subset
 from .sigma import held_rows, sigma_min, sigma_min_gradient
@@ -184,7 +184,7 @@ def next_config(
         )
 
     warm: dict[int, float] | None = None
-    state = {"relaxed": False}
+    state = {"relaxed": False, "tightened": False}
     last: dict[str, QPProblem] = {}  # the last QP the general backend saw, for the confirmation
 
     def solve(dt_cur: float, salt: int, with_rate: bool = True) -> tuple[str, np.ndarray | None, np.ndarray | None]:
@@ -305,11 +305,15 @@ def next_config(
                 xn = p_new.reshape(-1)
                 cuts.add(J_new, -g_new + J_new @ xn, margin, 1.0, names)
                 continue
-            # The rate limit along the straight line, not only at its start (eq. 5 is linear in x_dot).
+            # The rate limit along the straight line, not only at its start (eq. 5 is linear in
+            # x_dot): rows whose actuator is too fast at the end are tightened by the excess.
             if has_rate:
-                rate_cut = end_rate_cuts(pos, p_new, robot.edges, float(vmax), dt_cur)  # type: ignore[arg-type]
-                if rate_cut is not None:
-                    cuts.add(rate_cut[0], rate_cut[1], 0.0, 1.0, rate_cut[2])
+                over = end_rate_excess(pos, p_new, robot.edges, float(vmax), dt_cur)  # type: ignore[arg-type]
+                if over is not None:
+                    h_rate[over[0]] = np.maximum(h_rate[over[0]] - 1.001 * over[1] - 1e-12, 0.0)
+                    if not state["tightened"]:
+                        messages.append("rate limits tightened so that no actuator exceeds them along the step")
+                        state["tightened"] = True
                     continue
             # Between steps: certify the straight-line motion.
             t0 = time.perf_counter()
@@ -414,6 +418,8 @@ def next_config(
             )
         dt_cur /= 2
         warm = None
+        if has_rate:  # the end-of-step excess shrinks with dt: start again from the limit
+            h_rate[:] = vmax
     return infeasible(
         f"{last_fail} after {rounds} rounds and {options.max_halvings} halvings of dt", sorted(set(cuts.labels)), rounds
     )

@@ -1,0 +1,65 @@
+"""The README's results table is generated from a demo's results.json, not pasted (issue 14, item 5)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from larkit.errors import InputError
+from larkit.results_table import BEGIN, END, readme_block, replace_block
+
+ROOT = Path(__file__).parents[1]
+RESULTS = ROOT / "docs" / "results" / "demo-results.json"
+
+
+def _readme_block() -> str:
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    i, j = text.index(BEGIN), text.index(END)
+    return text[i : j + len(END)]
+
+
+def test_readme_table_is_the_generated_one() -> None:
+    results = json.loads(RESULTS.read_text(encoding="utf-8"))
+    assert _readme_block() == readme_block(results)
+
+
+def test_the_claims_follow_the_data() -> None:
+    results = json.loads(RESULTS.read_text(encoding="utf-8"))
+    block = readme_block(results)
+    loco = {(r["variant"], r["method"]): r["summary"] for r in results["experiments"] if r["kind"] == "locomotion"}
+    for (cost, method), s in loco.items():
+        assert sum(s["steps_by_cost"].values()) == s["steps"], (cost, method)  # every commanded step counted once
+        if method == "paper":
+            assert set(s["steps_by_cost"]) == {cost}  # without recovery the cost is never switched
+    assert "every run completes" in block and all(s["completed"] for (c, m), s in loco.items() if m == "recovery")
+    # change the data and the sentence changes with it
+    broken = json.loads(json.dumps(results))
+    for r in broken["experiments"]:
+        if r["method"] == "recovery":
+            r["summary"]["completed"] = False
+            break
+    assert "not every run completes" in readme_block(broken)
+    with pytest.raises(InputError, match="cannot build the README table"):
+        readme_block({"experiments": [{"kind": "locomotion"}]})
+    with pytest.raises(InputError, match="no results block"):
+        replace_block("no markers here", block)
+
+
+@pytest.mark.slow
+def test_a_fresh_demo_reproduces_the_readme_table(tmp_path: Path) -> None:
+    """The headline results in one run: min-rate and sparse stuck, formation completes, every cost
+    completes with recovery, the morph distances; all as the committed results.json says."""
+    out = tmp_path / "demo"
+    proc = subprocess.run(
+        [sys.executable, "-m", "larkit", "demo", "--no-render", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=3600,
+    )
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    fresh = json.loads((out / "results.json").read_text(encoding="utf-8"))
+    assert readme_block(fresh) == readme_block(json.loads(RESULTS.read_text(encoding="utf-8")))
