@@ -508,3 +508,17 @@ def test_a_step_through_a_closing_joint_angle_is_cut_or_rejected() -> None:
             u, w = p[1] - p[0], p[2] - p[0]
             assert np.arccos(np.clip(u @ w / np.linalg.norm(u) / np.linalg.norm(w), -1, 1)) >= 0.15 - 1e-6
         assert not np.allclose(res.positions, target)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_ok_steps_keep_the_rate_limit_along_the_straight_line(pyramid, seed) -> None:
+    """The largest |dL/dt| along the step, by the checker's own closed form, is within the limit."""
+    from larkit.check_between import straight_line_rates
+
+    pos, A, b = instance(pyramid, seed)
+    b = b.copy()
+    b[-3:] *= 2.5  # fast: rate rows active
+    res = next_config(pyramid, pos, MinRate(), 0.1, A_eq=A, b_eq=b)
+    assert res.ok
+    rate = straight_line_rates(pos[None], res.positions[None], pyramid.edges, np.array([res.dt]))
+    assert rate.max() <= pyramid.limits.rate_limit * (1 + 1e-6)
