@@ -330,3 +330,33 @@ def test_interrupt_while_closing_is_marked_and_resume_finishes(tmp_path, monkeyp
     monkeypatch.undo()
     done = resume_locomotion(out)
     assert done["complete"] is True and done["completed"] is True
+
+
+def test_interrupted_between_a_step_and_its_roll_resumes_to_the_same_run(tmp_path, monkeypatch):
+    """A run stopped right after a step's frame, before its roll frame, records the owed roll first."""
+    import larkit.runio as runio
+    from larkit.locomotion.paths import resolve_path
+
+    robot = get_robot("pyramid34")
+    opts = LocomotionOptions(max_steps=72)
+    ref = run_locomotion(robot, lambda c: resolve_path("s-curve", c), opts, tmp_path / "ref", figures=False)
+    full = load_trajectory(tmp_path / "ref" / FILES["trajectory"])
+    k = int(np.flatnonzero(full.rolled)[0])  # the first roll frame; frame k - 1 is its step's end
+    assert ref["rolls"] >= 1 and not full.rolled[k - 1]
+
+    def interrupt(path):
+        raise KeyboardInterrupt("test: between the step and its roll")
+
+    monkeypatch.setenv("LARKIT_TEST_PAUSE_AT", str(k))  # after k frames: 0 .. k-1
+    monkeypatch.setattr(runio, "_paused_once", False)
+    monkeypatch.setattr("larkit.trajectory.pause_hook_wait", interrupt)
+    with pytest.raises(KeyboardInterrupt):
+        run_locomotion(robot, lambda c: resolve_path("s-curve", c), opts, tmp_path / "cut", figures=False)
+    part = load_trajectory(tmp_path / "cut" / FILES["trajectory"])
+    assert part.n_frames == k and not part.rolled[-1]
+    monkeypatch.delenv("LARKIT_TEST_PAUSE_AT")
+    resume_locomotion(tmp_path / "cut", figures=False)
+    done = load_trajectory(tmp_path / "cut" / FILES["trajectory"])
+    assert done.n_frames == full.n_frames
+    for key in ("positions", "time", "length_rates", "contacts", "rolled"):
+        assert np.array_equal(getattr(done, key), getattr(full, key)), key

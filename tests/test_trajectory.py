@@ -451,3 +451,19 @@ def test_sigkill_in_the_middle_of_a_chunk_write_keeps_every_flushed_frame(tmp_pa
     np.testing.assert_allclose(back.positions, POS[None] + 0.001 * np.arange(6)[:, None, None])
     np.testing.assert_allclose(back.length_rates[:5], 0.01 * np.arange(1, 6)[:, None] * np.ones(6))
     np.testing.assert_array_equal(back.length_rates[5], 0)
+
+
+def test_format_1_files_still_load_and_keep_their_version(tmp_path: Path) -> None:
+    t, pos, _ = frames(4)
+    old = Trajectory(pos, EDGES, t, 0.5, 2.0, 0.05, rolled=np.array([False, False, True, False]), format_version=1)
+    save_trajectory(old, tmp_path / "v1.npz")
+    back = load_trajectory(tmp_path / "v1.npz")
+    assert back.format_version == 1 and back.rolled.tolist() == [False, False, True, False]
+    with np.load(tmp_path / "v1.npz") as z:  # a file from before the key existed counts as version 1
+        arrays = {k: z[k] for k in z.files if k != "format_version"}
+    np.savez(tmp_path / "nokey.npz", **arrays)
+    assert load_trajectory(tmp_path / "nokey.npz").format_version == 1
+    w = TrajectoryWriter.resume(tmp_path / "v1.npz")
+    w.append(1.0, pos[-1])
+    assert w.close().format_version == 1 and load_trajectory(tmp_path / "v1.npz").format_version == 1
+    assert write_run(tmp_path / "new.npz", 3).format_version == 2
