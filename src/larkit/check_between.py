@@ -12,8 +12,9 @@ bisection. Each transition ``k -> k+1`` is one of two kinds:
     (exact; the maximum is at a frame, where the frame check sees it);
   - ``clearance_between``: the exact segment distance of each pair of actuators sharing no
     joint, bounded between samples by its rate of change (at most the largest displacement
-    of one actuator's end points plus the other's), bisected where the bound could be
-    below ``diameter - atol``: a certified lower bound, refined until it decides;
+    of one actuator's end points plus the other's, both relative to any common translation,
+    which moves no distance), bisected where the bound could be below ``diameter - atol``:
+    a certified lower bound, refined until it decides;
   - ``ground_between``: flat and sloped ground are linear along the line (the frames
     decide); other terrains are bisected with ``|d(z - h)/ds| <= |dz| + Lip(h) |dxy|``;
   - ``angle_between`` (``min_angle > 0``): the angle between a joint's actuators ``u(s)``,
@@ -242,7 +243,10 @@ def _clearance_between(P: np.ndarray, edges: np.ndarray, S: np.ndarray, diam: fl
     for i0 in range(0, S.size, per):
         s = S[i0 : i0 + per]
         X0, X1 = P[s], P[s + 1]
-        move = np.linalg.norm(X1 - X0, axis=2)  # (b, n)
+        # A common translation moves no distance: with c the mean displacement of the step's
+        # vertices, each end point moves at most |v_i - c| relative to it.
+        V = X1 - X0
+        move = np.linalg.norm(V - V.mean(axis=1, keepdims=True), axis=2)  # (b, n)
         emove = np.maximum(move[:, edges[:, 0]], move[:, edges[:, 1]])  # (b, m)
         lip = emove[:, a] + emove[:, b]
 
@@ -294,7 +298,8 @@ def _refine_pairs(
     ea, eb = edges[a], edges[b]
     p0a, p0b = P[cs[:, None], ea], P[cs[:, None], eb]  # (k, 2, 3)
     da, db = P[cs[:, None] + 1, ea] - p0a, P[cs[:, None] + 1, eb] - p0b
-    lip = np.max(np.linalg.norm(da, axis=2), axis=1) + np.max(np.linalg.norm(db, axis=2), axis=1)
+    c = 0.25 * (da.sum(axis=1) + db.sum(axis=1))[:, None, :]  # any common translation: the pair's mean
+    lip = np.max(np.linalg.norm(da - c, axis=2), axis=1) + np.max(np.linalg.norm(db - c, axis=2), axis=1)
 
     def g(r: np.ndarray, t: np.ndarray) -> np.ndarray:
         tt = t[:, None]
