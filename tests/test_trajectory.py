@@ -132,7 +132,11 @@ def test_exception_inside_context_keeps_frames(tmp_path: Path) -> None:
 
 
 def _writer_script(path: Path, flush_every_s: float) -> str:
+    # SIGINT is ignored in a process started in the background of a non-interactive shell
+    # (CI), and Python then keeps it ignored: restore Ctrl-C's KeyboardInterrupt explicitly.
     return textwrap.dedent(f"""
+        import signal
+        signal.signal(signal.SIGINT, signal.default_int_handler)
         import numpy as np
         from larkit.model import ActuatorLimits, Robot
         from larkit.trajectory import TrajectoryWriter
