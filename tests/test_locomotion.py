@@ -8,12 +8,12 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from conftest import start_paused
 from larkit.check import check_trajectory
 from larkit.cli import main
 from larkit.errors import InputError
@@ -208,28 +208,20 @@ def test_cli_run_and_resume_flags(tmp_path, capsys):
 
 def test_sigterm_leaves_a_readable_run_that_resumes_to_the_same_end(tmp_path):
     """End a real run with SIGTERM, then resume it: same trajectory as an uninterrupted run."""
-    # pyramid34 for 600 steps: seconds of loop, so the signal lands inside it.
-    args = [sys.executable, "-m", "larkit", "locomote", "pyramid34", "--max-steps", "600", "--quiet"]
+    args = [sys.executable, "-m", "larkit", "locomote", "pyramid34", "--max-steps", "60", "--quiet"]
     env = {**os.environ, "MPLBACKEND": "Agg"}
     ref = tmp_path / "ref"
     subprocess.run([*args, "--out", str(ref)], env=env, check=False, timeout=300)
     killed = tmp_path / "killed"
-    proc = subprocess.Popen([*args, "--out", str(killed)], env=env)
     summary = killed / FILES["summary"]
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline:  # wait for the first flush after a few steps
-        try:
-            if json.loads(summary.read_text()).get("steps", 0) >= 5:
-                break
-        except (OSError, json.JSONDecodeError):
-            pass
-        time.sleep(0.05)
+    # The run pauses after its 6th frame until signalled: no race with the machine's speed.
+    proc = start_paused([*args, "--out", str(killed)], tmp_path / "paused", 6, env=env)
     proc.send_signal(signal.SIGTERM)
     assert proc.wait(timeout=60) == 130
     s = json.loads(summary.read_text())
     assert s["complete"] is False and s["stop_reason"] == "interrupted"
     part = load_trajectory(killed / FILES["trajectory"])
-    assert not part.complete and 1 <= part.n_frames <= 601
+    assert not part.complete and part.n_frames == 6
     assert check_trajectory(part).ok
     assert main(["locomote", "--resume", str(killed), "--quiet"]) in (0, 1)
     a, b = load_trajectory(ref / FILES["trajectory"]), load_trajectory(killed / FILES["trajectory"])
@@ -338,3 +330,33 @@ def test_interrupt_while_closing_is_marked_and_resume_finishes(tmp_path, monkeyp
     monkeypatch.undo()
     done = resume_locomotion(out)
     assert done["complete"] is True and done["completed"] is True
+
+
+def test_interrupted_between_a_step_and_its_roll_resumes_to_the_same_run(tmp_path, monkeypatch):
+    """A run stopped right after a step's frame, before its roll frame, records the owed roll first."""
+    import larkit.runio as runio
+    from larkit.locomotion.paths import resolve_path
+
+    robot = get_robot("pyramid34")
+    opts = LocomotionOptions(max_steps=72)
+    ref = run_locomotion(robot, lambda c: resolve_path("s-curve", c), opts, tmp_path / "ref", figures=False)
+    full = load_trajectory(tmp_path / "ref" / FILES["trajectory"])
+    k = int(np.flatnonzero(full.rolled)[0])  # the first roll frame; frame k - 1 is its step's end
+    assert ref["rolls"] >= 1 and not full.rolled[k - 1]
+
+    def interrupt(path):
+        raise KeyboardInterrupt("test: between the step and its roll")
+
+    monkeypatch.setenv("LARKIT_TEST_PAUSE_AT", str(k))  # after k frames: 0 .. k-1
+    monkeypatch.setattr(runio, "_paused_once", False)
+    monkeypatch.setattr("larkit.trajectory.pause_hook_wait", interrupt)
+    with pytest.raises(KeyboardInterrupt):
+        run_locomotion(robot, lambda c: resolve_path("s-curve", c), opts, tmp_path / "cut", figures=False)
+    part = load_trajectory(tmp_path / "cut" / FILES["trajectory"])
+    assert part.n_frames == k and not part.rolled[-1]
+    monkeypatch.delenv("LARKIT_TEST_PAUSE_AT")
+    resume_locomotion(tmp_path / "cut", figures=False)
+    done = load_trajectory(tmp_path / "cut" / FILES["trajectory"])
+    assert done.n_frames == full.n_frames
+    for key in ("positions", "time", "length_rates", "contacts", "rolled"):
+        assert np.array_equal(getattr(done, key), getattr(full, key)), key

@@ -59,6 +59,11 @@ class Tolerances:
     #: pushing in the unilateral contact model: round-off of the elastic solve is ~1e-12 of
     #: the weight, a genuine pull that matters is a fraction of it.
     statics_pull_rtol: float = 1e-9
+    #: An "infeasible" QP answer is confirmed only when no point violates its rows by less
+    #: than this, relative to ``max(1, |b|, |h|)`` (``step/infeasibility.py``): the residual
+    #: ``solve_qp`` accepts in an optimum (its ``check_tol``), so a point below it is one the
+    #: step would have taken, and the answer was a solver failure.
+    infeasible_violation_rtol: float = 1e-6
     #: Coordinates whose magnitude exceeds this (metres) are rejected as nonsense.
     max_coordinate: float = 1e6
 

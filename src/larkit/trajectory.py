@@ -5,11 +5,15 @@ The format is documented key by key in ``docs/trajectory-format.md``. A trajecto
 optional per-frame records (centre of mass, lengths, commanded rates, contacts, rolls,
 anything a task adds) and static data (terrain, target shape, waypoints).
 
-:class:`TrajectoryWriter` keeps the frames in memory and atomically rewrites the file
-(write a temporary file in the same directory, fsync, rename) at most every
-``flush_every_s`` seconds and on :meth:`~TrajectoryWriter.close`, so the file on disk is
-always a complete, readable trajectory of the frames appended up to its last flush. It
-is marked ``complete = False`` until closed.
+:class:`TrajectoryWriter` keeps the frames in memory and saves them as it goes, at most
+every ``flush_every_s`` seconds and on :meth:`~TrajectoryWriter.close`. Saving is O(T)
+over a run, not O(T^2): the first flush writes the ``.npz`` (marked ``complete = False``);
+each later flush writes only the new frames, as one small chunk file in the hidden folder
+``.<name>.chunks/`` beside it; :meth:`~TrajectoryWriter.close` merges everything into the
+final ``.npz`` (marked complete) and removes the chunks. Every file is written atomically
+(temporary file in the same directory, fsync, rename), and :func:`load_trajectory` merges
+the chunks of an incomplete file, so what is on disk is a complete, readable trajectory of
+the frames appended up to the last flush at every moment, even after a SIGKILL.
 """
 
 from __future__ import annotations
@@ -17,7 +21,9 @@ from __future__ import annotations
 import json
 import math
 import os
+import shutil
 import time as _time
+import uuid
 import zipfile
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -27,7 +33,7 @@ import numpy as np
 
 from .errors import InputError
 from .model import ActuatorLimits, Robot
-from .runio import atomic_open
+from .runio import atomic_open, pause_hook_due, pause_hook_wait
 from .terrain import Terrain, terrain_from_spec
 
 __all__ = [
@@ -35,18 +41,29 @@ __all__ = [
     "Trajectory",
     "TrajectoryError",
     "TrajectoryWriter",
+    "chunk_folder",
     "load_trajectory",
     "save_trajectory",
 ]
 
-FORMAT_VERSION = 1
+#: 2 (issue 14): a frame marked ``rolled`` is reached by one rigid roll alone (the
+#: commanded step before it ends in its own frame); in version 1 a rolled frame also
+#: carried that step's commanded length change. Version 1 files still load.
+FORMAT_VERSION = 2
 
 _REQUIRED = ("positions", "edges", "time", "min_length", "max_length", "diameter")
 #: Statics parameters (docs/statics.md), recorded only when the robot or the task has them.
 _FORCE_SCALARS = ("actuator_mass", "stiffness", "max_compression", "max_tension", "mu")
 _SCALARS = ("min_length", "max_length", "diameter", "rate_limit", "min_angle", *_FORCE_SCALARS)
 _STRINGS = ("robot_name", "task", "terrain")
-_META = ("complete", "format_version")
+_META = ("complete", "format_version", "chunk_id")
+_CHUNK_META = ("chunk_id", "start", "prev_length_rates")
+
+
+def chunk_folder(path: str | os.PathLike[str]) -> Path:
+    """The hidden folder beside an incomplete trajectory ``path`` that holds its later frames."""
+    path = Path(path)
+    return path.parent / f".{path.name}.chunks"
 
 
 class TrajectoryError(InputError):
@@ -84,6 +101,8 @@ class Trajectory:
     waypoints : ndarray (w, 2) or None
     complete : bool
         False while a run is still writing (or was interrupted).
+    format_version : int
+        The file's format version (1 or 2, see :data:`FORMAT_VERSION`).
     extra : dict of str to ndarray
         Any other key; per-frame ones have first dimension ``T``.
     """
@@ -114,6 +133,7 @@ class Trajectory:
     faces: np.ndarray | None = None
     waypoints: np.ndarray | None = None
     complete: bool = True
+    format_version: int = FORMAT_VERSION
     extra: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
@@ -240,6 +260,8 @@ def _validate(tr: Trajectory, where: str) -> None:
             raise _err(where, "faces", f"expected integer indices, got dtype {faces.dtype}")
         _check_shape(where, "faces", faces, (None, 3))
         tr.faces = faces.astype(np.int64)
+    if not isinstance(tr.format_version, int | np.integer) or not 1 <= int(tr.format_version) <= FORMAT_VERSION:
+        raise _err(where, "format_version", f"expected 1..{FORMAT_VERSION}, got {tr.format_version!r}")
     for key in _STRINGS:
         value = getattr(tr, key)
         if value is not None and not isinstance(value, str):
@@ -260,17 +282,19 @@ def _known_keys() -> set[str]:
     return {f.name for f in fields(Trajectory)} | set(_META)
 
 
-def _to_arrays(tr: Trajectory) -> dict[str, np.ndarray]:
+def _to_arrays(tr: Trajectory, chunk_id: str | None = None) -> dict[str, np.ndarray]:
     out: dict[str, np.ndarray] = {}
     for f in fields(Trajectory):
-        if f.name in ("extra", "complete"):
+        if f.name in ("extra", "complete", "format_version"):
             continue
         value = getattr(tr, f.name)
         if value is None:
             continue
         out[f.name] = np.asarray(value) if not isinstance(value, str) else np.array(value)
     out["complete"] = np.array(bool(tr.complete))
-    out["format_version"] = np.array(FORMAT_VERSION)
+    out["format_version"] = np.array(int(tr.format_version))
+    if chunk_id is not None:
+        out["chunk_id"] = np.array(chunk_id)
     out.update(tr.extra)
     return out
 
@@ -330,6 +354,7 @@ def load_trajectory(path: str | os.PathLike[str]) -> Trajectory:
         raise _err(where, missing[0], "missing (required: " + ", ".join(_REQUIRED) + ")")
     kwargs: dict[str, Any] = {}
     extra: dict[str, np.ndarray] = {}
+    chunk_id: str | None = None
     for key, arr in data.items():
         if key in _STRINGS:
             if arr.shape != () or arr.dtype.kind != "U":
@@ -339,14 +364,74 @@ def load_trajectory(path: str | os.PathLike[str]) -> Trajectory:
             kwargs[key] = arr[()] if arr.shape == () else arr
         elif key == "complete":
             kwargs["complete"] = bool(arr) if arr.shape == () else True
+        elif key == "chunk_id":
+            if arr.shape != () or arr.dtype.kind != "U":
+                raise _err(where, key, "expected a string")
+            chunk_id = str(arr[()])
         elif key == "format_version":
-            if arr.shape != () or arr.dtype.kind not in "iu" or int(arr) > FORMAT_VERSION:
-                raise _err(where, key, f"unsupported format version {arr!r} (this larkit reads <= {FORMAT_VERSION})")
+            if arr.shape != () or arr.dtype.kind not in "iu" or not 1 <= int(arr) <= FORMAT_VERSION:
+                raise _err(where, key, f"unsupported format version {arr!r} (this larkit reads 1..{FORMAT_VERSION})")
+            kwargs["format_version"] = int(arr)
         elif key in _known_keys():
             kwargs[key] = arr
         else:
             extra[key] = arr
+    kwargs.setdefault("format_version", 1)  # files before the key existed
+    if chunk_id is not None and not kwargs.get("complete", True):
+        _merge_chunks(path, chunk_id, kwargs, extra)
     return Trajectory(**kwargs, extra=extra).validate(where)
+
+
+def _merge_chunks(path: Path, chunk_id: str, kwargs: dict[str, Any], extra: dict[str, np.ndarray]) -> None:
+    """Append the frames of ``path``'s chunk files (written by later flushes) in place.
+
+    Only chunks of this file's writer session (same ``chunk_id``) that continue the frames
+    exactly (``start`` equal to the frames so far) are taken, in order; a chunk left by an
+    older session, or after a gap, is ignored, so the result is always the frames of one
+    unbroken sequence of flushes.
+    """
+    folder = chunk_folder(path)
+    if not folder.is_dir():
+        return
+    T = int(np.asarray(kwargs["positions"]).shape[0])
+    both = {**kwargs, **extra}
+    pieces: dict[str, list[np.ndarray]] = {}
+    prev_rates: list[tuple[int, np.ndarray]] = []
+    for chunk in sorted(folder.glob("chunk-*.npz")):
+        try:
+            with np.load(chunk, allow_pickle=False) as npz:
+                part = {k: npz[k] for k in npz.files}
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError) as exc:
+            raise TrajectoryError(f"{chunk}: not a readable trajectory chunk ({exc})") from None
+        if str(part.get("chunk_id", "")) != chunk_id or int(part.get("start", -1)) != T:
+            continue
+        if "positions" not in part:
+            raise TrajectoryError(f"{chunk}: key 'positions' missing")
+        n = int(part["positions"].shape[0])
+        for key in set(part) - set(_CHUNK_META):  # the chunk names the per-frame keys
+            if key not in pieces:
+                first = both.get(key)
+                if first is None and key == "length_rates":  # no command before this chunk
+                    first = np.zeros((T, *part[key].shape[1:]))
+                if first is None or np.asarray(first).ndim < 1 or np.asarray(first).shape[0] != T:
+                    raise TrajectoryError(f"{chunk}: key '{key}' is not a per-frame record of the trajectory")
+                pieces[key] = [np.asarray(first)]
+            pieces[key].append(part[key])
+        missing = set(pieces) - set(part)
+        if missing - {"length_rates"}:
+            raise TrajectoryError(f"{chunk}: key '{sorted(missing)[0]}' missing")
+        if "length_rates" in missing:
+            pieces["length_rates"].append(np.zeros((n, *pieces["length_rates"][0].shape[1:])))
+        if "prev_length_rates" in part and T:
+            prev_rates.append((T - 1, part["prev_length_rates"]))
+        T += n
+    for key, arrays in pieces.items():
+        merged = np.concatenate(arrays)
+        if key == "length_rates":
+            merged = np.array(merged, dtype=np.float64)
+            for row, value in prev_rates:
+                merged[row] = value
+        (kwargs if key in _known_keys() else extra)[key] = merged
 
 
 class _Buffer:
@@ -448,6 +533,10 @@ class TrajectoryWriter:
         self._flush_cost = 0.0
         self._closed = False
         self._result: Trajectory | None = None
+        self._flushed = 0  # frames on disk (the base file plus its chunks)
+        self.format_version = FORMAT_VERSION  # a resumed file keeps its own
+        self._chunk_id = uuid.uuid4().hex
+        self._n_chunks = 0
 
     @property
     def n_frames(self) -> int:
@@ -545,8 +634,11 @@ class TrajectoryWriter:
         # Rewriting a big file takes time: flush at most every 4x the last flush's cost too,
         # so saving never takes more than ~20% of a run.
         every = max(self.flush_every_s, 4.0 * self._flush_cost) if self.flush_every_s > 0 else 0.0
-        if _time.monotonic() - self._last_flush >= every:
+        pause = pause_hook_due(self.path, self.n_frames)
+        if pause or _time.monotonic() - self._last_flush >= every:
             self.flush()
+        if pause:
+            pause_hook_wait(self.path)
 
     def trajectory(self, *, complete: bool = False) -> Trajectory:
         """The frames appended so far as a :class:`Trajectory`."""
@@ -559,21 +651,47 @@ class TrajectoryWriter:
         kwargs.update({k: v for k, v in self._static.items() if v is not None})
         extra = {k: v for k, v in data.items() if k not in _known_keys()}
         extra.update(self._extra_static)
-        return Trajectory(**kwargs, complete=complete, extra=extra)
+        return Trajectory(**kwargs, complete=complete, format_version=self.format_version, extra=extra)
 
     def flush(self) -> None:
-        """Atomically rewrite the file with every frame appended so far (marked incomplete)."""
+        """Save the frames appended since the last flush (the file stays marked incomplete).
+
+        The first flush writes the ``.npz`` with every frame; each later one writes only
+        the new frames as a chunk file (see the module notes), so a run's saving is O(T).
+        """
         start = _time.monotonic()
-        if self.n_frames:
-            save_trajectory(self.trajectory(complete=False), self.path)
+        if self.n_frames > self._flushed:
+            if self._flushed == 0:
+                self._write_base()
+            else:
+                self._write_chunk()
+            self._flushed = self.n_frames
         self._last_flush = _time.monotonic()
         self._flush_cost = self._last_flush - start
 
+    def _write_base(self) -> None:
+        traj = self.trajectory(complete=False)
+        traj.validate(str(self.path))
+        _atomic_savez(self.path, _to_arrays(traj, self._chunk_id))
+        shutil.rmtree(chunk_folder(self.path), ignore_errors=True)  # another session's chunks
+
+    def _write_chunk(self) -> None:
+        a, b = self._flushed, self.n_frames
+        part: dict[str, np.ndarray] = {
+            k: buf.view()[a:b] for k, buf in self._buf.items() if k != "length_rates" or self._rates_given
+        }
+        if self._rates_given:  # row a-1 on disk was zero: the command from frame a-1 to a came with frame a
+            part["prev_length_rates"] = self._buf["length_rates"].view()[a - 1]
+        part.update(chunk_id=np.array(self._chunk_id), start=np.array(a))
+        self._n_chunks += 1
+        _atomic_savez(chunk_folder(self.path) / f"chunk-{self._n_chunks:08d}.npz", part)
+
     def close(self) -> Trajectory:
-        """Write the final file (marked complete) and return the trajectory."""
+        """Write the final file (marked complete, chunks merged) and return the trajectory."""
         if self._result is None:
             self._result = self.trajectory(complete=True)
             save_trajectory(self._result, self.path)
+            shutil.rmtree(chunk_folder(self.path), ignore_errors=True)
             self._closed = True
         return self._result
 
@@ -651,4 +769,5 @@ class TrajectoryWriter:
                 buf.append(row)
             writer._buf[key] = buf
         writer._rates_given = traj.length_rates is not None
+        writer.format_version = traj.format_version
         return writer

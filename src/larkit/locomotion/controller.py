@@ -175,6 +175,11 @@ class StepRecord:
     min_clearance: float
     step_time_s: float
     sigma_min: float | None = None
+    #: When the step ended with the CoM outside the support polygon: the commanded step's
+    #: end (``positions`` is then the configuration after the last roll) and the
+    #: configuration after each roll. A trajectory records each as its own frame.
+    commanded: np.ndarray | None = None
+    roll_frames: tuple[np.ndarray, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -336,6 +341,10 @@ class Controller:
             why = self.roll_refused(res.positions, positions, contacts) if res.ok else None
             if res.ok and why is None:
                 break
+            if res.status == "solver_failure":  # not infeasibility: no recovery level can help
+                com = centre_of_mass(positions, self.robot.masses)
+                where = {"time": t, "com": com.tolist(), "waypoint": waypoint, "why": res.reason}
+                return None, rstate, Stop("solver_failure", {**where, "level": attempt.level})
             if why is not None:
                 res = replace(res, status="infeasible", reason=why)
             failures.append(
@@ -371,7 +380,10 @@ class Controller:
         except RollError as exc:
             com = centre_of_mass(new, self.robot.masses)
             return None, rstate, Stop("roll_failed", {"time": t, "com": com.tolist(), "why": str(exc)})
+        commanded = new
         new = _lift(rolled.positions, self.terrain) if rolled.rolled else new
+        # each roll a frame of its own; the lift (a vertical translation by round-off) goes with the last
+        roll_frames = (*rolled.frames[:-1], new) if rolled.rolled else ()
         record = StepRecord(
             positions=new,
             time=t + float(res.dt),
@@ -382,8 +394,21 @@ class Controller:
             min_clearance=clear if math.isfinite(clear := float(res.min_clearance)) else clearance_at(self.robot, new),
             step_time_s=time.perf_counter() - t0,
             sigma_min=None if res.sigma_min is None else float(res.sigma_min),
+            commanded=commanded if rolled.rolled else None,
+            roll_frames=roll_frames,
         )
         return record, after_step(rstate, attempt), None
+
+    def pending_roll(self, positions: np.ndarray) -> tuple[np.ndarray, ...]:
+        """The roll frames still owed after ``positions`` (empty when it is supported).
+
+        A run interrupted between a commanded step's frame and its roll frames resumes
+        by recording these first, so it ends as an uninterrupted run does.
+        """
+        rolled = roll_until_supported(positions, self.robot.masses, self.terrain)
+        if not rolled.rolled:
+            return ()
+        return (*rolled.frames[:-1], _lift(rolled.positions, self.terrain))
 
 
 def contact_mask(n: int, contacts: np.ndarray) -> np.ndarray:

@@ -22,7 +22,7 @@ from .contacts import contact_vertices
 from .controller import Controller, clearance_at, contact_mask
 from .recovery import RecoveryState
 
-__all__ = ["STATE_KEYS", "LoopState", "frame_state", "sigma_at", "start_frame", "steps"]
+__all__ = ["STATE_KEYS", "LoopState", "frame_state", "owed_rolls", "sigma_at", "start_frame", "steps"]
 
 #: Per-frame records the loop needs to go on from a frame.
 STATE_KEYS = ("ctl_waypoint", "ctl_level", "ctl_left", "ctl_events", "roll_count", "step_level")
@@ -38,17 +38,22 @@ class LoopState:
     step: int
     waypoint: int
     recovery: RecoveryState
+    #: Format 2 (docs/trajectory-format.md): each roll is a frame of its own after the
+    #: commanded step's frame; a resumed format-1 run goes on recording as it began.
+    rolls_as_frames: bool = True
 
     @classmethod
     def of(cls, traj: Any) -> LoopState:
         """The state after the last frame of a recorded locomotion trajectory."""
         x = traj.extra
+        as_frames = int(getattr(traj, "format_version", 1)) >= 2
         return cls(
             traj.positions[-1].copy(),
             float(traj.time[-1]),
-            traj.n_frames - 1,
+            traj.n_frames - 1 - (int(np.count_nonzero(traj.rolled)) if as_frames else 0),
             int(x["ctl_waypoint"][-1]),
             RecoveryState(int(x["ctl_level"][-1]), int(x["ctl_left"][-1]), int(x["ctl_events"][-1])),
+            as_frames,
         )
 
 
@@ -104,13 +109,55 @@ def start_frame(ctl: Controller, start: np.ndarray) -> Frame:
     )
 
 
-def steps(ctl: Controller, state: LoopState) -> Generator[Frame, None, Stop]:
+def owed_rolls(ctl: Controller, traj: Any) -> tuple[Frame, ...]:
+    """Roll frames still owed after the last frame of ``traj``: a format-2 run interrupted
+    between a commanded step's frame and its roll frames records these first on resume,
+    so it ends as the uninterrupted run does."""
+    if int(getattr(traj, "format_version", 1)) < 2 or traj.n_frames < 2 or traj.rolled[-1]:
+        return ()
+    poses = ctl.pending_roll(traj.positions[-1])
+    if not poses:
+        return ()
+    x = traj.extra
+    rstate = RecoveryState(int(x["ctl_level"][-1]), int(x["ctl_left"][-1]), int(x["ctl_events"][-1]))
+    clearance = float(x["clearance_bound"][-1]) if "clearance_bound" in x else math.inf
+    sigma = float(x["sigma_min"][-1]) if "sigma_min" in x else None
+    t, wp = float(traj.time[-1]), int(x["ctl_waypoint"][-1])
+    return tuple(_roll_frame(ctl, t, p, wp, rstate, clearance, sigma, None) for p in poses)
+
+
+def _roll_frame(
+    ctl: Controller,
+    t: float,
+    p: np.ndarray,
+    wp: int,
+    rstate: RecoveryState,
+    clearance: float,
+    sigma: float | None,
+    contacts: np.ndarray | None,
+) -> Frame:
+    """One roll's frame: the rigid rotation's end, no commanded rates, roll_count 1."""
+    records = {
+        **frame_state(waypoint=wp, rstate=rstate, rolls=1, level=-1, clearance=clearance),
+        **sigma_record(ctl, sigma, p),
+    }
+    c = contact_vertices(p, ctl.terrain) if contacts is None else contacts
+    return Frame(t, p, contacts=contact_mask(len(p), c), rolled=True, records=records)
+
+
+def steps(ctl: Controller, state: LoopState, owed: tuple[Frame, ...] = ()) -> Generator[Frame, None, Stop]:
     """Step from ``state`` until the run stops; yield each new frame, return the Stop.
 
-    The caller sets the locked length of a faulty actuator first
-    (:meth:`Controller.restore_fault`, from the frames so far).
+    A step that ends with the centre of mass outside the support polygon yields the
+    commanded step's frame, then one frame per roll (``rolled`` true, lengths unchanged).
+    ``owed``: roll frames to yield first (:func:`owed_rolls`, on resume). The caller sets
+    the locked length of a faulty actuator first (:meth:`Controller.restore_fault`, from
+    the frames so far).
     """
     pos, t, k, wp, rstate = state.positions, state.time, state.step, state.waypoint, state.recovery
+    for frame in owed:
+        pos = frame.positions
+        yield frame
     W = len(ctl.path.waypoints)
     while True:
         wp = ctl.next_waypoint(pos, wp)
@@ -126,6 +173,19 @@ def steps(ctl: Controller, state: LoopState) -> Generator[Frame, None, Stop]:
             return Stop(stop.reason, stop.details)
         k += 1
         pos, t = rec.positions, rec.time
+        if state.rolls_as_frames and rec.commanded is not None:
+            p0 = rec.commanded
+            records = {
+                **frame_state(waypoint=wp, rstate=rstate, rolls=0, level=rec.level, clearance=rec.min_clearance),
+                **sigma_record(ctl, rec.sigma_min, p0),
+            }
+            c0 = contact_mask(len(p0), contact_vertices(p0, ctl.terrain))
+            yield Frame(t, p0, length_rates=rec.L_dot, contacts=c0, records=records, step_time_s=rec.step_time_s)
+            last = len(rec.roll_frames) - 1
+            for i, p in enumerate(rec.roll_frames):
+                contacts = rec.contacts if i == last else None
+                yield _roll_frame(ctl, t, p, wp, rstate, rec.min_clearance, rec.sigma_min, contacts)
+            continue
         records = {
             **frame_state(waypoint=wp, rstate=rstate, rolls=rec.n_rolls, level=rec.level, clearance=rec.min_clearance),
             **sigma_record(ctl, rec.sigma_min, pos),

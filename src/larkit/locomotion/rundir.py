@@ -20,7 +20,7 @@ from ..errors import InputError
 from ..frames import Frame, Stop
 from ..model import Robot
 from .controller import Controller, LocomotionOptions
-from .loop import STATE_KEYS, LoopState, start_frame, steps
+from .loop import STATE_KEYS, LoopState, owed_rolls, start_frame, steps
 from .paths import WaypointPath, distance_to_polyline
 from .setup import Setup, prepare
 
@@ -73,11 +73,12 @@ def summarize(
         ),
         "waypoints_reached": reached,
         "waypoints_total": len(waypoints),
-        "steps": T - 1,
+        "steps": T - 1 - int(np.count_nonzero(traj.rolled)) if _rolls_are_frames(traj) else T - 1,
         "rolls": int(np.sum(x["roll_count"])),
-        "roll_steps": int(np.count_nonzero(traj.rolled)),
+        "roll_steps": _roll_steps(traj),
         "recoveries": int(x["ctl_events"][-1]),
         "recovery_steps": int(np.count_nonzero(x["step_level"] > 0)),
+        "steps_by_cost": _steps_by_cost(traj, run["options"]["cost"]),
         "time_s": float(traj.time[-1]),
         "com_path_rms_error_m": float(np.sqrt(np.mean(err**2))),
         "com_path_max_error_m": float(np.max(err)),
@@ -102,6 +103,35 @@ def summarize(
 
         summary.update(worst_constraint(traj))
     return summary
+
+
+def _steps_by_cost(traj: Any, cost: str) -> dict[str, int]:
+    """How many commanded steps used each objective: recovery levels switch to the
+    formation cost and to the nominal shape (``recovery.LEVELS``)."""
+    from .recovery import LEVELS
+
+    level = np.asarray(traj.extra["step_level"])[1:]
+    if _rolls_are_frames(traj):
+        level = level[~np.asarray(traj.rolled, dtype=bool)[1:]]
+    out: dict[str, int] = {}
+    for lv, count in zip(*np.unique(level, return_counts=True), strict=True):
+        if 0 <= lv < len(LEVELS):
+            name = cost if LEVELS[int(lv)].objective == "cost" else LEVELS[int(lv)].objective
+            out[name] = out.get(name, 0) + int(count)
+    return out
+
+
+def _rolls_are_frames(traj: Any) -> bool:
+    """Format 2: each roll is a frame of its own, after the commanded step's frame."""
+    return int(getattr(traj, "format_version", 1)) >= 2
+
+
+def _roll_steps(traj: Any) -> int:
+    """Commanded steps that ended in a roll."""
+    r = np.asarray(traj.rolled, dtype=bool)
+    if not _rolls_are_frames(traj):
+        return int(np.count_nonzero(r))
+    return int(np.count_nonzero(r[1:] & ~r[:-1]))
 
 
 def _figures(traj: Any, run: dict[str, Any], out: Path) -> None:
@@ -197,12 +227,12 @@ class LocomotionTask:
 
     def steps(self, traj: Any) -> Generator[Frame, None, Stop]:
         self.ctl.restore_fault(traj.time, traj.lengths)
-        return steps(self.ctl, LoopState.of(traj))
+        return steps(self.ctl, LoopState.of(traj), owed_rolls(self.ctl, traj))
 
     def where(self, traj: Any) -> dict[str, Any]:
         return {
             "time": float(traj.time[-1]),
-            "step": traj.n_frames - 1,
+            "step": traj.n_frames - 1 - (int(np.count_nonzero(traj.rolled)) if _rolls_are_frames(traj) else 0),
             "waypoints_reached": int(traj.extra["ctl_waypoint"][-1]),
         }
 

@@ -20,7 +20,10 @@ Lipschitz bisection of :mod:`larkit.constraints.bisection`. :func:`certify_segme
 * constraints not in the candidate set had ``g >= within`` at the start and move at most
   ``motion_bound`` (metres): certified when ``within > motion_bound``.
 
-ANGLE rows are checked at the end points only (documented limitation).
+* joint angles (when ``min_angle > 0``): the angle between the actuators ``u(t)``,
+  ``w(t)`` of a joint changes at rate at most ``|du|/min|u| + |dw|/min|w|`` (the exact
+  smallest lengths along the motion, as above), bisected like clearance; rows outside the
+  candidate set are certified when ``within`` exceeds the largest such change.
 """
 
 from __future__ import annotations
@@ -29,16 +32,24 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..constraints import ConstraintKind, ConstraintOptions, ConstraintSet, segment_distance
+from ..constraints import ConstraintKind, ConstraintOptions, ConstraintSet, evaluate_constraints, segment_distance
 from ..constraints.bisection import lipschitz_bisect
 from ..constraints.subset import evaluate_subset
 from ..errors import InputError
 from ..model import Robot
 from ..terrain import FlatGround, Slope, Terrain
 from ..tolerances import TOL
-from .cuts import Candidates, Cuts, sub_rows
+from .cuts import Candidates, Cuts, sub_rows, take_rows
 
-__all__ = ["SegmentCertificate", "Verdict", "certify_segment", "certify_step", "motion_bounds", "sweep_certifier"]
+__all__ = [
+    "SegmentCertificate",
+    "Verdict",
+    "certify_segment",
+    "certify_step",
+    "end_rate_excess",
+    "motion_bounds",
+    "sweep_certifier",
+]
 
 
 @dataclass(frozen=True)
@@ -108,6 +119,7 @@ def certify_segment(
     max_depth: int = 12,
     atol: float = TOL.step_violation,
     values1: np.ndarray | None = None,
+    min_angle: float = 0.0,
 ) -> SegmentCertificate:
     """Certify every constraint along ``p(t) = p0 + t (p1 - p0)``, ``t in [0, 1]``.
 
@@ -129,6 +141,8 @@ def certify_segment(
         Values ``>= -atol`` count as satisfied (round-off of vertices held at a bound).
     values1 : ndarray (len(cand),), optional
         ``cand``'s values at ``p1`` when the caller has them (saves two evaluations).
+    min_angle : float, rad
+        The joint-angle bound; ``cand``'s ANGLE rows are certified when it is positive.
     """
     lim = robot.limits
     e = robot.edges
@@ -192,6 +206,9 @@ def certify_segment(
             failing.append(rows[bad])
             worst.append(tw[bad])
             uncovered |= within - gmove < 0
+
+    if min_angle > 0:
+        uncovered |= _certify_angles(p0, dp, e, cand, Lmin, within, min_angle, max_depth, atol, minima, failing, worst)
 
     min_distance = float("nan")
     if clearance:
@@ -361,6 +378,7 @@ def certify_step(
         ground=constraints.ground,
         clearance=constraints.clearance,
         values1=g_cand,
+        min_angle=robot.limits.min_angle if constraints.min_angle is None else float(constraints.min_angle),
     )
     if cert.ok:
         return Verdict(True, cert.min_distance, dt, p_new)
@@ -374,6 +392,90 @@ def certify_step(
         cand.evaluate(2 * cand.W)
     for sub, label, t in failing:
         y = pos + t * dt * x_dot.reshape(n, 3)
+        if sub.kind[0] == int(ConstraintKind.ANGLE):  # not in evaluate_subset: the full layer at y
+            cs_y = evaluate_constraints(robot, y, constraints, within=cand.W)
+            hit = np.flatnonzero((cs_y.kind == sub.kind[0]) & np.all(cs_y.members == sub.members[0], axis=1))
+            if hit.size:
+                cuts.add_at(take_rows(cs_y.jacobian, hit[:1]), cs_y.values[hit[:1]], y, margin, max(t, 1e-3), [label])
+            continue
         gi, Ji = evaluate_subset(robot, sub, y, terrain)
         cuts.add_at(Ji, gi, y, margin, max(t, 1e-3), [label])
     return Verdict(False, cert.min_distance, dt, p_new, "motion between steps not certified")
+
+
+def _angle(u: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Angles (rad) between rows of ``u`` and ``w``, by atan2 (accurate near 0 and pi)."""
+    cross = np.linalg.norm(np.cross(u, w), axis=1)
+    return np.arctan2(cross, np.einsum("ij,ij->i", u, w))
+
+
+def _certify_angles(
+    p0: np.ndarray,
+    dp: np.ndarray,
+    e: np.ndarray,
+    cand: ConstraintSet,
+    Lmin: np.ndarray,
+    within: float,
+    min_angle: float,
+    max_depth: int,
+    atol: float,
+    minima: dict,
+    failing: list[np.ndarray],
+    worst: list[np.ndarray],
+) -> bool:
+    """Joint angles along the motion (module notes); returns whether rows outside ``cand`` are uncovered."""
+    b = dp[e[:, 0]] - dp[e[:, 1]]
+    with np.errstate(divide="ignore"):
+        turn = np.where(Lmin > 0, np.linalg.norm(b, axis=1) / Lmin, np.inf)  # |d(unit vector)/dt| bound
+    outside = within - 2.0 * float(np.max(turn, initial=0.0))
+    rows = cand.of_kind(ConstraintKind.ANGLE)
+    v, ka, kb = cand.members[rows, 0], cand.members[rows, 1], cand.members[rows, 2]
+    oa = np.where(e[ka, 0] == v, e[ka, 1], e[ka, 0])
+    ob = np.where(e[kb, 0] == v, e[kb, 1], e[kb, 0])
+    u0, du = p0[oa] - p0[v], dp[oa] - dp[v]
+    w0, dw = p0[ob] - p0[v], dp[ob] - dp[v]
+    lip = turn[ka] + turn[kb]
+
+    def g_angle(r: np.ndarray, t: np.ndarray) -> np.ndarray:
+        tt = t[:, None]
+        return _angle(u0[r] + tt * du[r], w0[r] + tt * dw[r]) - min_angle
+
+    kk = np.arange(rows.size)
+    lbd, tw = _lipschitz_min(g_angle, lip, g_angle(kk, np.zeros(rows.size)), g_angle(kk, np.ones(rows.size)), max_depth)
+    minima[ConstraintKind.ANGLE] = float(min(np.min(lbd, initial=np.inf), outside))
+    bad = lbd < -atol
+    failing.append(rows[bad])
+    worst.append(tw[bad])
+    return outside < 0
+
+
+def end_rate_excess(
+    p0: np.ndarray, p1: np.ndarray, edges: np.ndarray, vmax: float, dt: float, rtol: float = 1e-9
+) -> tuple[np.ndarray, np.ndarray] | None:
+    r"""Rate rows ``[R; -R]`` whose actuator exceeds ``vmax`` at the END of the straight step.
+
+    The QP bounds ``|R x_dot|``: the rate at the start of the straight-line motion. Along
+    it, ``dL/ds = d(s).D/|d(s)|`` is monotone in the angle between ``d(s)`` and ``D``, so
+    the largest rate is at an end; at ``s = 1`` it is ``(|d_1| - d_0 . d_1/|d_1|) / dt``,
+    larger than at the start by about ``dt |v_perp|^2 / L`` (40 % next to a roll in the
+    paper's S, before this check). The driver tightens those rows by their excess and
+    solves again, until every end rate is within ``vmax (1 + rtol)``.
+
+    Returns
+    -------
+    (rows, excess) or None
+        Row indices into ``[R; -R]`` (``k`` lengthening, ``m + k`` shortening) and the
+        excess of each (m/s); ``None`` when there is none.
+    """
+    d0 = p0[edges[:, 0]] - p0[edges[:, 1]]
+    d1 = p1[edges[:, 0]] - p1[edges[:, 1]]
+    n1 = np.linalg.norm(d1, axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rate = (n1 - np.einsum("ij,ij->i", d0, d1) / n1) / dt  # signed rate at the end, m/s
+    rate = np.nan_to_num(rate, nan=0.0)
+    bad = np.flatnonzero(np.abs(rate) > vmax * (1.0 + rtol))
+    if bad.size == 0:
+        return None
+    m = edges.shape[0]
+    rows = np.where(rate[bad] > 0, bad, m + bad)
+    return rows, np.abs(rate[bad]) - vmax

@@ -26,8 +26,9 @@ from ..constraints import ConstraintOptions
 from ..constraints.forces import with_held_contacts
 from ..model import Robot
 from ..tolerances import TOL
-from .certify import certify_step, motion_bounds, sweep_certifier
+from .certify import certify_step, end_rate_excess, motion_bounds, sweep_certifier
 from .cuts import Candidates, Cuts, active_names, free_coordinates, take_rows, trial_violations
+from .infeasibility import confirm_infeasible
 from .rounds import StepQP
 from .sigma import singular_value_floor
 from .structure import static_for
@@ -75,8 +76,9 @@ def next_config(
     Raises
     ------
     InputError
-        Bad arguments. A QP backend's failure never raises: it is reported as an
-        infeasible step with the reason.
+        Bad arguments. A QP backend's failure never raises: an "infeasible" answer is
+        confirmed by a second method (``step/infeasibility.py``) and reported as
+        ``"infeasible"`` when confirmed, ``"solver_failure"`` (both answers) when not.
     """
     t_start = time.perf_counter()
     pos, A, b = check_step_args(robot, positions, objective, dt, A_eq, b_eq, options)
@@ -122,7 +124,16 @@ def next_config(
             sol, solves = qp.round(cuts, x, dt_cur, halving, messages)
             rounds += solves
             if sol.status != "optimal":
-                failure = qp.why_infeasible(sol.status, cuts, x, dt_cur, halving)
+                # A solver failure is not infeasibility: a second method must confirm it.
+                assert qp.last_problem is not None  # only the general backend answers other than "optimal"
+                conf = confirm_infeasible(qp.last_problem, sol.status)
+                if not conf.infeasible:
+                    return _result(
+                        "solver_failure", pos, R, None, dt, rounds, [], np.nan, messages, sig, timings, t_start,
+                        conf.describe(), sorted(set(cuts.labels)),
+                    )  # fmt: skip
+                messages.append(f"{sol.status}: infeasibility confirmed by the phase-1 LP ({conf.second})")
+                failure = qp.why_infeasible("infeasible", cuts, x, dt_cur, halving)
                 break
             assert sol.v is not None and sol.slack is not None
             x_dot, slack = sol.v[: 3 * n], sol.slack
@@ -150,6 +161,13 @@ def next_config(
             if g_bad.size:
                 cuts.add_at(J_bad, g_bad, p_new, margin, 1.0, names)
                 continue
+            # The rate limit along the straight line, not only at its start (eq. 5 is linear in
+            # x_dot): rows whose actuator is too fast at the end are tightened by the excess.
+            if qp.has_rate:
+                over = end_rate_excess(pos, p_new, robot.edges, float(vmax), dt_cur)  # type: ignore[arg-type]
+                if over is not None:
+                    qp.tighten_rates(*over, messages)
+                    continue
             # 4. between steps: certify the straight-line motion
             min_clear = float("nan")
             if options.certify != "off":
@@ -168,6 +186,7 @@ def next_config(
             break
         dt_cur /= 2
         qp.warm = None
+        qp.reset_rates()  # the end-of-step excess shrinks with dt: start again from the limit
     if failure is None:
         reason = f"{last_fail} after {rounds} rounds and {options.max_halvings} halvings of dt"
         failure = (reason, sorted(set(cuts.labels)))

@@ -93,6 +93,22 @@ class StepQP:
         self.general = options.fallback_backend if options.backend == "fast" else options.backend
         self.warm: dict[int, float] | None = None  # the fast path's working set, round to round
         self.relaxed = False  # margins dropped once they cannot all be kept
+        self.tightened = False  # rate rows tightened for the end of the step (tighten_rates)
+        self.last_problem: QPProblem | None = None  # the last QP the general backend saw, for the confirmation
+        self.messages = messages
+
+    def tighten_rates(self, rows: np.ndarray, excess: np.ndarray, messages: list[str]) -> None:
+        """Lower the rate rows ``rows`` of ``[R; -R]`` by ``excess`` (m/s): their actuator
+        would exceed the limit at the end of the straight step (:func:`~larkit.step.certify.end_rate_excess`)."""
+        self.h_rate[rows] = np.maximum(self.h_rate[rows] - 1.001 * excess - 1e-12, 0.0)
+        if not self.tightened:
+            messages.append("rate limits tightened so that no actuator exceeds them along the step")
+            self.tightened = True
+
+    def reset_rates(self) -> None:
+        """Back to ``|R x_dot| <= v_max`` (a shorter step needs less tightening)."""
+        if self.has_rate:
+            self.h_rate[:] = self.vmax
 
     def solve(self, cuts: Cuts, x: np.ndarray, dt: float, salt: int, with_rate: bool = True) -> Solution:
         """Solve with the current cuts for a step ``dt`` (s) from ``x`` (3n,); ``salt`` keys
@@ -113,7 +129,11 @@ class StepQP:
     def _solve(self, G: sp.csr_matrix, h: np.ndarray, n_cut: int, salt: int, with_rate: bool) -> Solution:
         if self.fast is not None and with_rate:
             keys = np.concatenate([self.rate_keys, 10**9 * (salt + 1) + np.arange(n_cut)]) if n_cut else self.rate_keys
-            out = self.fast.solve(G, h, keys=keys, warm=self.warm, tol=self.options.tol)
+            try:
+                out = self.fast.solve(G, h, keys=keys, warm=self.warm, tol=self.options.tol)
+            except np.linalg.LinAlgError as exc:  # e.g. the CG path's refactorisation: the general backend decides
+                self.messages.append(f"own QP solver failed ({exc}): general backend used")
+                out = None
             if out is not None:
                 self.warm = out[2]
                 return Solution("optimal", out[0], G @ out[0] - h)
@@ -123,8 +143,9 @@ class StepQP:
             h2 = np.concatenate([data.h_extra if data.h_extra is not None else np.zeros(0), h])
         else:
             G2, h2 = G, h
+        self.last_problem = QPProblem(data.P, data.q, self.A_full, self.b, G2, h2)
         try:
-            res = solve_qp(QPProblem(data.P, data.q, self.A_full, self.b, G2, h2), self.general, tol=self.options.tol)
+            res = solve_qp(self.last_problem, self.general, tol=self.options.tol)
         except SolverError as exc:
             return Solution(f"solver failure: {exc}", None, None)
         if not res.ok:
