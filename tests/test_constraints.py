@@ -7,6 +7,7 @@ import pytest
 
 from larkit.constraints import ConstraintKind, ConstraintOptions, evaluate_constraints
 from larkit.constraints.angles import incident_pairs, joint_angles
+from larkit.constraints.obstacles import Box, Cylinder
 from larkit.errors import InputError
 from larkit.model import ActuatorLimits, Robot
 from larkit.terrain import Slope, Step
@@ -65,7 +66,8 @@ def test_tetrahedron_values_by_hand() -> None:
 def test_jacobian_matches_finite_differences(seed: int, terrain) -> None:
     robot = random_robot(seed)
     x = robot.positions.reshape(-1).copy()
-    cs, J = finite_difference_jacobian(robot, x, ConstraintOptions(terrain=terrain))
+    far = (Box((8.0, 1.0, 0.5), (1.0, 2.0, 3.0), 0.4), Cylinder((-8.0, 2.0), 0.5, -1.0, 1.0))
+    cs, J = finite_difference_jacobian(robot, x, ConstraintOptions(terrain=terrain, obstacles=far))
     assert set(np.unique(cs.kind)) == {int(k) for k in ConstraintKind}
     np.testing.assert_allclose(cs.jacobian.toarray(), J, atol=2e-6)
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from larkit.errors import InputError
-from larkit.terrain import FlatGround, Slope, Step, Terrain, terrain_from_spec
+from larkit.terrain import FlatGround, Heightmap, Slope, Step, Terrain, terrain_from_spec
 
 TERRAINS = [
     FlatGround(),
@@ -17,6 +17,7 @@ TERRAINS = [
     Slope.from_angle(0.3, (1.0, 1.0)),
     Step(0.1, 1.0),
     Step(-0.2, 0.5, (0.6, 0.8), ramp=0.05, z0=0.1),
+    Heightmap(np.random.default_rng(3).uniform(0, 0.2, (7, 9)), 0.37, (-0.5, -0.8), 1.5),
 ]
 
 
@@ -64,6 +65,10 @@ def test_known_values() -> None:
         {"type": "step", "ramp": 0},
         {"type": "step", "height": float("nan")},
         {"type": "step", "direction": [0, 0]},
+        {"type": "heightmap", "resolution": 0.1},
+        {"type": "heightmap", "heights": [[0, 1]], "resolution": 0.1},
+        {"type": "heightmap", "heights": [[0, 1], [0, "x"]], "resolution": 0.1},
+        {"type": "heightmap", "heights": [[0, 1], [0, 1]], "resolution": -1},
         "not json",
         [1, 2],
     ],
@@ -71,3 +76,18 @@ def test_known_values() -> None:
 def test_bad_spec(spec: object) -> None:
     with pytest.raises(InputError, match="terrain"):
         terrain_from_spec(spec)
+
+
+def test_heightmap_bilinear_known_values() -> None:
+    # z = 2 x + 3 y + x y is reproduced exactly by bilinear interpolation on any grid
+    xs, ys = np.arange(4) * 0.5 + 1.0, np.arange(3) * 0.5 - 1.0
+    X, Y = np.meshgrid(xs, ys)
+    hm = Heightmap(2 * X + 3 * Y + X * Y, 0.5, (1.0, -1.0), 1.0)
+    rng = np.random.default_rng(1)
+    p = np.stack([rng.uniform(1.0, 2.5, 100), rng.uniform(-1.0, 0.0, 100)], axis=1)
+    np.testing.assert_allclose(hm.height(p), 2 * p[:, 0] + 3 * p[:, 1] + p[:, 0] * p[:, 1], atol=1e-12)
+    np.testing.assert_allclose(hm.gradient(p), np.stack([2 + p[:, 1], 3 + p[:, 0]], axis=1), atol=1e-12)
+    # beyond the border: the border's height, no gradient across it
+    far = np.array([[10.0, -0.5]])
+    np.testing.assert_allclose(hm.height(far), 2 * 2.5 + 3 * -0.5 + 2.5 * -0.5)
+    assert hm.gradient(far)[0, 0] == 0.0

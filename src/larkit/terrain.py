@@ -12,7 +12,9 @@ Terrains:
 * :class:`Step` a step of height ``height`` across the line ``u = position`` where
   ``u = (x, y) . direction``, smoothed over a ramp of width ``ramp`` centred on that line
   by the C1 smoothstep ``s(t) = 3 t^2 - 2 t^3``, so the gradient exists everywhere; its
-  largest slope is ``1.5 |height| / ramp``.
+  largest slope is ``1.5 |height| / ramp``;
+* :class:`Heightmap` a grid of heights interpolated bilinearly (constant beyond its
+  border), with the gradient of the bilinear patch containing each point.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ import numpy as np
 
 from .errors import InputError
 
-__all__ = ["FlatGround", "Slope", "Step", "Terrain", "check_xy", "terrain_from_spec"]
+__all__ = ["FlatGround", "Heightmap", "Slope", "Step", "Terrain", "check_xy", "terrain_from_spec"]
 
 
 @runtime_checkable
@@ -191,6 +193,111 @@ class Step:
         }
 
 
+class Heightmap:
+    """Heights on a square grid, interpolated bilinearly.
+
+    Node ``(i, j)`` of ``heights`` ``(ny, nx)`` sits at ``x = origin[0] + j * resolution``,
+    ``y = origin[1] + i * resolution`` and has height ``z_scale * heights[i, j]`` (m).
+    Points beyond the grid take the height of the nearest border point (the gradient
+    across the border is then zero). Inside a cell the height is the bilinear patch of
+    its four nodes and the gradient is that patch's; on a cell boundary the cell with the
+    larger index is used (the height is continuous, the gradient jumps).
+
+    Parameters
+    ----------
+    heights : array_like (ny, nx), ny, nx >= 2
+        Finite heights before scaling.
+    resolution : float
+        Node spacing (m), > 0.
+    origin : (float, float)
+        Position of node ``(0, 0)`` (m).
+    z_scale : float
+        Factor applied to ``heights`` (m per unit).
+    """
+
+    def __init__(
+        self,
+        heights: np.ndarray,
+        resolution: float,
+        origin: tuple[float, float] = (0.0, 0.0),
+        z_scale: float = 1.0,
+    ) -> None:
+        h = np.asarray(heights, dtype=np.float64)
+        if h.ndim != 2 or h.shape[0] < 2 or h.shape[1] < 2:
+            raise InputError(f"terrain.heights: expected a 2-D grid of at least 2 x 2, got shape {h.shape}")
+        if not np.all(np.isfinite(h)):
+            i, j = np.argwhere(~np.isfinite(h))[0]
+            raise InputError(f"terrain.heights[{i}][{j}]: must be finite, got {h[i, j]}")
+        for name, v in (("resolution", resolution), ("z_scale", z_scale), ("origin", origin[0]), ("origin", origin[1])):
+            if not math.isfinite(v):
+                raise InputError(f"terrain.{name}: must be finite, got {v}")
+        if not resolution > 0:
+            raise InputError(f"terrain.resolution: must be > 0 m, got {resolution}")
+        self.heights = h
+        self.resolution = float(resolution)
+        self.origin = (float(origin[0]), float(origin[1]))
+        self.z_scale = float(z_scale)
+        self._z = self.z_scale * h
+        # |grad| on a bilinear patch is at most sqrt(max|dz/dx|^2 + max|dz/dy|^2) over its edges
+        gx = np.abs(np.diff(self._z, axis=1)).max() / self.resolution
+        gy = np.abs(np.diff(self._z, axis=0)).max() / self.resolution
+        self._lipschitz = float(math.hypot(gx, gy))
+
+    def _cell(self, xy: np.ndarray) -> tuple[np.ndarray, ...]:
+        p = check_xy(xy)
+        ny, nx = self._z.shape
+        u = (p[:, 0] - self.origin[0]) / self.resolution
+        v = (p[:, 1] - self.origin[1]) / self.resolution
+        inside_x = (u >= 0) & (u <= nx - 1)
+        inside_y = (v >= 0) & (v <= ny - 1)
+        u = np.clip(u, 0.0, nx - 1.0)
+        v = np.clip(v, 0.0, ny - 1.0)
+        j = np.minimum(np.floor(u).astype(np.int64), nx - 2)
+        i = np.minimum(np.floor(v).astype(np.int64), ny - 2)
+        return u - j, v - i, i, j, inside_x, inside_y
+
+    def height(self, xy: np.ndarray) -> np.ndarray:
+        tx, ty, i, j, _, _ = self._cell(xy)
+        z = self._z
+        return (1 - ty) * ((1 - tx) * z[i, j] + tx * z[i, j + 1]) + ty * ((1 - tx) * z[i + 1, j] + tx * z[i + 1, j + 1])
+
+    def gradient(self, xy: np.ndarray) -> np.ndarray:
+        tx, ty, i, j, inx, iny = self._cell(xy)
+        z = self._z
+        r = self.resolution
+        dx = ((1 - ty) * (z[i, j + 1] - z[i, j]) + ty * (z[i + 1, j + 1] - z[i + 1, j])) / r
+        dy = ((1 - tx) * (z[i + 1, j] - z[i, j]) + tx * (z[i + 1, j + 1] - z[i, j + 1])) / r
+        return np.stack([np.where(inx, dx, 0.0), np.where(iny, dy, 0.0)], axis=1)
+
+    @property
+    def lipschitz(self) -> float:
+        return self._lipschitz
+
+    def to_spec(self) -> dict[str, Any]:
+        return {
+            "type": "heightmap",
+            "heights": self.heights.tolist(),
+            "resolution": self.resolution,
+            "origin": list(self.origin),
+            "z_scale": self.z_scale,
+        }
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Heightmap):
+            return NotImplemented
+        return np.array_equal(self.heights, other.heights) and (self.resolution, self.origin, self.z_scale) == (
+            other.resolution,
+            other.origin,
+            other.z_scale,
+        )
+
+    __hash__ = None  # type: ignore[assignment]  # mutable array inside: not hashable
+
+    def __repr__(self) -> str:
+        ny, nx = self.heights.shape
+        return f"Heightmap({ny}x{nx}, resolution={self.resolution:g}, origin={self.origin}, z_scale={self.z_scale:g})"
+
+
 def terrain_from_spec(spec: object) -> Terrain:
     """Build a terrain from its spec (a dict, or its JSON string).
 
@@ -229,4 +336,18 @@ def terrain_from_spec(spec: object) -> Terrain:
             ramp=_number(spec, "ramp", 0.01),
             z0=z0,
         )
-    raise InputError(f"terrain.type: expected 'flat', 'slope' or 'step', got {kind!r}")
+    if kind == "heightmap":
+        heights = spec.get("heights")
+        if not isinstance(heights, list):
+            raise InputError("terrain.heights: expected a list of rows of numbers (or use a scene's 'file')")
+        try:
+            grid = np.array(heights, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise InputError("terrain.heights: expected equal-length rows of numbers") from None
+        return Heightmap(
+            grid,
+            _number(spec, "resolution"),
+            _vector2(spec, "origin", (0.0, 0.0)),
+            _number(spec, "z_scale", 1.0),
+        )
+    raise InputError(f"terrain.type: expected 'flat', 'slope', 'step' or 'heightmap', got {kind!r}")

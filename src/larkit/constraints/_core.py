@@ -20,6 +20,7 @@ from .angles import angle_block
 from .clearance import clearance_block
 from .ground import ground_block
 from .lengths import length_blocks
+from .obstacles import Obstacle, obstacle_block
 
 __all__ = ["ConstraintKind", "ConstraintOptions", "ConstraintSet", "evaluate_constraints"]
 
@@ -32,6 +33,7 @@ class ConstraintKind(enum.IntEnum):
     CLEARANCE = 2
     GROUND = 3
     ANGLE = 4
+    OBSTACLE = 5
 
 
 @dataclass(frozen=True)
@@ -49,12 +51,15 @@ class ConstraintOptions:
     min_angle : float or None
         Smallest angle (rad) between two actuators meeting at a joint; ``None`` takes
         ``robot.limits.min_angle``; 0 disables the angle constraints.
+    obstacles : tuple of Box or Cylinder
+        Every actuator's axis keeps ``diameter / 2`` from each (:mod:`.obstacles`).
     """
 
     ground: bool = True
     terrain: Terrain | None = None
     clearance: bool = True
     min_angle: float | None = None
+    obstacles: tuple[Obstacle, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -71,7 +76,8 @@ class ConstraintSet:
         :class:`ConstraintKind` of each row.
     members : ndarray (k, 3) int64
         MIN/MAX_LENGTH ``(edge, -1, -1)``; CLEARANCE ``(edge_a, edge_b, -1)``;
-        GROUND ``(vertex, -1, -1)``; ANGLE ``(vertex, edge_a, edge_b)``.
+        GROUND ``(vertex, -1, -1)``; ANGLE ``(vertex, edge_a, edge_b)``;
+        OBSTACLE ``(edge, obstacle, -1)``.
     edges : ndarray (m, 2) int64 or None
         The robot's actuators, so :meth:`describe` can name their vertices.
     """
@@ -102,6 +108,8 @@ class ConstraintSet:
             return f"clearance actuators {self._edge(a)} and {self._edge(b)}"
         if kind is ConstraintKind.GROUND:
             return f"ground vertex {a}"
+        if kind is ConstraintKind.OBSTACLE:
+            return f"obstacle {b} actuator {self._edge(a)}"
         return f"angle at vertex {a} between actuators {self._edge(b)} and {self._edge(c)}"
 
     def of_kind(self, kind: ConstraintKind) -> np.ndarray:
@@ -171,8 +179,8 @@ def evaluate_constraints(
     Returns
     -------
     ConstraintSet
-        Rows ordered by kind (MIN_LENGTH, MAX_LENGTH, CLEARANCE, GROUND, ANGLE), within a
-        kind by actuator, pair, vertex.
+        Rows ordered by kind (MIN_LENGTH, MAX_LENGTH, CLEARANCE, GROUND, ANGLE, OBSTACLE),
+        within a kind by actuator, pair, vertex (OBSTACLE: by actuator, then obstacle).
 
     Raises
     ------
@@ -201,6 +209,8 @@ def evaluate_constraints(
         raise InputError(f"min_angle: must be in [0, pi) rad, got {min_angle}")
     if min_angle > 0:
         blocks.append((ConstraintKind.ANGLE, angle_block(pos, edges, min_angle, within)))
+    if options.obstacles:
+        blocks.append((ConstraintKind.OBSTACLE, obstacle_block(pos, edges, options.obstacles, lim.diameter, within)))
     if np.isfinite(within):
         blocks = [(k, b.take(np.flatnonzero(b.values < within))) for k, b in blocks]
     return _assemble(blocks, 3 * robot.n_vertices, edges)

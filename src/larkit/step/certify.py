@@ -13,6 +13,8 @@ step's own certifier, used until (or instead of) ``larkit.constraints.sweep``:
   so on ``[t0, t1]`` it is at least ``(d(t0) + d(t1) - l (t1 - t0)) / 2``; intervals whose
   bound is below zero are bisected (adaptive, vectorised) up to ``max_depth`` times:
   conservative, never optimistic;
+* obstacles: the distance from a moving segment to a fixed convex solid changes at rate
+  at most the larger speed of its two end points: the same bisection;
 * constraints not in the candidate set had ``g >= within`` at the start and move at most
   ``motion_bound`` (metres): certified when ``within > motion_bound``.
 
@@ -26,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..constraints import ConstraintKind, ConstraintSet, segment_distance
+from ..constraints.obstacles import Obstacle, segment_values
 from ..model import Robot
 from ..terrain import FlatGround, Slope, Terrain
 
@@ -119,6 +122,7 @@ def certify_segment(
     max_depth: int = 12,
     atol: float = 1e-12,
     values1: np.ndarray | None = None,
+    obstacles: tuple[Obstacle, ...] = (),
 ) -> SegmentCertificate:
     """Certify every constraint along ``p(t) = p0 + t (p1 - p0)``, ``t in [0, 1]``.
 
@@ -140,6 +144,8 @@ def certify_segment(
         Values ``>= -atol`` count as satisfied (round-off of vertices held at a bound).
     values1 : ndarray (len(cand),), optional
         ``cand``'s values at ``p1`` when the caller has them (saves two evaluations).
+    obstacles : tuple of Box or Cylinder
+        The obstacles (their rows in ``cand`` are certified; the others by the joints' motion).
     """
     lim = robot.limits
     e = robot.edges
@@ -229,6 +235,32 @@ def certify_segment(
         cmin = float(min(np.min(lbd, initial=np.inf), outside))
         minima[ConstraintKind.CLEARANCE] = cmin
         min_distance = cmin + lim.diameter
+        bad = lbd < -atol
+        failing.append(rows[bad])
+        worst.append(tw[bad])
+        uncovered |= outside < 0
+    if obstacles:
+        rows = cand.of_kind(ConstraintKind.OBSTACLE)
+        pairs = cand.members[rows, :2]
+        speed = np.linalg.norm(dp, axis=1)
+        lip = np.maximum(speed[e[pairs[:, 0], 0]], speed[e[pairs[:, 0], 1]])
+
+        eo = e[pairs[:, 0]]
+
+        def g_obst(r: np.ndarray, t: np.ndarray) -> np.ndarray:
+            i, j = eo[r, 0], eo[r, 1]
+            a = p0[i] + t[:, None] * dp[i]
+            b = p0[j] + t[:, None] * dp[j]
+            return segment_values(a, b, pairs[r, 1], obstacles, lim.diameter)[0]
+
+        kk = np.arange(rows.size)
+        if values1 is None:
+            g0, g1 = g_obst(kk, np.zeros(rows.size)), g_obst(kk, np.ones(rows.size))
+        else:
+            g0, g1 = cand.values[rows], values1[rows]
+        lbd, tw = _lipschitz_min(g_obst, lip, g0, g1, max_depth)
+        outside = within - float(np.max(speed, initial=0.0))
+        minima[ConstraintKind.OBSTACLE] = float(min(np.min(lbd, initial=np.inf), outside))
         bad = lbd < -atol
         failing.append(rows[bad])
         worst.append(tw[bad])

@@ -55,6 +55,7 @@ _CLASS_KIND = {
     "clearance": ConstraintKind.CLEARANCE,
     "ground": ConstraintKind.GROUND,
     "angle": ConstraintKind.ANGLE,
+    "obstacle": ConstraintKind.OBSTACLE,
 }
 
 
@@ -261,6 +262,8 @@ def next_config(
             p_new = pos + dt_cur * x_dot.reshape(n, 3)
             rel, gmove = motion_bounds(pos, p_new, terrain)
             need = max(rel, gmove)
+            if constraints.obstacles:  # obstacles stand still: a joint's own motion bounds the change
+                need = max(need, float(np.max(np.linalg.norm(p_new - pos, axis=1), initial=0.0)))
             if cand is None or need >= W - activation:
                 W = activation + 1.5 * need + margin
                 cand = evaluate(pos, W)
@@ -283,7 +286,7 @@ def next_config(
                 cs_new = evaluate_constraints(robot, p_new, constraints, within=-_VIOLATION)
                 bad, J_new, g_new, labels_src = np.arange(len(cs_new)), cs_new.jacobian, cs_new.values, cs_new
             else:
-                g_all, J_all = evaluate_subset(robot, cand, p_new, terrain)
+                g_all, J_all = evaluate_subset(robot, cand, p_new, terrain, constraints.obstacles)
                 bad = np.flatnonzero(g_all < -_VIOLATION)
                 J_new, g_new, labels_src = take_rows(J_all, bad), g_all[bad], cand
                 bad_labels = bad
@@ -318,7 +321,7 @@ def next_config(
                         if hit.size:
                             t = float(cb.t)
                             y = pos + t * dt_cur * x_dot.reshape(n, 3)
-                            gi, Ji = evaluate_subset(robot, _sub(cand, hit[:1]), y, terrain)
+                            gi, Ji = evaluate_subset(robot, _sub(cand, hit[:1]), y, terrain, constraints.obstacles)
                             cuts.add(Ji, -gi + Ji @ y.reshape(-1), margin, max(t, 1e-3), [cand.describe(int(hit[0]))])
                             added = True
                     if not added and res.t_safe > 0.1:
@@ -338,6 +341,7 @@ def next_config(
                     ground=constraints.ground,
                     clearance=constraints.clearance,
                     values1=None if exhaustive else g_all,
+                    obstacles=constraints.obstacles,
                 )
                 cert_ok = cert.ok
                 min_clear = cert.min_distance
@@ -354,7 +358,7 @@ def next_config(
                         cand = evaluate(pos, W)
                     for sub, label, t in failing:
                         y = pos + t * dt_cur * x_dot.reshape(n, 3)
-                        gi, Ji = evaluate_subset(robot, sub, y, terrain)
+                        gi, Ji = evaluate_subset(robot, sub, y, terrain, constraints.obstacles)
                         cuts.add(Ji, -gi + Ji @ y.reshape(-1), margin, max(t, 1e-3), [label])
             timings["certify"] += time.perf_counter() - t0
             if not cert_ok:

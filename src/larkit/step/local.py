@@ -14,6 +14,7 @@ import scipy.sparse as sp
 
 from ..constraints import ConstraintKind, ConstraintSet, segment_distance
 from ..constraints._block import fast_csr
+from ..constraints.obstacles import Obstacle, pair_values
 from ..model import Robot
 from ..terrain import Terrain
 
@@ -21,7 +22,11 @@ __all__ = ["evaluate_subset"]
 
 
 def evaluate_subset(
-    robot: Robot, cs: ConstraintSet, positions: np.ndarray, terrain: Terrain | None
+    robot: Robot,
+    cs: ConstraintSet,
+    positions: np.ndarray,
+    terrain: Terrain | None,
+    obstacles: tuple[Obstacle, ...] = (),
 ) -> tuple[np.ndarray, sp.csr_matrix]:
     """Values ``(k,)`` and Jacobian ``(k, 3n)`` at ``positions`` of the rows of ``cs``.
 
@@ -29,9 +34,11 @@ def evaluate_subset(
     ----------
     robot : Robot
     cs : ConstraintSet
-        Rows to evaluate (kinds MIN_LENGTH, MAX_LENGTH, CLEARANCE, GROUND).
+        Rows to evaluate (kinds MIN_LENGTH, MAX_LENGTH, CLEARANCE, GROUND, OBSTACLE).
     positions : ndarray (n, 3), metres
     terrain : Terrain or None
+    obstacles : tuple of Box or Cylinder
+        The obstacles OBSTACLE rows refer to.
 
     Raises
     ------
@@ -90,6 +97,16 @@ def evaluate_subset(
         verts = np.concatenate([ea, eb], axis=1)
         cols[clear] = (3 * verts[:, :, None] + three).reshape(-1, 12)
         vals[clear] = sd.gradient()
+
+    obst = np.flatnonzero(kind == int(ConstraintKind.OBSTACLE))
+    if obst.size:
+        if not obstacles:
+            raise ValueError("evaluate_subset: OBSTACLE rows need the obstacles")
+        e = edges[mem[obst, 0]]
+        values[obst], vals[obst, :6] = pair_values(positions, edges, obstacles, mem[obst, :2], lim.diameter)
+        cols[obst, :3] = 3 * e[:, :1] + three
+        cols[obst, 3:6] = 3 * e[:, 1:] + three
+        cols[obst, 6:] = cols[obst, :1]
 
     # CSR directly (12 entries a row); sum_duplicates merges the zero padding and sorts the
     # columns, as the COO conversion did (tested equal)
