@@ -317,7 +317,8 @@ def check_trajectory(traj: Trajectory, atol: float = TOL.feasibility_atol) -> Ch
     CheckReport
         ``min_length``, ``max_length``, ``clearance`` and ``ground`` always; ``angle``
         when ``min_angle > 0``; ``rate_limit`` when the trajectory has ``length_rates``
-        and ``rate_limit``. The ground is the recorded terrain (flat ``z = 0`` if none),
+        and ``rate_limit``; ``obstacle`` when the trajectory records a ``scene``
+        (:mod:`larkit.check_obstacles`). The ground is the recorded terrain (flat ``z = 0`` if none),
         skipped when the trajectory's extra key ``ground`` is False.
 
     Raises
@@ -353,6 +354,13 @@ def check_trajectory(traj: Trajectory, atol: float = TOL.feasibility_atol) -> Ch
         h = np.zeros(flat.shape[0]) if terrain is None else np.asarray(terrain.height(flat[:, :2]))
         g = (flat[:, 2] - h).reshape(T, n)
         results.append(_result("ground", g, np.arange(n)[:, None], lambda mem: f"vertex {mem[0]}", atol))
+    if traj.scene is not None:  # obstacles: their own independent check (check_obstacles.py)
+        from .check_obstacles import obstacle_check
+        from .scene import scene_from_spec
+
+        obstacles = scene_from_spec(traj.scene, "scene").obstacles
+        g, mem = obstacle_check(P, edges, traj.diameter, obstacles)
+        results.append(_result("obstacle", g, mem, lambda m: f"{edge_name[m[0]]} and obstacle {m[1]}", atol))
     if traj.min_angle:
         tri = _incident_angle_triples(edges, n)
         u = P[:, tri[:, 3]] - P[:, tri[:, 0]]

@@ -43,7 +43,7 @@ FORMAT_VERSION = 1
 
 _REQUIRED = ("positions", "edges", "time", "min_length", "max_length", "diameter")
 _SCALARS = ("min_length", "max_length", "diameter", "rate_limit", "min_angle")
-_STRINGS = ("robot_name", "task", "terrain")
+_STRINGS = ("robot_name", "task", "terrain", "scene")
 _META = ("complete", "format_version")
 
 
@@ -76,6 +76,8 @@ class Trajectory:
         JSON spec of the terrain (``larkit.terrain.terrain_from_spec``).
     target_points : ndarray (k, 3) or None; faces : ndarray (f, 3) int or None;
     waypoints : ndarray (w, 2) or None
+    scene : str or None
+        JSON of the scene (terrain, obstacles, start, goal) a plan ran in (``larkit.scene``).
     complete : bool
         False while a run is still writing (or was interrupted).
     extra : dict of str to ndarray
@@ -102,6 +104,7 @@ class Trajectory:
     target_points: np.ndarray | None = None
     faces: np.ndarray | None = None
     waypoints: np.ndarray | None = None
+    scene: str | None = None
     complete: bool = True
     extra: dict[str, np.ndarray] = field(default_factory=dict)
 
@@ -224,6 +227,13 @@ def _validate(tr: Trajectory, where: str) -> None:
             terrain_from_spec(tr.terrain)
         except InputError as exc:
             raise _err(where, "terrain", str(exc)) from None
+    if tr.scene is not None:
+        from .scene import scene_from_spec
+
+        try:
+            scene_from_spec(tr.scene, "scene")
+        except InputError as exc:
+            raise _err(where, "scene", str(exc)) from None
     for key, value in tr.extra.items():
         if key in _known_keys():
             raise _err(where, key, "an extra key may not reuse a standard key's name")
@@ -353,7 +363,8 @@ class TrajectoryWriter:
     task : str
         ``"locomotion"`` or ``"morph"`` (any string is accepted and stored).
     static : dict, optional
-        Static keys: ``terrain`` (a Terrain, a spec dict or a JSON string),
+        Static keys: ``terrain`` (a Terrain, a spec dict or a JSON string), ``scene``
+        (a Scene, its spec dict or a JSON string),
         ``target_points``, ``faces``, ``waypoints``, or extra arrays.
     flush_every_s : float
         Rewrite the file at most this often (seconds) while appending; ``0`` flushes on
@@ -402,6 +413,10 @@ class TrajectoryWriter:
                 if hasattr(value, "to_spec"):
                     value = value.to_spec()
                 self._static["terrain"] = value if isinstance(value, str) else json.dumps(value)
+            elif key == "scene":
+                if hasattr(value, "to_spec"):
+                    value = value.to_spec()
+                self._static["scene"] = value if isinstance(value, str) else json.dumps(value)
             elif key in ("target_points", "faces", "waypoints"):
                 self._static[key] = np.asarray(value)
             elif key in _known_keys():

@@ -1,0 +1,219 @@
+"""One edge of the roll graph: Algorithm 1 steps toward a target, then the roll they cause.
+
+:func:`drive` commands the centre of mass toward a target point with the locomotion
+controller's equalities (contacts held, ``M_xy x_dot = v``) and its recovery ladder, one
+certified motion step (:func:`larkit.step.next_config`, obstacles among the constraints)
+at a time, until the robot rolls onto a new support, reaches the goal, or cannot go on.
+The roll is a rigid rotation (:mod:`larkit.locomotion.rolling`); lengths and clearances do
+not change along it and the ground holds by construction of the landing angle, so only
+the obstacles are certified along it (:func:`certify_roll`): every point of an actuator
+moves at most ``r dtheta`` for a joint at distance ``r`` from the axis, so the obstacle
+distance is Lipschitz in the angle and bisection gives a proven lower bound.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..constraints import ConstraintOptions
+from ..constraints.obstacles import Obstacle, segment_values
+from ..kinematics import centre_of_mass
+from ..locomotion.contacts import contact_vertices, height_above_ground
+from ..locomotion.controller import CONTACT_LIFT, Controller, LocomotionOptions
+from ..locomotion.paths import WaypointPath
+from ..locomotion.recovery import RecoveryState, after_step, attempts
+from ..locomotion.rolling import RollError, RollResult, roll_until_supported, rotate_about_axis
+from ..model import Robot
+
+__all__ = ["EdgeResult", "Frame", "certify_roll", "drive"]
+
+#: Bisections of an angle interval when certifying a roll against the obstacles.
+_ROLL_DEPTH = 16
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One recorded frame: reached after ``dt`` seconds by ``L_dot``, or by a roll."""
+
+    positions: np.ndarray
+    dt: float
+    L_dot: np.ndarray
+    rolled: bool
+
+
+@dataclass
+class EdgeResult:
+    """What :func:`drive` did.
+
+    Attributes
+    ----------
+    status : str
+        ``"rolled"`` (a new support), ``"goal"`` (centre of mass within tolerance of the
+        goal), ``"stalled"`` (step budget spent without a roll), ``"infeasible"`` (no
+        certified step), ``"roll_blocked"`` (the roll would hit an obstacle or fail).
+    frames : list of Frame
+    path_length : float
+        Horizontal distance the centre of mass travelled (m).
+    steps : int
+    why : str
+    """
+
+    status: str
+    frames: list[Frame] = field(default_factory=list)
+    path_length: float = 0.0
+    steps: int = 0
+    why: str = ""
+
+    @property
+    def positions(self) -> np.ndarray | None:
+        return self.frames[-1].positions if self.frames else None
+
+
+def certify_roll(
+    robot: Robot, before: np.ndarray, roll: RollResult, obstacles: tuple[Obstacle, ...], atol: float = 0.0
+) -> tuple[bool, float]:
+    """Certify the rigid rotations of ``roll`` from ``before`` against ``obstacles``.
+
+    Returns ``(ok, lower_bound)``: the certified smallest ``d - diameter/2`` over the
+    rolls (m); ``ok`` when it is ``>= -atol``.
+    """
+    if not obstacles or not roll.rolled:
+        return True, math.inf
+    e = robot.edges
+    m = e.shape[0]
+    pairs = np.stack(np.meshgrid(np.arange(m), np.arange(len(obstacles)), indexing="ij"), axis=-1).reshape(-1, 2)
+    worst = math.inf
+    pos = np.asarray(before, dtype=np.float64)
+    for angle, pivot in zip(roll.angles, roll.pivots, strict=True):
+        r = pos - pivot.point
+        radius = np.linalg.norm(r - np.outer(r @ pivot.axis, pivot.axis), axis=1)
+        lip = np.maximum(radius[e[pairs[:, 0], 0]], radius[e[pairs[:, 0], 1]]) * angle  # per unit of t in [0, 1]
+
+        ax, pt = pivot.axis, pivot.point
+
+        def g(rows: np.ndarray, t: np.ndarray, pos: np.ndarray = pos, ax=ax, pt=pt, angle=angle) -> np.ndarray:
+            ee = e[pairs[rows, 0]]
+            c, s = np.cos(t * angle)[:, None], np.sin(t * angle)[:, None]
+            ends = []
+            for v in (ee[:, 0], ee[:, 1]):  # Rodrigues' rotation, each row at its own angle
+                r = pos[v] - pt
+                ends.append(pt + r * c + np.cross(ax, r) * s + np.outer(r @ ax, ax) * (1.0 - c))
+            return segment_values(ends[0], ends[1], pairs[rows, 1], obstacles, robot.limits.diameter)[0]
+
+        k = pairs.shape[0]
+        rows = np.arange(k)
+        ta, tb = np.zeros(k), np.ones(k)
+        ga, gb = g(rows, ta), g(rows, tb)
+        bound = np.full(k, np.inf)
+        for depth in range(_ROLL_DEPTH + 1):
+            lb = 0.5 * (ga + gb - lip[rows] * (tb - ta))
+            done = (lb >= 0) | (depth == _ROLL_DEPTH)
+            np.minimum.at(bound, rows[done], np.minimum(lb[done], np.minimum(ga[done], gb[done])))
+            keep = ~done
+            if not np.any(keep):
+                break
+            rows, ta, tb, ga, gb = rows[keep], ta[keep], tb[keep], ga[keep], gb[keep]
+            tm = 0.5 * (ta + tb)
+            gm = g(rows, tm)
+            rows = np.concatenate([rows, rows])
+            ta, tb = np.concatenate([ta, tm]), np.concatenate([tm, tb])
+            ga, gb = np.concatenate([ga, gm]), np.concatenate([gm, gb])
+        worst = min(worst, float(bound.min()))
+        pos = rotate_about_axis(pos, pivot.point, pivot.axis, angle)
+    return worst >= -atol, worst
+
+
+def drive(
+    ctl: Controller,
+    positions: np.ndarray,
+    target: np.ndarray,
+    *,
+    goal: np.ndarray | None,
+    goal_tolerance: float,
+    max_steps: int,
+) -> EdgeResult:
+    """Drive the centre of mass toward ``target`` ``(2,)`` until a roll, the goal or a stop.
+
+    ``ctl.constraints`` (with the obstacles) is used for every step; ``ctl.terrain`` for
+    contacts and rolls.
+    """
+    from ..step import StepOptions, next_config
+
+    robot = ctl.robot
+    obstacles = ctl.constraints.obstacles
+    pos = np.array(positions, dtype=np.float64)
+    ctl.path = WaypointPath(
+        "target", np.asarray(target, dtype=np.float64)[None, :], centre_of_mass(pos, robot.masses)[:2]
+    )
+    out = EdgeResult("stalled")
+    rstate = RecoveryState()
+    com0 = centre_of_mass(pos, robot.masses)[:2]
+    for _ in range(max_steps):
+        contacts = contact_vertices(pos, ctl.terrain)
+        res = None
+        for attempt in attempts(rstate, ctl.options.recovery):
+            v = ctl.command(pos, 0, attempt.speed_scale) if attempt.hold_com else None
+            A_eq, b_eq = ctl.equalities(pos, contacts, v, 0.0)
+            res = next_config(
+                robot,
+                pos,
+                ctl.objective(attempt, pos),
+                ctl.options.dt,
+                A_eq=A_eq,
+                b_eq=b_eq,
+                constraints=ctl.constraints,
+                options=StepOptions(margin=attempt.margin),
+            )
+            if res.ok:
+                break
+        assert res is not None
+        if not res.ok:
+            out.status, out.why = "infeasible", res.reason or res.message
+            return out
+        rstate = after_step(rstate, attempt)
+        new = res.positions.copy()
+        new[contacts] = pos[contacts]
+        out.steps += 1
+        try:
+            rolled = roll_until_supported(new, robot.masses, ctl.terrain)
+        except RollError as exc:
+            out.status, out.why = "roll_blocked", str(exc)
+            return out
+        com_new = centre_of_mass(new, robot.masses)[:2]
+        out.path_length += float(np.hypot(*(com_new - com0)))
+        com0 = com_new
+        out.frames.append(Frame(new, float(res.dt), np.asarray(res.L_dot, dtype=np.float64), False))
+        if rolled.rolled:
+            ok, bound = certify_roll(robot, new, rolled, obstacles)
+            if not ok:
+                out.frames.pop()
+                out.status, out.why = "roll_blocked", f"the roll would pass {bound:.3g} m inside an obstacle's margin"
+                return out
+            landed = rolled.positions.copy()
+            landed[:, 2] += CONTACT_LIFT - float(np.min(height_above_ground(landed, ctl.terrain)))
+            out.frames.append(Frame(landed, 0.0, np.zeros(robot.n_edges), True))
+            com_new = centre_of_mass(landed, robot.masses)[:2]
+            out.path_length += float(np.hypot(*(com_new - com0)))
+            out.status = "rolled"
+            if goal is not None and float(np.hypot(*(com_new - goal))) <= goal_tolerance:
+                out.status = "goal"
+            return out
+        if goal is not None and float(np.hypot(*(com_new - goal))) <= goal_tolerance:
+            out.status = "goal"
+            return out
+        if float(np.hypot(*(com_new - np.asarray(target)))) <= ctl.options.waypoint_tol:
+            out.why = "target reached without a roll"
+            return out
+        pos = new
+    out.why = f"no roll within {max_steps} steps"
+    return out
+
+
+def make_controller(robot: Robot, terrain, obstacles: tuple[Obstacle, ...], options: LocomotionOptions) -> Controller:
+    """The locomotion controller with the obstacles among its step constraints."""
+    ctl = Controller(robot, WaypointPath("plan", np.zeros((1, 2)), np.zeros(2)), options, terrain)
+    ctl.constraints = ConstraintOptions(ground=True, terrain=terrain, obstacles=tuple(obstacles))
+    return ctl
