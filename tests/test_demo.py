@@ -24,7 +24,7 @@ def quick_demo(tmp_path_factory: pytest.TempPathFactory) -> Path:
         timeout=900,
     )
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert "[10/10]" in proc.stdout  # progress is shown as experiments finish
+    assert "[11/11]" in proc.stdout  # progress is shown as experiments finish
     return out
 
 
@@ -53,7 +53,7 @@ def test_report_has_every_section_and_every_file_it_names(quick_demo: Path) -> N
 
 def test_results_table_has_every_run(quick_demo: Path) -> None:
     results = json.loads((quick_demo / "results.json").read_text())
-    assert len(results["experiments"]) == 10
+    assert len(results["experiments"]) == 11
     assert not [r["key"] for r in results["experiments"] if r.get("error")]
     md = (quick_demo / "report.md").read_text()
     for cost in COSTS:

@@ -45,7 +45,7 @@ class Experiment:
     """One sub-experiment: a ``larkit`` command line and the folder it writes."""
 
     key: str
-    kind: str  # "locomotion" | "morph"
+    kind: str  # "locomotion" | "morph" | "plan"
     variant: str  # cost or target
     method: str  # "paper" | "recovery" | "aligned"
     args: tuple[str, ...]
@@ -83,6 +83,11 @@ def plan_experiments(settings: DemoSettings) -> list[Experiment]:
             if method == "aligned":  # larkit's improvement: aligned placement and per-vertex scaled descent
                 args += ["--descent", "scaled"]
             plan.append(Experiment(f"morph/{target}-{method}", "morph", target, method, (*args, *morph_limit), d))
+    # planning (issue 17): the octahedron round a wall through its gap (docs/planning.md)
+    d = out / "planning" / "wall-gap"
+    args = ["plan", "octahedron", "--scene", "wall-gap", "--out", str(d), "--quiet"]
+    budget = ["--max-nodes", "8"] if settings.quick else ["--max-nodes", "60"]
+    plan.append(Experiment("planning/wall-gap", "plan", "wall-gap", "astar", (*args, *budget), d))
     return plan
 
 
@@ -141,7 +146,7 @@ def _run_one(exp: Experiment, settings: DemoSettings) -> dict[str, Any]:
     state = _saved_state(exp.out) if settings.resume else "none"
     if state == "done":
         rc, wall = 0, 0.0
-    elif state == "partial":
+    elif state == "partial" and exp.kind != "plan":  # a plan has no --resume: it is rerun
         command = "locomote" if exp.kind == "locomotion" else "morph"
         rc, wall = _larkit([command, "--resume", str(exp.out), "--quiet"], exp.out / "resume.log")
     else:

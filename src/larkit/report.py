@@ -201,6 +201,30 @@ def _sections(
         for suffix, p in (r.get("renders") or {}).items():
             kind = "interactive 3D viewer" if suffix == ".html" else "animation"
             links.append((str(Path(p).relative_to(out)), f"{r['key']}: {kind}"))
+    planning = [r for r in exps if r["kind"] == "plan"]
+    if planning:  # issue 17: one planning run, its figure; the benchmark table is in docs/planning.md
+        pblocks: list = [
+            (
+                "p",
+                "Planning to a goal around obstacles (docs/planning.md): weighted A* over the roll graph, every "
+                "edge carried out by certified Algorithm 1 steps and a roll. The success table over 33 seeded "
+                "scenes is in docs/planning.md (benchmarks/bench_planning.py).",
+            )
+        ]
+        for r in planning:
+            s = r.get("summary") or {}
+            keys = ("reached", "distance_to_goal_m", "rolls", "steps", "nodes_expanded", "plan_time_s")
+            blocks.append(
+                (
+                    "table",
+                    ["run", *keys, "max_constraint_violation"],
+                    [[r["key"], *(_fmt(s.get(k)) for k in keys), _fmt(s.get("max_constraint_violation"))]],
+                )
+            )
+            plan_png = Path(r["out"]) / "plan.png"
+            if plan_png.exists():
+                pblocks.append(("figure", str(plan_png.relative_to(out)), f"{r['key']}: footprints and CoM path"))
+        sections.append(("Planning", pblocks))
     sections.append(("Animations and viewers", [("links", links)] if links else [("p", "No renders were made.")]))
     wall = results.get("wall_time_s")
     sections.append(
