@@ -359,8 +359,9 @@ def check_trajectory(traj: Trajectory, atol: float = TOL.feasibility_atol) -> Ch
         from .scene import scene_from_spec
 
         obstacles = scene_from_spec(traj.scene, "scene").obstacles
-        g, mem = obstacle_check(P, edges, traj.diameter, obstacles)
-        results.append(_result("obstacle", g, mem, lambda m: f"{edge_name[m[0]]} and obstacle {m[1]}", atol))
+        if obstacles:
+            g, mem = obstacle_check(P, edges, traj.diameter, obstacles)
+            results.append(_result("obstacle", g, mem, lambda m: f"{edge_name[m[0]]} and obstacle {m[1]}", atol))
     if traj.min_angle:
         tri = _incident_angle_triples(edges, n)
         u = P[:, tri[:, 3]] - P[:, tri[:, 0]]

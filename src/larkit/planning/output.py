@@ -111,7 +111,7 @@ def write_plan(result: PlanResult, out_dir: str | Path, *, figure: bool = True) 
             "max_constraint_violation": max(0.0, -float(worst)),
             "check_ok": bool(report.ok),
             "complete": True,
-            "check": {c.name: c.worst for c in report.results},
+            "check": {c.name: (c.worst if math.isfinite(c.worst) else None) for c in report.results},
         }
     )
     if figure:
