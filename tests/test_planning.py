@@ -211,3 +211,10 @@ def test_cli_scenes_and_bad_input(tmp_path: Path) -> None:
         r = subprocess.run([*run, *args, "--out", str(tmp_path / "o")], capture_output=True, text=True)
         assert r.returncode == 2, (args, r.stderr)
         assert msg in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_top_level_api_takes_names() -> None:
+    import larkit
+
+    res = larkit.plan("octahedron", "flat", goal=(1.6, 0.3), options=_opts(5))
+    assert res.reached and res.scene.name == "flat" and res.robot.name == "octahedron"

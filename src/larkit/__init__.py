@@ -17,4 +17,21 @@ __all__ = [
     "RobotFileError",
     "SolverError",
     "__version__",
+    "plan",
 ]
+
+
+def plan(robot, scene, **kwargs):  # type: ignore[no-untyped-def]
+    """Plan to a goal over terrain and around obstacles: :func:`larkit.planning.plan`.
+
+    ``robot`` a Robot or a built-in name / robot file; ``scene`` a Scene or a built-in
+    scene name / scene file; keyword arguments ``goal`` and ``options`` as there.
+    Imported on first use, so ``import larkit`` stays light.
+    """
+    from .planning import plan as _plan
+    from .robot_io import resolve_robot
+    from .scene import resolve_scene
+
+    r = resolve_robot(robot) if isinstance(robot, str) else robot
+    s = resolve_scene(scene) if isinstance(scene, str) else scene
+    return _plan(r, s, **kwargs)
