@@ -86,12 +86,12 @@ def test_sigterm_then_resume_finishes_the_demo(tmp_path: Path) -> None:
     assert "continue with --resume" in (proc.stdout.read() if proc.stdout else "")
     first = json.loads((out / "results.json").read_text())
     finished = {r["key"] for r in first["experiments"]}
-    assert 2 <= len(finished) < 10
+    assert 2 <= len(finished) < 11
     assert "Status: running" in (out / "report.md").read_text()
     rc = subprocess.run([*args, "--resume"], capture_output=True, text=True, timeout=600)
     assert rc.returncode == 0, rc.stdout + rc.stderr
     final = json.loads((out / "results.json").read_text())
-    assert len(final["experiments"]) == 10 and not [r for r in final["experiments"] if r.get("error")]
+    assert len(final["experiments"]) == 11 and not [r for r in final["experiments"] if r.get("error")]
     reused = {r["key"] for r in final["experiments"] if r["wall_s"] == 0.0}
     assert finished <= reused
     assert all(r["summary"]["complete"] for r in final["experiments"])

@@ -61,6 +61,10 @@ class SearchOptions:
         Extra room (m) around the region spanned by the start, goal and obstacles that the
         search may use; ``None``: 3 x the robot's size.
     seed : int
+    merge_contacts : bool
+        Merge nodes on (contact vertices, cell) (the default, measured in
+        docs/planning.md) or, when False, on the cell alone (one node per cell: fewer
+        nodes near an obstacle, at the price of completeness over supports).
     """
 
     weight: float = 1.5
@@ -71,6 +75,7 @@ class SearchOptions:
     max_steps_per_edge: int = 40
     margin: float | None = None
     seed: int = 0
+    merge_contacts: bool = True
 
 
 @dataclass
@@ -158,7 +163,7 @@ def search(
     goal = np.asarray(goal, dtype=np.float64)
 
     def key(pos: np.ndarray, com: np.ndarray) -> tuple[Any, ...]:
-        c = tuple(int(v) for v in contact_vertices(pos, ctl.terrain))
+        c = tuple(int(v) for v in contact_vertices(pos, ctl.terrain)) if options.merge_contacts else ()
         return (c, math.floor(com[0] / cell), math.floor(com[1] / cell))
 
     com0 = centre_of_mass(start, robot.masses)[:2]
