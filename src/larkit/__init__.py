@@ -81,6 +81,7 @@ __all__ = [
     "morphing",
     "next_config",
     "objectives",
+    "plan",
     "resume",
     "save_robot",
     "save_trajectory",
@@ -101,3 +102,19 @@ def __getattr__(name: str) -> Any:
 
 def __dir__() -> list[str]:
     return sorted(set(globals()) | set(_LAZY))
+
+
+def plan(robot, scene, **kwargs):  # type: ignore[no-untyped-def]
+    """Plan to a goal over terrain and around obstacles: :func:`larkit.planning.plan`.
+
+    ``robot`` a Robot or a built-in name / robot file; ``scene`` a Scene or a built-in
+    scene name / scene file; keyword arguments ``goal`` and ``options`` as there.
+    Imported on first use, so ``import larkit`` stays light.
+    """
+    from .planning import plan as _plan
+    from .robot_io import resolve_robot
+    from .scene import resolve_scene
+
+    r = resolve_robot(robot) if isinstance(robot, str) else robot
+    s = resolve_scene(scene) if isinstance(scene, str) else scene
+    return _plan(r, s, **kwargs)

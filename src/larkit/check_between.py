@@ -150,7 +150,7 @@ def _result(
 ) -> Any:
     """The worst of the values ``g`` (flat), each of a transition from ``frames[i]``;
     ``member(i)`` and ``where(i)`` describe value ``i`` (called for the worst only)."""
-    from .check import ClassResult
+    from .check_common import ClassResult
 
     g = np.asarray(g, dtype=np.float64).reshape(-1)
     if g.size == 0:
@@ -226,7 +226,7 @@ def check_between(traj: Any, atol: float, notes: list[str]) -> list[Any]:
 
 
 def _clearance_between(P: np.ndarray, edges: np.ndarray, S: np.ndarray, diam: float, atol: float) -> Any:
-    from .check import _ALL_PAIRS_MAX, _disjoint_pairs
+    from .check_common import _ALL_PAIRS_MAX, _disjoint_pairs
 
     m = edges.shape[0]
     if m * (m - 1) // 2 > _ALL_PAIRS_MAX:
@@ -274,7 +274,7 @@ def _clearance_between_large(P: np.ndarray, edges: np.ndarray, S: np.ndarray, di
     """Large robots: per step, the pairs the frame check's own broad phase finds within
     ``diameter + 2 max displacement`` at the start (a pair farther apart cannot come
     within ``diameter`` during the step: its distance changes at most that much)."""
-    from .check import _near_pairs
+    from .check_common import _near_pairs
 
     ks, pa, pb = [], [], []
     for k in S:
@@ -292,7 +292,7 @@ def _refine_pairs(
     P: np.ndarray, edges: np.ndarray, cs: np.ndarray, pa_: np.ndarray, pb_: np.ndarray, diam: float, atol: float
 ) -> Any:
     """Exact segment distances of pairs ``(pa_, pb_)`` over steps ``cs``, bisected (module notes)."""
-    from .check import segment_pair_distance
+    from .check_common import segment_pair_distance
 
     a, b = pa_, pb_
     ea, eb = edges[a], edges[b]
@@ -391,7 +391,7 @@ def _ground(P: np.ndarray, S: np.ndarray, rolls: np.ndarray, terrain: Any, atol:
 def _angles_between(
     P: np.ndarray, edges: np.ndarray, S: np.ndarray, Lmin: np.ndarray, min_angle: float, atol: float
 ) -> Any:
-    from .check import _incident_angle_triples
+    from .check_common import _incident_angle_triples
 
     tri = _incident_angle_triples(edges, P.shape[1])
     if tri.size == 0 or S.size == 0:

@@ -55,7 +55,7 @@ _REQUIRED = ("positions", "edges", "time", "min_length", "max_length", "diameter
 #: Statics parameters (docs/statics.md), recorded only when the robot or the task has them.
 _FORCE_SCALARS = ("actuator_mass", "stiffness", "max_compression", "max_tension", "mu")
 _SCALARS = ("min_length", "max_length", "diameter", "rate_limit", "min_angle", *_FORCE_SCALARS)
-_STRINGS = ("robot_name", "task", "terrain")
+_STRINGS = ("robot_name", "task", "terrain", "scene")
 _META = ("complete", "format_version", "chunk_id")
 _CHUNK_META = ("chunk_id", "start", "prev_length_rates")
 
@@ -99,6 +99,8 @@ class Trajectory:
         JSON spec of the terrain (``larkit.terrain.terrain_from_spec``).
     target_points : ndarray (k, 3) or None; faces : ndarray (f, 3) int or None;
     waypoints : ndarray (w, 2) or None
+    scene : str or None
+        JSON of the scene (terrain, obstacles, start, goal) a plan ran in (``larkit.scene``).
     complete : bool
         False while a run is still writing (or was interrupted).
     format_version : int
@@ -132,6 +134,7 @@ class Trajectory:
     target_points: np.ndarray | None = None
     faces: np.ndarray | None = None
     waypoints: np.ndarray | None = None
+    scene: str | None = None
     complete: bool = True
     format_version: int = FORMAT_VERSION
     extra: dict[str, np.ndarray] = field(default_factory=dict)
@@ -271,6 +274,13 @@ def _validate(tr: Trajectory, where: str) -> None:
             terrain_from_spec(tr.terrain)
         except InputError as exc:
             raise _err(where, "terrain", str(exc)) from None
+    if tr.scene is not None:
+        from .scene import scene_from_spec
+
+        try:
+            scene_from_spec(tr.scene, "scene")
+        except InputError as exc:
+            raise _err(where, "scene", str(exc)) from None
     for key, value in tr.extra.items():
         if key in _known_keys():
             raise _err(where, key, "an extra key may not reuse a standard key's name")
@@ -465,9 +475,9 @@ class TrajectoryWriter:
     task : str
         ``"locomotion"`` or ``"morph"`` (any string is accepted and stored).
     static : dict, optional
-        Static keys: ``terrain`` (a Terrain, a spec dict or a JSON string),
-        ``target_points``, ``faces``, ``waypoints``, ``mu`` (the friction coefficient
-        of the task), or extra arrays.
+        Static keys: ``terrain`` (a Terrain, a spec dict or a JSON string), ``scene``
+        (a Scene, its spec dict or a JSON string), ``target_points``, ``faces``,
+        ``waypoints``, ``mu`` (the friction coefficient of the task), or extra arrays.
     flush_every_s : float
         Rewrite the file at most this often (seconds) while appending; ``0`` flushes on
         every append, ``inf`` only on :meth:`flush`. Otherwise, when a rewrite takes long
@@ -519,6 +529,10 @@ class TrajectoryWriter:
                 if hasattr(value, "to_spec"):
                     value = value.to_spec()
                 self._static["terrain"] = value if isinstance(value, str) else json.dumps(value)
+            elif key == "scene":
+                if hasattr(value, "to_spec"):
+                    value = value.to_spec()
+                self._static["scene"] = value if isinstance(value, str) else json.dumps(value)
             elif key in ("target_points", "faces", "waypoints"):
                 self._static[key] = np.asarray(value)
             elif key == "mu":

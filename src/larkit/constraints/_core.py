@@ -21,6 +21,7 @@ from .clearance import clearance_block
 from .forces import ForceOptions, describe_force, force_block
 from .ground import ground_block
 from .lengths import length_blocks
+from .obstacles import Obstacle, obstacle_block
 
 __all__ = ["ConstraintKind", "ConstraintOptions", "ConstraintSet", "evaluate_constraints"]
 
@@ -34,6 +35,7 @@ class ConstraintKind(enum.IntEnum):
     GROUND = 3
     ANGLE = 4
     FORCE = 5
+    OBSTACLE = 6
 
 
 @dataclass(frozen=True)
@@ -54,6 +56,8 @@ class ConstraintOptions:
     forces : ForceOptions or None
         Static force constraints (limits, friction, contact pressure,
         :mod:`larkit.constraints.forces`); ``None`` (default) keeps none.
+    obstacles : tuple of Box or Cylinder
+        Every actuator's axis keeps ``diameter / 2`` from each (:mod:`.obstacles`).
     """
 
     ground: bool = True
@@ -61,6 +65,7 @@ class ConstraintOptions:
     clearance: bool = True
     min_angle: float | None = None
     forces: ForceOptions | None = None
+    obstacles: tuple[Obstacle, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -78,7 +83,8 @@ class ConstraintSet:
     members : ndarray (k, 3) int64
         MIN/MAX_LENGTH ``(edge, -1, -1)``; CLEARANCE ``(edge_a, edge_b, -1)``;
         GROUND ``(vertex, -1, -1)``; ANGLE ``(vertex, edge_a, edge_b)``; FORCE
-        ``(quantity, edge or vertex, facet)`` (see :mod:`larkit.constraints.forces`).
+        ``(quantity, edge or vertex, facet)`` (see :mod:`larkit.constraints.forces`);
+        OBSTACLE ``(edge, obstacle, -1)``.
     edges : ndarray (m, 2) int64 or None
         The robot's actuators, so :meth:`describe` can name their vertices.
     """
@@ -111,6 +117,8 @@ class ConstraintSet:
             return f"ground vertex {a}"
         if kind is ConstraintKind.FORCE:
             return describe_force(self.members[i], self._edge)
+        if kind is ConstraintKind.OBSTACLE:
+            return f"obstacle {b} actuator {self._edge(a)}"
         return f"angle at vertex {a} between actuators {self._edge(b)} and {self._edge(c)}"
 
     def of_kind(self, kind: ConstraintKind) -> np.ndarray:
@@ -180,8 +188,8 @@ def evaluate_constraints(
     Returns
     -------
     ConstraintSet
-        Rows ordered by kind (MIN_LENGTH, MAX_LENGTH, CLEARANCE, GROUND, ANGLE), within a
-        kind by actuator, pair, vertex.
+        Rows ordered by kind (MIN_LENGTH, MAX_LENGTH, CLEARANCE, GROUND, ANGLE, OBSTACLE),
+        within a kind by actuator, pair, vertex (OBSTACLE: by actuator, then obstacle).
 
     Raises
     ------
@@ -212,6 +220,8 @@ def evaluate_constraints(
         blocks.append((ConstraintKind.ANGLE, angle_block(pos, edges, min_angle, within)))
     if options.forces is not None:
         blocks.append((ConstraintKind.FORCE, force_block(robot, pos, options.forces, options.terrain, within)))
+    if options.obstacles:
+        blocks.append((ConstraintKind.OBSTACLE, obstacle_block(pos, edges, options.obstacles, lim.diameter, within)))
     if np.isfinite(within):
         blocks = [(k, b.take(np.flatnonzero(b.values < within))) for k, b in blocks]
     return _assemble(blocks, 3 * robot.n_vertices, edges)

@@ -107,8 +107,7 @@ def force_block(
 ) -> Block:
     """The FORCE rows with ``g < within`` at ``positions``: values, members, dense gradients."""
     from ..statics import functional_gradient, solve_statics
-    from ..statics.history import ground_normals
-    from ..terrain import contact_vertices
+    from ..terrain import contact_vertices, ground_normals
 
     n, m = robot.n_vertices, robot.n_edges
     N = 3 * n

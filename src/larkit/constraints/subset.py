@@ -21,12 +21,17 @@ from ._core import ConstraintKind, ConstraintSet
 from .clearance import pair_block
 from .ground import ground_block
 from .lengths import length_blocks
+from .obstacles import Obstacle, pair_values
 
 __all__ = ["evaluate_subset"]
 
 
 def evaluate_subset(
-    robot: Robot, cs: ConstraintSet, positions: np.ndarray, terrain: Terrain | None
+    robot: Robot,
+    cs: ConstraintSet,
+    positions: np.ndarray,
+    terrain: Terrain | None,
+    obstacles: tuple[Obstacle, ...] = (),
 ) -> tuple[np.ndarray, sp.csr_matrix]:
     """Values ``(k,)`` and Jacobian ``(k, 3n)`` at ``positions`` of the rows of ``cs``.
 
@@ -34,9 +39,11 @@ def evaluate_subset(
     ----------
     robot : Robot
     cs : ConstraintSet
-        Rows to evaluate (kinds MIN_LENGTH, MAX_LENGTH, CLEARANCE, GROUND), in any order.
+        Rows to evaluate (kinds MIN_LENGTH, MAX_LENGTH, CLEARANCE, GROUND, OBSTACLE), in any order.
     positions : ndarray (n, 3), metres
     terrain : Terrain or None
+    obstacles : tuple of Box or Cylinder
+        The obstacles OBSTACLE rows refer to.
 
     Returns
     -------
@@ -47,7 +54,8 @@ def evaluate_subset(
     Raises
     ------
     ValueError
-        ``cs`` holds ANGLE rows (the caller re-evaluates everything instead).
+        ``cs`` holds ANGLE or FORCE rows (the caller re-evaluates everything instead), or
+        OBSTACLE rows without ``obstacles``.
     """
     k = len(cs)
     n = positions.shape[0]
@@ -81,6 +89,12 @@ def evaluate_subset(
     if rows.size:
         block = pair_block(positions, edges, mem[rows, :2], lim.diameter)
         put(rows, block.values, block.cols, block.vals)
+    rows = np.flatnonzero(kind == int(ConstraintKind.OBSTACLE))
+    if rows.size:
+        if not obstacles:
+            raise ValueError("evaluate_subset: OBSTACLE rows need the obstacles")
+        v, jv = pair_values(positions, edges, obstacles, mem[rows, :2], lim.diameter)
+        put(rows, v, vertex_cols(edges[mem[rows, 0]]), jv)
     # CSR directly (12 entries a row); sum_duplicates merges the zero padding and sorts the columns
     J = fast_csr(vals.ravel(), cols.ravel(), np.arange(0, 12 * k + 1, 12), (k, 3 * n))
     J.sum_duplicates()

@@ -17,6 +17,7 @@ import numpy as np
 from ..errors import InputError, SolverError
 from ..model import Robot
 from ..runio import atomic_open
+from ..terrain import ground_normals
 from ..trajectory import Trajectory
 from .equilibrium import solve_statics
 
@@ -88,15 +89,6 @@ class ForceHistory:
                 complete=np.array(k == self.axial_force.shape[0]),
             )
         return path
-
-
-def ground_normals(positions: np.ndarray, contacts: np.ndarray, terrain: Any) -> np.ndarray | None:
-    """Unit terrain normals ``(c, 3)`` at the contacts, or None on flat ground."""
-    if terrain is None or not len(contacts):
-        return None
-    grad = np.asarray(terrain.gradient(positions[contacts, :2]), dtype=np.float64).reshape(-1, 2)
-    nrm = np.concatenate([-grad, np.ones((len(contacts), 1))], axis=1)
-    return nrm / np.linalg.norm(nrm, axis=1, keepdims=True)
 
 
 def force_history(

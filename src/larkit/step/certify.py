@@ -17,6 +17,8 @@ Lipschitz bisection of :mod:`larkit.constraints.bisection`. :func:`certify_segme
   so on ``[t0, t1]`` it is at least ``(d(t0) + d(t1) - l (t1 - t0)) / 2``; intervals whose
   bound is below zero are bisected (adaptive, vectorised) up to ``max_depth`` times:
   conservative, never optimistic;
+* obstacles: the distance from a moving segment to a fixed convex solid changes at rate
+  at most the larger speed of its two end points: the same bisection;
 * constraints not in the candidate set had ``g >= within`` at the start and move at most
   ``motion_bound`` (metres): certified when ``within > motion_bound``.
 
@@ -34,6 +36,7 @@ import numpy as np
 
 from ..constraints import ConstraintKind, ConstraintOptions, ConstraintSet, evaluate_constraints, segment_distance
 from ..constraints.bisection import lipschitz_bisect
+from ..constraints.obstacles import Obstacle, segment_values
 from ..constraints.subset import evaluate_subset
 from ..errors import InputError
 from ..model import Robot
@@ -120,6 +123,7 @@ def certify_segment(
     atol: float = TOL.step_violation,
     values1: np.ndarray | None = None,
     min_angle: float = 0.0,
+    obstacles: tuple[Obstacle, ...] = (),
 ) -> SegmentCertificate:
     """Certify every constraint along ``p(t) = p0 + t (p1 - p0)``, ``t in [0, 1]``.
 
@@ -143,6 +147,8 @@ def certify_segment(
         ``cand``'s values at ``p1`` when the caller has them (saves two evaluations).
     min_angle : float, rad
         The joint-angle bound; ``cand``'s ANGLE rows are certified when it is positive.
+    obstacles : tuple of Box or Cylinder
+        The obstacles (their rows in ``cand`` are certified; the others by the joints' motion).
     """
     lim = robot.limits
     e = robot.edges
@@ -239,6 +245,32 @@ def certify_segment(
         failing.append(rows[bad])
         worst.append(tw[bad])
         uncovered |= outside < 0
+    if obstacles:
+        rows = cand.of_kind(ConstraintKind.OBSTACLE)
+        pairs = cand.members[rows, :2]
+        speed = np.linalg.norm(dp, axis=1)
+        lip = np.maximum(speed[e[pairs[:, 0], 0]], speed[e[pairs[:, 0], 1]])
+
+        eo = e[pairs[:, 0]]
+
+        def g_obst(r: np.ndarray, t: np.ndarray) -> np.ndarray:
+            i, j = eo[r, 0], eo[r, 1]
+            a = p0[i] + t[:, None] * dp[i]
+            b = p0[j] + t[:, None] * dp[j]
+            return segment_values(a, b, pairs[r, 1], obstacles, lim.diameter)[0]
+
+        kk = np.arange(rows.size)
+        if values1 is None:
+            g0, g1 = g_obst(kk, np.zeros(rows.size)), g_obst(kk, np.ones(rows.size))
+        else:
+            g0, g1 = cand.values[rows], values1[rows]
+        lbd, tw = _lipschitz_min(g_obst, lip, g0, g1, max_depth)
+        outside = within - float(np.max(speed, initial=0.0))
+        minima[ConstraintKind.OBSTACLE] = float(min(np.min(lbd, initial=np.inf), outside))
+        bad = lbd < -atol
+        failing.append(rows[bad])
+        worst.append(tw[bad])
+        uncovered |= outside < 0
     if not uncovered:
         uncovered = within - rel < 0 and bool(rows_len.size)
     f = np.concatenate(failing) if failing else np.zeros(0, np.int64)
@@ -253,6 +285,7 @@ _CLASS_KIND = {
     "clearance": ConstraintKind.CLEARANCE,
     "ground": ConstraintKind.GROUND,
     "angle": ConstraintKind.ANGLE,
+    "obstacle": ConstraintKind.OBSTACLE,
 }
 
 
@@ -358,7 +391,7 @@ def certify_step(
             if hit.size:
                 t = float(cb.t)
                 y = pos + t * dt * x_dot.reshape(n, 3)
-                gi, Ji = evaluate_subset(robot, sub_rows(cs, hit[:1]), y, terrain)
+                gi, Ji = evaluate_subset(robot, sub_rows(cs, hit[:1]), y, terrain, constraints.obstacles)
                 cuts.add_at(Ji, gi, y, margin, max(t, 1e-3), [cs.describe(int(hit[0]))])
                 added = True
         if not added and res.t_safe > 0.1:
@@ -379,6 +412,7 @@ def certify_step(
         clearance=constraints.clearance,
         values1=g_cand,
         min_angle=robot.limits.min_angle if constraints.min_angle is None else float(constraints.min_angle),
+        obstacles=constraints.obstacles,
     )
     if cert.ok:
         return Verdict(True, cert.min_distance, dt, p_new)
@@ -398,7 +432,7 @@ def certify_step(
             if hit.size:
                 cuts.add_at(take_rows(cs_y.jacobian, hit[:1]), cs_y.values[hit[:1]], y, margin, max(t, 1e-3), [label])
             continue
-        gi, Ji = evaluate_subset(robot, sub, y, terrain)
+        gi, Ji = evaluate_subset(robot, sub, y, terrain, constraints.obstacles)
         cuts.add_at(Ji, gi, y, margin, max(t, 1e-3), [label])
     return Verdict(False, cert.min_distance, dt, p_new, "motion between steps not certified")
 

@@ -190,7 +190,7 @@ def trial_violations(
     if exhaustive:
         cs = evaluate_constraints(robot, p_new, constraints, within=-TOL.step_violation)
         return cs.jacobian, cs.values, [cs.describe(i) for i in range(len(cs))], None
-    g_all, J_all = evaluate_subset(robot, cand, p_new, constraints.terrain)
+    g_all, J_all = evaluate_subset(robot, cand, p_new, constraints.terrain, constraints.obstacles)
     bad = np.flatnonzero(g_all < -TOL.step_violation)
     return take_rows(J_all, bad), g_all[bad], [cand.describe(int(i)) for i in bad], g_all
 

@@ -140,6 +140,8 @@ def next_config(
             p_new = pos + dt_cur * x_dot.reshape(n, 3)
             # 2. linearise the constraints near their bound, over a window the motion cannot outgrow
             need = max(motion_bounds(pos, p_new, constraints.terrain))
+            if constraints.obstacles:  # obstacles stand still: a joint's own motion bounds the change
+                need = max(need, float(np.max(np.linalg.norm(p_new - pos, axis=1), initial=0.0)))
             if not cand.covers(need):
                 cand.refresh(need)
                 idx = cand.linearise_new(free)
