@@ -19,6 +19,8 @@ from collections.abc import Iterator
 import numpy as np
 from scipy.spatial import cKDTree
 
+from .. import kernels
+
 __all__ = ["all_pairs", "candidate_pairs", "disjoint_mask", "iter_all_pairs"]
 
 
@@ -239,6 +241,17 @@ def candidate_pairs(positions: np.ndarray, edges: np.ndarray, threshold: float, 
     # bounding spheres' gap, then the axis-aligned bounding boxes' gap. Per-coordinate
     # 1-D gathers (a struct of arrays) are several times faster than gathering rows.
     lim = threshold + slack
+    if kernels.enabled():
+        from ..kernels import _bounds
+
+        keep = _bounds.bounds_keep(
+            np.ascontiguousarray(positions, dtype=np.float64),
+            np.ascontiguousarray(edges, dtype=np.int64),
+            np.ascontiguousarray(a, dtype=np.int64),
+            np.ascontiguousarray(b, dtype=np.int64),
+            float(lim),
+        )
+        return _finish(edges, np.stack([a[keep], b[keep]], axis=1), method)
     sq = np.zeros(a.shape[0])
     for k in range(3):
         ck = np.ascontiguousarray(centre[:, k])
@@ -251,7 +264,11 @@ def candidate_pairs(positions: np.ndarray, edges: np.ndarray, threshold: float, 
         hi = np.maximum(pa[:, k], pb[:, k])
         sq += np.maximum(np.maximum(lo.take(b) - hi.take(a), lo.take(a) - hi.take(b)), 0.0) ** 2
     keep = sq <= lim * lim
-    pairs = np.stack([a[keep], b[keep]], axis=1)
+    return _finish(edges, np.stack([a[keep], b[keep]], axis=1), method)
+
+
+def _finish(edges: np.ndarray, pairs: np.ndarray, method: str) -> np.ndarray:
+    """The pairs that passed the bounds, disjoint and sorted."""
     if method in ("all", "verlet"):
         return pairs  # disjoint and sorted already
     pairs = pairs[disjoint_mask(edges, pairs)]

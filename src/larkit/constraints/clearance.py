@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import kernels
 from ._block import Block, vertex_cols
 from .broadphase import candidate_pairs, iter_all_pairs
 from .segments import SegmentDistance, segment_distance
@@ -24,7 +25,15 @@ def pair_block(
     """
     ea = np.take(edges, pairs[:, 0], axis=0)
     eb = np.take(edges, pairs[:, 1], axis=0)
-    sd = segment_distance(*(np.take(positions, v, axis=0) for v in (ea[:, 0], ea[:, 1], eb[:, 0], eb[:, 1])))
+    if kernels.enabled():
+        from ..kernels import _segments
+
+        pos = np.ascontiguousarray(positions, dtype=np.float64)
+        e64 = np.ascontiguousarray(edges, dtype=np.int64)
+        a, b = pairs[:, 0].astype(np.int64), pairs[:, 1].astype(np.int64)
+        sd = SegmentDistance(*_segments.pair_distance(pos, e64, a, b))
+    else:
+        sd = segment_distance(*(np.take(positions, v, axis=0) for v in (ea[:, 0], ea[:, 1], eb[:, 0], eb[:, 1])))
     values = sd.distance - diameter
     if np.isfinite(within):
         keep = np.flatnonzero(values < within)

@@ -24,6 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import kernels
+
 __all__ = ["SegmentDistance", "segment_distance"]
 
 # Squared lengths below this fraction of the larger squared length count as a point, and
@@ -93,6 +95,15 @@ def segment_distance(p: np.ndarray, q: np.ndarray, r: np.ndarray, w: np.ndarray)
     q = np.asarray(q, dtype=np.float64).reshape(-1, 3)
     r = np.asarray(r, dtype=np.float64).reshape(-1, 3)
     w = np.asarray(w, dtype=np.float64).reshape(-1, 3)
+    if kernels.enabled():
+        from ..kernels import _segments
+
+        return SegmentDistance(*_segments.segment_distance(p, q, r, w))
+    return _segment_distance_numpy(p, q, r, w)
+
+
+def _segment_distance_numpy(p: np.ndarray, q: np.ndarray, r: np.ndarray, w: np.ndarray) -> SegmentDistance:
+    """The numpy reference of :func:`segment_distance` (rows ``(k, 3)`` of float64)."""
     d1 = q - p
     d2 = w - r
     d0 = p - r

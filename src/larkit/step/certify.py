@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import kernels
 from ..constraints import ConstraintKind, ConstraintOptions, ConstraintSet, segment_distance
 from ..constraints.bisection import lipschitz_bisect
 from ..constraints.subset import evaluate_subset
@@ -93,6 +94,15 @@ def _lipschitz_min(g_of_t, lips: np.ndarray, g0: np.ndarray, g1: np.ndarray, max
     """
     r = lipschitz_bisect(g_of_t, lips, g0, g1, np.zeros(g0.shape[0]), max_depth, prune=False)
     return r.bound, r.t_min
+
+
+def _g_clear_numpy(p0, ea, eb, va, vb, r: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Distance (m) of the actuator pairs ``r`` (rows of ``ea``, ``eb``) at ``p0 + t dp``:
+    the numpy reference of the certification's clearance samples."""
+    tt = t[:, None]
+    P0, P1 = p0[ea[r, 0]] + tt * va[r, 0], p0[ea[r, 1]] + tt * va[r, 1]
+    Q0, Q1 = p0[eb[r, 0]] + tt * vb[r, 0], p0[eb[r, 1]] + tt * vb[r, 1]
+    return segment_distance(P0, P1, Q0, Q1).distance
 
 
 def certify_segment(
@@ -202,11 +212,23 @@ def certify_segment(
         vb = dp[eb]
         lip = np.max(np.linalg.norm(va[:, :, None, :] - vb[:, None, :, :], axis=3).reshape(-1, 4), axis=1)
 
-        def g_clear(r: np.ndarray, t: np.ndarray) -> np.ndarray:
-            tt = t[:, None]
-            P0, P1 = p0[ea[r, 0]] + tt * va[r, 0], p0[ea[r, 1]] + tt * va[r, 1]
-            Q0, Q1 = p0[eb[r, 0]] + tt * vb[r, 0], p0[eb[r, 1]] + tt * vb[r, 1]
-            return segment_distance(P0, P1, Q0, Q1).distance - lim.diameter
+        if kernels.enabled():
+            from ..kernels import _segments
+
+            p0c = np.ascontiguousarray(p0, dtype=np.float64)
+            dpc = np.ascontiguousarray(dp, dtype=np.float64)
+            e64 = np.ascontiguousarray(e, dtype=np.int64)
+            ma = np.ascontiguousarray(cand.members[rows, 0], dtype=np.int64)
+            mb = np.ascontiguousarray(cand.members[rows, 1], dtype=np.int64)
+
+            def g_clear(r: np.ndarray, t: np.ndarray) -> np.ndarray:
+                tt = np.ascontiguousarray(t, dtype=np.float64)
+                return _segments.moving_pair_distance(p0c, dpc, e64, ma[r], mb[r], tt)[0] - lim.diameter
+
+        else:
+
+            def g_clear(r: np.ndarray, t: np.ndarray) -> np.ndarray:
+                return _g_clear_numpy(p0, ea, eb, va, vb, r, t) - lim.diameter
 
         kk = np.arange(rows.size)
         if values1 is None:
