@@ -209,3 +209,51 @@ def test_short_morph_is_the_same_with_and_without_kernels(tmp_path) -> None:
     assert s1["iterations"] == s0["iterations"] and s1["stop_reason"] == s0["stop_reason"]
     for key in ("chamfer_distance", "energy_final", "max_constraint_violation"):
         assert s1[key] == pytest.approx(s0[key], rel=1e-9, abs=1e-12), key
+
+
+def test_lengths_and_joint_angles_equal_the_reference() -> None:
+    from larkit.constraints.angles import angle_block, incident_pairs, joint_angles
+    from larkit.constraints.lengths import length_blocks
+
+    robot = get_robot("pyramid34")
+    e = robot.edges
+    for seed in range(3):
+        x = _moved(robot, seed)
+        if seed == 2:  # a zero-length actuator and a closed joint (two actuators folded together)
+            x[e[0, 1]] = x[e[0, 0]]
+        tri = incident_pairs(e)
+        out = {}
+        for flag in (False, True):
+            with kernels.use_jit(flag):
+                out[flag] = (length_blocks(x, e, 0.1, 2.0), joint_angles(x, e, tri), angle_block(x, e, 0.2, 0.5))
+        (lo0, hi0), th0, ab0 = out[False]
+        (lo1, hi1), th1, ab1 = out[True]
+        for a, b in ((lo1, lo0), (hi1, hi0), (ab1, ab0)):
+            assert np.array_equal(a.members, b.members) and np.array_equal(a.cols, b.cols)
+            np.testing.assert_allclose(a.values, b.values, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(a.vals, b.vals, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(th1, th0, rtol=0, atol=1e-12)
+        assert np.all((th1 >= 0) & (th1 <= np.pi))
+
+
+def test_motion_bounds_equal_the_reference_and_propagate_nan() -> None:
+    from larkit.step.certify import motion_bounds
+    from larkit.terrain import Slope
+
+    rng = np.random.default_rng(3)
+    for terrain in (None, Slope.from_angle(np.radians(5.0))):
+        for _ in range(5):
+            p0 = rng.normal(size=(40, 3))
+            p1 = p0 + 0.1 * rng.normal(size=p0.shape) + rng.normal(size=3)
+            with kernels.use_jit(False):
+                ref = motion_bounds(p0, p1, terrain)
+            with kernels.use_jit(True):
+                got = motion_bounds(p0, p1, terrain)
+            np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12)
+    p1 = p0.copy()
+    p1[7, 1] = np.nan
+    with kernels.use_jit(False):
+        ref = motion_bounds(p0, p1, None)
+    with kernels.use_jit(True):
+        got = motion_bounds(p0, p1, None)
+    assert np.isnan(ref[0]) and np.array_equal(np.isnan(got), np.isnan(ref))

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import kernels
 from ._block import Block, vertex_cols
 from .segments import _unit_perpendicular
 
@@ -59,6 +60,14 @@ def _other_end(edges: np.ndarray, e: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 def joint_angles(positions: np.ndarray, edges: np.ndarray, triples: np.ndarray) -> np.ndarray:
     """Angles (rad, in ``[0, pi]``) at ``triples[:, 0]`` between actuators ``triples[:, 1:]``."""
+    if kernels.enabled():
+        from ..kernels import _constraints
+
+        return _constraints.joint_angles(
+            np.ascontiguousarray(positions, dtype=np.float64),
+            np.ascontiguousarray(edges, dtype=np.int64),
+            np.ascontiguousarray(triples, dtype=np.int64),
+        )
     v = triples[:, 0]
     u = positions[_other_end(edges, triples[:, 1], v)] - positions[v]
     w = positions[_other_end(edges, triples[:, 2], v)] - positions[v]

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import kernels
 from ._block import Block, vertex_cols
 
 __all__ = ["length_blocks"]
@@ -33,10 +34,16 @@ def length_blocks(
         gets ``u = 0`` (no direction is preferred).
     """
     m = edges.shape[0]
-    diff = positions[edges[:, 0]] - positions[edges[:, 1]]
-    L = np.sqrt(np.einsum("ij,ij->i", diff, diff))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        u = np.where(L[:, None] > 0, diff / L[:, None], 0.0)
+    if kernels.enabled():
+        from ..kernels import _constraints
+
+        pos = np.ascontiguousarray(positions, dtype=np.float64)
+        L, u = _constraints.lengths_units(pos, np.ascontiguousarray(edges, dtype=np.int64))
+    else:
+        diff = positions[edges[:, 0]] - positions[edges[:, 1]]
+        L = np.sqrt(np.einsum("ij,ij->i", diff, diff))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            u = np.where(L[:, None] > 0, diff / L[:, None], 0.0)
     cols = vertex_cols(edges)
     grad = np.concatenate([u, -u], axis=1)
     members = np.full((m, 3), -1, dtype=np.int64)

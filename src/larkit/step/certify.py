@@ -74,6 +74,12 @@ def motion_bounds(p0: np.ndarray, p1: np.ndarray, terrain: Terrain | None) -> tu
     """``(relative, ground)``: largest change of a length or clearance (relative motion of
     two vertices) and of a ground value over the straight motion ``p0 -> p1`` (metres)."""
     d = p1 - p0
+    if kernels.enabled():
+        from ..kernels import _certify
+
+        lipk = 0.0 if terrain is None else float(terrain.lipschitz)
+        rel_k, ground_k = _certify.motion_bounds(np.ascontiguousarray(d, dtype=np.float64), lipk)
+        return float(rel_k), float(ground_k)
     c = 0.5 * (d.max(axis=0) + d.min(axis=0))  # centre of the displacements' bounding box
     rel = 2.0 * float(np.max(np.linalg.norm(d - c, axis=1), initial=0.0))
     lip = 0.0 if terrain is None else float(terrain.lipschitz)
@@ -149,13 +155,22 @@ def certify_segment(
     rel, gmove = motion_bounds(p0, p1, terrain)
 
     # Lengths, exact: |a + t b|^2 is a convex quadratic in t.
-    a = p0[e[:, 0]] - p0[e[:, 1]]
-    b = dp[e[:, 0]] - dp[e[:, 1]]
-    bb = np.einsum("ij,ij->i", b, b)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ts = np.clip(np.where(bb > 0, -np.einsum("ij,ij->i", a, b) / bb, 0.0), 0.0, 1.0)
-    Lmin = np.linalg.norm(a + ts[:, None] * b, axis=1)
-    Lmax = np.maximum(np.linalg.norm(a, axis=1), np.linalg.norm(a + b, axis=1))
+    if kernels.enabled():
+        from ..kernels import _certify
+
+        ts, Lmin, Lmax = _certify.length_extremes(
+            np.ascontiguousarray(p0, dtype=np.float64),
+            np.ascontiguousarray(dp, dtype=np.float64),
+            np.ascontiguousarray(e, dtype=np.int64),
+        )
+    else:
+        a = p0[e[:, 0]] - p0[e[:, 1]]
+        b = dp[e[:, 0]] - dp[e[:, 1]]
+        bb = np.einsum("ij,ij->i", b, b)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ts = np.clip(np.where(bb > 0, -np.einsum("ij,ij->i", a, b) / bb, 0.0), 0.0, 1.0)
+        Lmin = np.linalg.norm(a + ts[:, None] * b, axis=1)
+        Lmax = np.maximum(np.linalg.norm(a, axis=1), np.linalg.norm(a + b, axis=1))
     minima[ConstraintKind.MIN_LENGTH] = float(np.min(Lmin - lim.min_length))
     minima[ConstraintKind.MAX_LENGTH] = float(np.min(lim.max_length - Lmax))
     rows_len = np.flatnonzero((Lmin < lim.min_length - atol) | (Lmax > lim.max_length + atol))
