@@ -101,6 +101,21 @@ def test_contact_rows_pick_coordinates() -> None:
     np.testing.assert_array_equal(C @ x_dot, [3, 4, 5, 11])
 
 
+def test_contact_matrix_equals_the_coo_construction() -> None:
+    import scipy.sparse as sp
+
+    rng = np.random.default_rng(4)
+    for _ in range(5):
+        verts = rng.choice(30, size=7, replace=False)
+        coords = ["".join(c for c in "xyz" if rng.random() < 0.6) or "z" for _ in verts]
+        C = contact_matrix(30, verts, coords)
+        cols = [3 * int(v) + "xyz".index(c) for v, cs in zip(verts, coords, strict=True) for c in cs]
+        ref = sp.coo_matrix((np.ones(len(cols)), (np.arange(len(cols)), cols)), shape=(len(cols), 90)).tocsr()
+        assert C.has_canonical_format and C.shape == ref.shape
+        for a in ("indptr", "indices", "data"):
+            assert np.array_equal(getattr(C, a), getattr(ref, a)), a
+
+
 def test_paper_order_is_coordinate_major() -> None:
     pos = np.arange(12.0).reshape(4, 3)
     x = pos.reshape(-1)

@@ -112,7 +112,9 @@ def contact_matrix(n_vertices: int, vertices: np.ndarray, coords: str | list[str
                 raise InputError(f"contact coordinate {c!r}: expected x, y or z")
             cols.append(3 * int(v) + "xyz".index(c))
     r = len(cols)
-    return sp.csr_matrix((np.ones(r), (np.arange(r), np.asarray(cols, dtype=np.int64))), shape=(r, 3 * n_vertices))
+    # one entry per row: the CSR arrays directly (the COO route's conversion cost more than the rest)
+    indices = np.asarray(cols, dtype=np.int64)
+    return sp.csr_matrix((np.ones(r), indices, np.arange(r + 1, dtype=np.int64)), shape=(r, 3 * n_vertices))
 
 
 def trivial_motions(positions: np.ndarray) -> np.ndarray:
