@@ -68,7 +68,7 @@ def step_table(repeats: int) -> None:
         )
 
 
-def runs_table(base: Path) -> None:
+def runs_table(base: Path, runs: list[tuple[str, bool]]) -> None:
     from larkit.locomotion.controller import LocomotionOptions
     from larkit.locomotion.paths import resolve_path
     from larkit.locomotion.rundir import run_locomotion
@@ -76,19 +76,21 @@ def runs_table(base: Path) -> None:
 
     robot = get_robot("pyramid34")
     print("\n## pyramid34 along the S (0.1 s steps, 0.2 m/s), reference then kernels")
-    head = ("run", "jit", "done", "steps", "rolls", "recov", "rms m", "step ms", "wall s")
-    print(" ".join(f"{h:>{w}}" for h, w in zip(head, (22, 4, 5, 6, 6, 6, 8, 8, 7), strict=True)))
-    for cost, recovery in (("formation", False), ("formation", True), ("min-rate", True), ("sparse", True)):
+    head = ("run", "jit", "done", "steps", "rolls", "recov", "rms m", "step ms", "wall s", "CPU s")
+    print(" ".join(f"{h:>{w}}" for h, w in zip(head, (22, 4, 5, 6, 6, 6, 8, 8, 7, 7), strict=True)))
+    for cost, recovery in runs:
         for flag in (False, True):
             with kernels.use_jit(flag):
                 options = LocomotionOptions(speed=0.2, dt=0.1, cost=cost, recovery=recovery)
                 out = base / f"{cost}-{recovery}-{int(flag)}"
+                c0 = time.process_time()
                 s = run_locomotion(robot, lambda com: resolve_path("s-curve", com), options, out, figures=False)
+                cpu = time.process_time() - c0
             label = f"{cost} {'recovery' if recovery else 'paper'}"
             print(
                 f"{label:>22} {int(flag):>4} {'yes' if s['completed'] else 'no':>5} {s['steps']:>6} {s['rolls']:>6} "
                 f"{s['recoveries']:>6} {s['com_path_rms_error_m']:>8.5f} {s['step_time_median_ms']:>8.2f} "
-                f"{s['wall_time_s']:>7.2f}",
+                f"{s['wall_time_s']:>7.2f} {cpu:>7.2f}",
                 flush=True,
             )
 
@@ -99,15 +101,16 @@ def morph_table(base: Path) -> None:
     from larkit.robots import get_robot
 
     print("\n## Paper morph pyramid34 -> cube (paper placement), reference then kernels")
-    print(f"{'jit':>4} {'iterations':>10} {'chamfer m':>10} {'hausdorff m':>11} {'violation':>10} {'wall s':>7}")
+    head = ("jit", "iterations", "chamfer m", "hausdorff m", "violation", "wall s", "CPU s")
+    print(" ".join(f"{h:>{w}}" for h, w in zip(head, (4, 10, 10, 11, 10, 7, 7), strict=True)))
     for flag in (False, True):
         with kernels.use_jit(flag):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             s = run_morph(get_robot("pyramid34"), "cube", MorphOptions(), base / f"morph-{int(flag)}", figures=False)
-            wall = time.perf_counter() - t0
+            wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         print(
             f"{int(flag):>4} {s['iterations']:>10} {s['chamfer_distance']:>10.4f} {s['hausdorff_distance']:>11.4f} "
-            f"{s['max_constraint_violation']:>10.1e} {wall:>7.2f}",
+            f"{s['max_constraint_violation']:>10.1e} {wall:>7.2f} {cpu:>7.2f}",
             flush=True,
         )
 
@@ -160,6 +163,8 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=200)
     ap.add_argument("--skip-runs", action="store_true")
     ap.add_argument("--skip-morph", action="store_true")
+    ap.add_argument("--costs", default="formation,min-rate,sparse", help="S runs with recovery, comma-separated")
+    ap.add_argument("--paper", action="store_true", help="also formation without recovery (the paper's run)")
     ap.add_argument("--start-repeats", type=int, default=5)
     args = ap.parse_args()
     if not kernels.available():
@@ -168,7 +173,8 @@ def main() -> None:
     step_table(args.repeats)
     base = Path(tempfile.mkdtemp(prefix="bench-kernels-"))
     if not args.skip_runs:
-        runs_table(base)
+        runs = [(c, True) for c in args.costs.split(",")] + ([("formation", False)] if args.paper else [])
+        runs_table(base, runs)
     if not args.skip_morph:
         morph_table(base)
     start_table(args.start_repeats)
