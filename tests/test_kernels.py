@@ -257,3 +257,17 @@ def test_motion_bounds_equal_the_reference_and_propagate_nan() -> None:
     with kernels.use_jit(True):
         got = motion_bounds(p0, p1, None)
     assert np.isnan(ref[0]) and np.array_equal(np.isnan(got), np.isnan(ref))
+
+
+def test_importing_larkit_does_not_import_numba() -> None:
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, larkit, larkit.constraints, larkit.step, larkit.kernels; "
+        "print('numba' in sys.modules, larkit.kernels.enabled())"
+    )
+    for jit, want in (("1", "False True"), ("0", "False False")):
+        env = {"LARKIT_JIT": jit, "PATH": "/usr/bin:/bin"}
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env)
+        assert out.stdout.split() == want.split(), out.stdout
