@@ -213,16 +213,17 @@ def candidate_pairs(positions: np.ndarray, edges: np.ndarray, threshold: float, 
         return all_pairs(edges)
     if threshold < 0 or edges.shape[0] < 2:
         return np.zeros((0, 2), dtype=np.int64)
-    pa = positions[edges[:, 0]]
-    pb = positions[edges[:, 1]]
-    centre = 0.5 * (pa + pb)
-    half = 0.5 * np.linalg.norm(pb - pa, axis=1)
     # Round-off slack: the computed midpoints, half-lengths and the tree's distances are
     # each off by a few ulps of the coordinates' magnitude.
     slack = 1e-12 * (1.0 + float(np.max(np.abs(positions))))
     m = edges.shape[0]
     if method == "auto":
         method = "all" if m * (m - 1) // 2 <= SMALL_PAIRS else "verlet"
+    if not (method == "all" and kernels.enabled()):  # the kernel computes its own spheres and boxes
+        pa = positions[edges[:, 0]]
+        pb = positions[edges[:, 1]]
+        centre = 0.5 * (pa + pb)
+        half = 0.5 * np.linalg.norm(pb - pa, axis=1)
     listed = None
     if method == "verlet":
         key = np.ascontiguousarray(edges, dtype=np.int64).tobytes()
