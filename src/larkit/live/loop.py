@@ -13,7 +13,7 @@ appends every moved frame to a :class:`~larkit.trajectory.TrajectoryWriter`, whi
 rewrites the file at least every second, so a crash or Ctrl-C loses at most that; the
 session's commands go line by line to ``events.csv``; :meth:`LiveLoop.record_stop` (also
 called by :meth:`LiveLoop.stop`) closes the trajectory and writes the actuator commands
-as CSV with :func:`larkit.export.export_commands`.
+as CSV with :func:`larkit.outputs.export.export_commands`.
 """
 
 from __future__ import annotations
@@ -106,7 +106,7 @@ class _Recording:
         )
 
     def close(self) -> Path:
-        from ..export import export_commands
+        from ..outputs.export import export_commands
 
         traj = self.writer.close()
         self._events.close()
