@@ -34,6 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import kernels
 from ..constraints import ConstraintKind, ConstraintOptions, ConstraintSet, evaluate_constraints, segment_distance
 from ..constraints.bisection import lipschitz_bisect
 from ..constraints.obstacles import Obstacle, segment_values
@@ -87,6 +88,12 @@ def motion_bounds(p0: np.ndarray, p1: np.ndarray, terrain: Terrain | None) -> tu
     """``(relative, ground)``: largest change of a length or clearance (relative motion of
     two vertices) and of a ground value over the straight motion ``p0 -> p1`` (metres)."""
     d = p1 - p0
+    if kernels.enabled():
+        from ..kernels import _certify
+
+        lipk = 0.0 if terrain is None else float(terrain.lipschitz)
+        rel_k, ground_k = _certify.motion_bounds(np.ascontiguousarray(d, dtype=np.float64), lipk)
+        return float(rel_k), float(ground_k)
     c = 0.5 * (d.max(axis=0) + d.min(axis=0))  # centre of the displacements' bounding box
     rel = 2.0 * float(np.max(np.linalg.norm(d - c, axis=1), initial=0.0))
     lip = 0.0 if terrain is None else float(terrain.lipschitz)
@@ -107,6 +114,15 @@ def _lipschitz_min(g_of_t, lips: np.ndarray, g0: np.ndarray, g1: np.ndarray, max
     """
     r = lipschitz_bisect(g_of_t, lips, g0, g1, np.zeros(g0.shape[0]), max_depth, prune=False)
     return r.bound, r.t_min
+
+
+def _g_clear_numpy(p0, ea, eb, va, vb, r: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Distance (m) of the actuator pairs ``r`` (rows of ``ea``, ``eb``) at ``p0 + t dp``:
+    the numpy reference of the certification's clearance samples."""
+    tt = t[:, None]
+    P0, P1 = p0[ea[r, 0]] + tt * va[r, 0], p0[ea[r, 1]] + tt * va[r, 1]
+    Q0, Q1 = p0[eb[r, 0]] + tt * vb[r, 0], p0[eb[r, 1]] + tt * vb[r, 1]
+    return segment_distance(P0, P1, Q0, Q1).distance
 
 
 def certify_segment(
@@ -159,13 +175,22 @@ def certify_segment(
     rel, gmove = motion_bounds(p0, p1, terrain)
 
     # Lengths, exact: |a + t b|^2 is a convex quadratic in t.
-    a = p0[e[:, 0]] - p0[e[:, 1]]
-    b = dp[e[:, 0]] - dp[e[:, 1]]
-    bb = np.einsum("ij,ij->i", b, b)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ts = np.clip(np.where(bb > 0, -np.einsum("ij,ij->i", a, b) / bb, 0.0), 0.0, 1.0)
-    Lmin = np.linalg.norm(a + ts[:, None] * b, axis=1)
-    Lmax = np.maximum(np.linalg.norm(a, axis=1), np.linalg.norm(a + b, axis=1))
+    if kernels.enabled():
+        from ..kernels import _certify
+
+        ts, Lmin, Lmax = _certify.length_extremes(
+            np.ascontiguousarray(p0, dtype=np.float64),
+            np.ascontiguousarray(dp, dtype=np.float64),
+            np.ascontiguousarray(e, dtype=np.int64),
+        )
+    else:
+        a = p0[e[:, 0]] - p0[e[:, 1]]
+        b = dp[e[:, 0]] - dp[e[:, 1]]
+        bb = np.einsum("ij,ij->i", b, b)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ts = np.clip(np.where(bb > 0, -np.einsum("ij,ij->i", a, b) / bb, 0.0), 0.0, 1.0)
+        Lmin = np.linalg.norm(a + ts[:, None] * b, axis=1)
+        Lmax = np.maximum(np.linalg.norm(a, axis=1), np.linalg.norm(a + b, axis=1))
     minima[ConstraintKind.MIN_LENGTH] = float(np.min(Lmin - lim.min_length))
     minima[ConstraintKind.MAX_LENGTH] = float(np.min(lim.max_length - Lmax))
     rows_len = np.flatnonzero((Lmin < lim.min_length - atol) | (Lmax > lim.max_length + atol))
@@ -225,11 +250,23 @@ def certify_segment(
         vb = dp[eb]
         lip = np.max(np.linalg.norm(va[:, :, None, :] - vb[:, None, :, :], axis=3).reshape(-1, 4), axis=1)
 
-        def g_clear(r: np.ndarray, t: np.ndarray) -> np.ndarray:
-            tt = t[:, None]
-            P0, P1 = p0[ea[r, 0]] + tt * va[r, 0], p0[ea[r, 1]] + tt * va[r, 1]
-            Q0, Q1 = p0[eb[r, 0]] + tt * vb[r, 0], p0[eb[r, 1]] + tt * vb[r, 1]
-            return segment_distance(P0, P1, Q0, Q1).distance - lim.diameter
+        if kernels.enabled():
+            from ..kernels import _segments
+
+            p0c = np.ascontiguousarray(p0, dtype=np.float64)
+            dpc = np.ascontiguousarray(dp, dtype=np.float64)
+            e64 = np.ascontiguousarray(e, dtype=np.int64)
+            ma = np.ascontiguousarray(cand.members[rows, 0], dtype=np.int64)
+            mb = np.ascontiguousarray(cand.members[rows, 1], dtype=np.int64)
+
+            def g_clear(r: np.ndarray, t: np.ndarray) -> np.ndarray:
+                tt = np.ascontiguousarray(t, dtype=np.float64)
+                return _segments.moving_pair_distance(p0c, dpc, e64, ma[r], mb[r], tt)[0] - lim.diameter
+
+        else:
+
+            def g_clear(r: np.ndarray, t: np.ndarray) -> np.ndarray:
+                return _g_clear_numpy(p0, ea, eb, va, vb, r, t) - lim.diameter
 
         kk = np.arange(rows.size)
         if values1 is None:
