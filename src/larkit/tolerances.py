@@ -28,6 +28,11 @@ class Tolerances:
     #: radians): round-off only, so a contact vertex at z = 0 moving by 1e-17 m is not a
     #: violation. Also the certifier's atol (``step.certify.certify_segment``).
     step_violation: float = 1e-12
+    #: The sound guard (issue 21) asks each guarded sigma for ``floor * (1 + sigma_band)``
+    #: in its linearised cut and checks ``>= floor`` at the trial point: the band absorbs
+    #: the curvature of sigma over one step (and the QP's 1e-9) so a cut that is just
+    #: met does not fail the exact check and cost a re-solve; 0.1 % of the floor.
+    sigma_band: float = 1e-3
     #: A QP row is reported active (``StepResult.active``) when its slack is within
     #: ``step_active * max(1, 1e3 margin)`` of zero: the QP tolerance is 1e-9, so 1e-7
     #: keeps rows at their bound to solver accuracy and no others.

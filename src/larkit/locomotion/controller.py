@@ -73,9 +73,12 @@ class LocomotionOptions:
         An actuator that locks at its length from ``fail_time`` (s) on.
     fail_time : float
     min_sigma : float or None
-        Keep the smallest singular value of ``H = [R; held rows]`` at or above this (the
-        motion step's ``keep_singular_value``), so the framework never comes close to
-        losing infinitesimal rigidity; its value is recorded with every frame.
+        The sound guard (issue 21): keep the smallest singular value of ``H = [R; C]``
+        and the robot's own rigidity (the (3n-6)-th singular value of R) at or above this
+        at every frame (the motion step's ``keep_singular_value``; a step whose roll would
+        land below it is rejected and the recovery ladder tries its next attempt); both are
+        recorded with every frame, at the frame with its own contacts. ``None``: off (the
+        paper). The CLI's default is ``DEFAULT_MIN_SIGMA``.
     """
 
     cost: str = "formation"
@@ -99,7 +102,9 @@ class LocomotionOptions:
         if not (isinstance(self.max_steps, int) and self.max_steps >= 1):
             raise InputError(f"--max-steps: must be a positive integer, got {self.max_steps!r}")
         if self.min_sigma is not None and not (math.isfinite(self.min_sigma) and self.min_sigma > 0):
-            raise InputError(f"--min-sigma: must be a positive number, got {self.min_sigma!r}")
+            raise InputError(
+                f"--min-sigma: must be a positive number (0 on the command line: off), got {self.min_sigma!r}"
+            )
         if self.fail_actuator is not None:
             if not 0 <= self.fail_actuator < robot.n_edges:
                 raise InputError(
@@ -160,6 +165,7 @@ class StepRecord:
     min_clearance: float
     step_time_s: float
     sigma_min: float | None = None
+    sigma_rigidity: float | None = None
 
 
 @dataclass(frozen=True)
@@ -287,6 +293,17 @@ class Controller:
                 ),
             )
             if res.ok:
+                landed = self._land(positions, res.positions, contacts, t)
+                if isinstance(landed, str):  # the guard rejects a landing below the floor
+                    failures.append(
+                        {
+                            "level": attempt.level,
+                            "objective": attempt.objective,
+                            "reason": landed,
+                            "constraints": ["sigma guard after the roll"],
+                        }
+                    )
+                    continue
                 break
             failures.append(
                 {
@@ -314,14 +331,9 @@ class Controller:
                     },
                 ),
             )
-        new = res.positions.copy()
-        new[contacts] = positions[contacts]  # held exactly: drop the QP's round-off on held coordinates
-        try:
-            rolled = roll_until_supported(new, self.robot.masses, self.terrain)
-        except RollError as exc:
-            com = centre_of_mass(new, self.robot.masses)
-            return None, rstate, Stop("roll_failed", {"time": t, "com": com.tolist(), "why": str(exc)})
-        new = _lift(rolled.positions, self.terrain) if rolled.rolled else new
+        if isinstance(landed, Stop):
+            return None, rstate, landed
+        new, rolled, sig_frame = landed
         record = StepRecord(
             positions=new,
             time=t + float(res.dt),
@@ -331,9 +343,50 @@ class Controller:
             level=attempt.level,
             min_clearance=clear if math.isfinite(clear := float(res.min_clearance)) else clearance_at(self.robot, new),
             step_time_s=time.perf_counter() - t0,
-            sigma_min=None if res.sigma_min is None else float(res.sigma_min),
+            sigma_min=None if sig_frame is None else sig_frame[0],
+            sigma_rigidity=None if sig_frame is None else sig_frame[1],
         )
         return record, after_step(rstate, attempt), None
+
+    def frame_sigmas(self, positions: np.ndarray) -> tuple[float, float]:
+        """``(sigma_min(H), sigma_R)`` at a frame, ``H = [R; C]`` with the frame's own contacts."""
+        from ..kinematics import rigidity_matrix
+        from ..step.sigma import frame_sigmas
+
+        n = self.robot.n_vertices
+        return frame_sigmas(
+            positions,
+            rigidity_matrix(positions, self.robot.edges),
+            contact_rows(n, contact_vertices(positions, self.terrain)),
+        )
+
+    def _land(
+        self, start: np.ndarray, stepped: np.ndarray, contacts: np.ndarray, t: float
+    ) -> tuple[np.ndarray, Any, tuple[float, float] | None] | Stop | str:
+        """The frame a feasible step lands on: the held contacts exact, rolled until supported.
+
+        With the guard on, a landing whose sigma(H) (with its new contacts) or sigma(R) is
+        below ``min_sigma`` is rejected (a reason string): a roll changes the contact rows,
+        and so sigma(H), in one jump that no cut of the step can see (issue 21).
+        """
+        new = stepped.copy()
+        new[contacts] = start[contacts]  # held exactly: drop the QP's round-off on held coordinates
+        try:
+            rolled = roll_until_supported(new, self.robot.masses, self.terrain)
+        except RollError as exc:
+            com = centre_of_mass(new, self.robot.masses)
+            return Stop("roll_failed", {"time": t, "com": com.tolist(), "why": str(exc)})
+        new = _lift(rolled.positions, self.terrain) if rolled.rolled else new
+        if self.options.min_sigma is None:
+            return new, rolled, None
+        sH, sR = self.frame_sigmas(new)
+        floor = self.options.min_sigma
+        if sH < floor or sR < floor:
+            what = "a roll" if rolled.rolled else "the step"
+            return (
+                f"--min-sigma {floor:g}: {what} would land at sigma(H) = {sH:.3g}, sigma(R) = {sR:.3g}, below the floor"
+            )
+        return new, rolled, (sH, sR)
 
 
 def contact_mask(n: int, contacts: np.ndarray) -> np.ndarray:

@@ -24,7 +24,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import scipy.sparse as sp
 
 from ..errors import InputError
 from ..model import Robot
@@ -108,6 +107,8 @@ def summarize(
         "min_clearance_bound_m": float(np.min(x["clearance_bound"])) if "clearance_bound" in x else None,
         "min_sigma": run["options"].get("min_sigma"),
         "sigma_min_lowest": float(np.min(x["sigma_min"])) if "sigma_min" in x else None,
+        "sigma_rigidity_lowest": float(np.min(x["sigma_rigidity"])) if "sigma_rigidity" in x else None,
+        "guards": {"sigma": run["options"].get("min_sigma")},
         "max_constraint_violation": None,
         "check_ok": None,
         "step_time_median_ms": float(np.median(step_times) * 1e3) if step_times else None,
@@ -231,7 +232,7 @@ def _loop(
                     **_frame_state(
                         waypoint=wp, rstate=rstate, rolls=rec.n_rolls, level=rec.level, clearance=rec.min_clearance
                     ),
-                    **_sigma_record(ctl, rec.sigma_min, pos),
+                    **_sigma_record(ctl, rec, pos),
                 )
                 step_times.append(rec.step_time_s)
                 rolls += rec.n_rolls
@@ -269,22 +270,21 @@ def _loop(
     return summary
 
 
-def _sigma_record(ctl: Controller, sigma: float | None, positions: np.ndarray) -> dict[str, Any]:
-    """``sigma_min`` of a frame (the step's, at the start of the step into it; computed at
-    the frame when the step gives none), recorded when the run keeps it above ``--min-sigma``."""
+def _sigma_record(ctl: Controller, rec: Any, positions: np.ndarray) -> dict[str, Any]:
+    """``sigma_min`` (of H with the frame's own contacts) and ``sigma_rigidity`` (R's
+    (3n-6)-th) at a frame, recorded when the run keeps them above ``--min-sigma``."""
     if ctl.options.min_sigma is None:
         return {}
-    return {"sigma_min": np.float64(_sigma_at(ctl, positions) if sigma is None else sigma)}
+    if rec is None or rec.sigma_min is None:
+        sH, sR = ctl.frame_sigmas(positions)
+    else:
+        sH, sR = rec.sigma_min, rec.sigma_rigidity
+    return {"sigma_min": np.float64(sH), "sigma_rigidity": np.float64(sR)}
 
 
 def _sigma_at(ctl: Controller, positions: np.ndarray) -> float:
-    """Smallest singular value of ``H = [R; C]`` with the contacts of ``positions`` held."""
-    from ..kinematics import rigidity_matrix
-    from ..step.sigma import held_rows, sigma_min
-
-    A_eq, _ = ctl.equalities(positions, contact_vertices(positions, ctl.terrain), None, 0.0)
-    R = rigidity_matrix(positions, ctl.robot.edges)
-    return float(sigma_min(sp.vstack([R, held_rows(A_eq, R.shape[1])], format="csr"))[0])
+    """The smaller of sigma_min(H) (``H = [R; C]``, the contacts of ``positions``) and sigma(R)."""
+    return float(min(ctl.frame_sigmas(positions)))
 
 
 def _run_config(robot: Robot, path: WaypointPath, options: LocomotionOptions, terrain: Any) -> dict[str, Any]:
@@ -357,7 +357,7 @@ def run_locomotion(
         ctl = Controller(robot, path, options, terrain)
         if options.min_sigma is not None and (sigma0 := _sigma_at(ctl, start)) < options.min_sigma:
             raise InputError(
-                f"--min-sigma {options.min_sigma:g}: the start's smallest singular value of H is already "
+                f"--min-sigma {options.min_sigma:g}: the start's smallest singular value of H or R is already "
                 f"{sigma0:.4g}; give a value below it"
             )
         run = _run_config(robot, path, options, terrain)

@@ -28,7 +28,7 @@ from ..tolerances import TOL
 from .certify import certify_step, motion_bounds, sweep_certifier
 from .cuts import Candidates, Cuts, active_names, free_coordinates, take_rows, trial_violations
 from .rounds import StepQP
-from .sigma import singular_value_floor
+from .sigma import held_rows, sigma_cuts, singular_value_floor
 from .structure import static_for
 from .types import FactorCache, StepOptions, StepResult, check_step_args
 
@@ -96,13 +96,17 @@ def next_config(
     cuts = Cuts(3 * n)
     messages: list[str] = []
     free = free_coordinates(A, b)  # coordinates held by contacts: their constraints are not cut
-    sig = None
-    if options.min_singular_value is not None:
-        sig, floor_cut = singular_value_floor(
-            pos, robot.edges, R, A, options.min_singular_value, options.keep_singular_value, messages
-        )
-        if floor_cut is not None:
-            cuts.add(*floor_cut, 0.0, 1.0, ["smallest singular value of H"])
+    sig = sig_R = None
+    held = held_rows(A, 3 * n)
+    floor = options.min_singular_value
+    if floor is not None and options.keep_singular_value:
+        # the sound guard (issue 21): sigma(H) and the robot's own sigma(R), cut at the start
+        # and re-cut at every trial point where either is below the floor
+        sig, sig_R, sig_cuts = sigma_cuts(pos, robot.edges, R, held, floor)
+        for J_s, c_s, label in sig_cuts:
+            cuts.add(J_s, c_s, 0.0, 1.0, [label])
+    elif floor is not None:
+        sig, _ = singular_value_floor(pos, robot.edges, R, A, floor, False, messages)
     qp = StepQP(data, A, b, G_rate, vmax, options, messages, timings)
     timings["setup"] = time.perf_counter() - t_start
 
@@ -123,6 +127,7 @@ def next_config(
             list(involved),
             sig,
             timings,
+            sig_R,
         )
 
     def infeasible(reason: str, involved: list[str], rounds: int) -> StepResult:
@@ -167,6 +172,14 @@ def next_config(
             if g_bad.size:
                 cuts.add_at(J_bad, g_bad, p_new, margin, 1.0, names)
                 continue
+            if floor is not None and options.keep_singular_value:
+                t0 = time.perf_counter()
+                _, _, low = sigma_cuts(p_new, robot.edges, static.rigidity(p_new), held, floor, "below")
+                timings["constraints"] += time.perf_counter() - t0
+                if low:  # the linearisation overshot: cut again where it landed
+                    for J_s, c_s, label in low:
+                        cuts.add(J_s, c_s, 0.0, 1.0, [label])
+                    continue
             # 4. between steps: certify the straight-line motion
             min_clear = float("nan")
             if options.certify != "off":

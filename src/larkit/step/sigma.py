@@ -13,6 +13,11 @@ As a framework approaches a configuration where it loses infinitesimal rigidity,
         \frac{(I - n_k n_k^T)(v_i - v_j)}{L_k}
 
 (``+`` for the first vertex of the actuator, ``-`` for the second).
+
+The same formula gives the derivative of the robot's own rigidity, the (3n-6)-th singular
+value of R alone (issue 21): it does not depend on the contacts, so it means something for
+morphs (no held rows) and is unchanged by a roll (a rigid motion), while sigma(H) jumps
+when a roll changes the contact rows; :func:`frame_sigmas` gives both at a frame.
 """
 
 from __future__ import annotations
@@ -22,7 +27,17 @@ import scipy.linalg
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-__all__ = ["held_rows", "sigma_min", "sigma_min_gradient", "singular_value_floor"]
+from ..tolerances import TOL
+
+__all__ = [
+    "frame_sigmas",
+    "held_rows",
+    "rigidity_sigma",
+    "sigma_cuts",
+    "sigma_min",
+    "sigma_min_gradient",
+    "singular_value_floor",
+]
 
 #: Dense SVD up to this many columns; above it, shift-invert Lanczos on H^T H.
 DENSE_SVD_MAX = 1500
@@ -110,3 +125,81 @@ def singular_value_floor(
         return sig, None
     g = sigma_min_gradient(positions, edges, u, v)
     return sig, (sp.csr_matrix(g[None, :]), np.array([floor - sig + g @ positions.reshape(-1)]))
+
+
+def _trivial_basis(positions: np.ndarray) -> np.ndarray:
+    """Orthonormal basis ``(3n, 6)`` of the rigid motions (3 translations, 3 rotations) at ``positions``."""
+    n = positions.shape[0]
+    c = positions - positions.mean(axis=0)
+    T = np.zeros((3 * n, 6))
+    for a in range(3):
+        T[a::3, a] = 1.0
+        e = np.zeros(3)
+        e[a] = 1.0
+        T[:, 3 + a] = np.cross(e, c).reshape(-1)
+    Q, _ = np.linalg.qr(T)
+    return Q
+
+
+def rigidity_sigma(positions: np.ndarray, R: sp.csr_matrix) -> tuple[float, np.ndarray, np.ndarray]:
+    """``(sigma, u, v)``: the (3n-6)-th singular value of R (eq. 5) and its singular vectors.
+
+    The robot's own rigidity: zero exactly when the free framework has a non-trivial flex.
+    ``sigma = 0`` with a flex when R has fewer than 3n-6 rows. Dense SVD up to
+    ``DENSE_SVD_MAX`` columns; above it, the smallest eigenpair of ``R^T R + c T T^T``
+    (``T`` the rigid motions, ``c = 2 max degree + 1`` above ``||R||^2`` for unit rows).
+    """
+    m, N = R.shape
+    k = N - 6  # index (from 0) after the 3n-6 largest: the (3n-6)-th is s[k - 1]
+    if m < k:
+        U, s, Vt = scipy.linalg.svd(R.toarray(), full_matrices=True)
+        return 0.0, np.zeros(m), Vt[-1]
+    if N <= DENSE_SVD_MAX:
+        U, s, Vt = scipy.linalg.svd(R.toarray(), full_matrices=False)
+        return float(s[k - 1]), U[:, k - 1], Vt[k - 1]
+    T = _trivial_basis(positions)
+    deg = np.bincount(R.indices // 3, minlength=N // 3).max()
+    c = 2.0 * float(deg) + 1.0
+    RtR = (R.T @ R).tocsc()
+    op = spla.LinearOperator((N, N), matvec=lambda y: RtR @ y + c * (T @ (T.T @ y)), dtype=np.float64)
+    vals, vecs = spla.eigsh(op, k=1, which="SA", tol=1e-10)
+    v = vecs[:, 0]
+    s_ = float(np.sqrt(max(float(vals[0]), 0.0)))
+    Rv = R @ v
+    return s_, (Rv / s_ if s_ > 0 else Rv), v
+
+
+def frame_sigmas(positions: np.ndarray, R: sp.csr_matrix, held: sp.csr_matrix) -> tuple[float, float]:
+    """``(sigma_min(H), sigma_R)`` at one frame: ``H = [R; held]`` (its contact rows) and R's (3n-6)-th."""
+    return sigma_min(sp.vstack([R, held], format="csr"))[0], rigidity_sigma(positions, R)[0]
+
+
+def sigma_cuts(
+    positions: np.ndarray,
+    edges: np.ndarray,
+    R: sp.csr_matrix,
+    held: sp.csr_matrix,
+    floor: float,
+    which: str = "both",
+) -> tuple[float, float, list[tuple[sp.csr_matrix, np.ndarray, str]]]:
+    """Both sigmas at ``positions`` and, for each below ``floor + band``, its linearised cut.
+
+    Returns ``(sigma_H, sigma_R, cuts)`` with each cut ``(J (1, 3n), c (1,), label)`` meaning
+    ``sigma(y) + grad sigma(y) . (x' - y) >= floor (1 + TOL.sigma_band)`` for :meth:`larkit.step.cuts.Cuts.add`.
+    ``which``: ``"both"``, or ``"below"`` (only the sigmas already below ``floor``).
+    """
+    x = positions.reshape(-1)
+    H = sp.vstack([R, held], format="csr")
+    sH, uH, vH = sigma_min(H)
+    sR, uR, vR = rigidity_sigma(positions, R)
+    out = []
+    for sig, u, v, label in (
+        (sH, uH, vH, "smallest singular value of H"),
+        (sR, uR, vR, "rigidity of the robot: (3n-6)-th singular value of R"),
+    ):
+        if which == "below" and sig >= floor:
+            continue
+        g = sigma_min_gradient(positions, edges, u, v)
+        target = floor * (1.0 + TOL.sigma_band)
+        out.append((sp.csr_matrix(g[None, :]), np.array([target - sig + g @ x]), label))
+    return sH, sR, out

@@ -51,8 +51,10 @@ class StepOptions:
         Report (in ``StepResult.message`` and ``sigma_min``) when the smallest singular
         value of ``H = [R; held rows of A_eq]`` is below this; ``None``: not computed.
     keep_singular_value : bool
-        Also keep ``sigma_min`` at or above ``min_singular_value`` after the step, via the
-        linearised constraint ``sigma + dt (u^T dH v) >= min_singular_value``.
+        Also keep ``sigma_min(H)`` and the robot's own rigidity (the (3n-6)-th singular
+        value of R) at or above ``min_singular_value`` at the step's end, via linearised
+        constraints ``sigma + dt (u^T dH v) >= min_singular_value`` cut at the start and
+        again at every trial point where either is below (issue 21).
     tol : float
         QP tolerance.
     factor_cache : larkit.qp.schur.FactorCache or None
@@ -110,6 +112,9 @@ class StepResult:
         Smallest singular value of H at the start, when asked for.
     timings : dict
         Seconds spent in ``"constraints"``, ``"qp"``, ``"certify"``, ``"setup"``.
+    sigma_rigidity : float or None
+        The (3n-6)-th singular value of R at the start (the robot's own rigidity), when
+        ``keep_singular_value``.
     """
 
     status: str
@@ -126,6 +131,7 @@ class StepResult:
     involved: list[str] = field(default_factory=list)
     sigma_min: float | None = None
     timings: dict = field(default_factory=dict)
+    sigma_rigidity: float | None = None
 
     @property
     def ok(self) -> bool:
