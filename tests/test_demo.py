@@ -24,7 +24,7 @@ def quick_demo(tmp_path_factory: pytest.TempPathFactory) -> Path:
         timeout=900,
     )
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert "[10/10]" in proc.stdout  # progress is shown as experiments finish
+    assert "[13/13]" in proc.stdout  # progress is shown as experiments finish
     return out
 
 
@@ -35,6 +35,12 @@ def test_plan_covers_the_papers_experiments() -> None:
     assert {f"morph/{t}-{m}" for t in TARGETS for m in ("paper", "aligned")} <= keys
     paper_runs = [e for e in plan if e.kind == "locomotion" and e.method == "paper"]
     assert all("--no-recovery" in e.args for e in paper_runs)
+    # the paper-faithful runs have the sound guard off; 'sound' runs with the default guard
+    loco = [e for e in plan if e.kind == "locomotion"]
+    assert {e.key for e in loco if e.method == "sound"} == {f"locomotion/{c}-sound" for c in COSTS}
+    for e in loco:
+        off = "--min-sigma" in e.args and e.args[e.args.index("--min-sigma") + 1] == "0"
+        assert off == (e.method != "sound"), e.key
 
 
 def test_report_has_every_section_and_every_file_it_names(quick_demo: Path) -> None:
@@ -44,7 +50,7 @@ def test_report_has_every_section_and_every_file_it_names(quick_demo: Path) -> N
         assert f"## {section}" in md and f"<h2>{section}</h2>" in html
     figures = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", md)
     links = re.findall(r"- \[[^\]]*\]\(([^)]+)\)", md)
-    assert len(figures) >= 1 + 6 * 3 + 4 * 2  # combined Fig. 4, per-run Fig. 3-5 and Fig. 7 + history
+    assert len(figures) >= 1 + 9 * 3 + 4 * 2  # combined Fig. 4, per-run Fig. 3-5 and Fig. 7 + history
     assert any(f.endswith(".html") for f in links) and any(f.endswith(".gif") for f in links)
     for ref in figures + links:
         assert (quick_demo / ref).is_file(), ref
@@ -53,16 +59,26 @@ def test_report_has_every_section_and_every_file_it_names(quick_demo: Path) -> N
 
 def test_results_table_has_every_run(quick_demo: Path) -> None:
     results = json.loads((quick_demo / "results.json").read_text())
-    assert len(results["experiments"]) == 10
+    assert len(results["experiments"]) == 13
     assert not [r["key"] for r in results["experiments"] if r.get("error")]
     md = (quick_demo / "report.md").read_text()
     for cost in COSTS:
-        assert f"| {cost} | paper |" in md and f"| {cost} | recovery |" in md
+        assert f"| {cost} | paper |" in md and f"| {cost} | recovery |" in md and f"| {cost} | sound |" in md
     for target in TARGETS:
         assert f"| {target} | paper |" in md and f"| {target} | aligned |" in md
     # Every run is checked by the independent checker and is feasible.
     for r in results["experiments"]:
         assert r["summary"]["max_constraint_violation"] <= 1e-6, r["key"]
+    # Each locomotion run carries its soundness; a guarded run stays above its floor.
+    for r in results["experiments"]:
+        if r["kind"] == "locomotion":
+            snd = r["soundness"]
+            assert snd["sigma_h_min"] > 0 and snd["sigma_r_min"] > 0, r["key"]
+            if r["method"] == "sound":
+                floor = r["summary"]["min_sigma"]
+                assert floor > 0 and min(snd["sigma_h_min"], snd["sigma_r_min"]) >= floor, r["key"]
+            else:
+                assert r["summary"]["min_sigma"] is None, r["key"]
 
 
 def test_sigterm_then_resume_finishes_the_demo(tmp_path: Path) -> None:
@@ -91,7 +107,7 @@ def test_sigterm_then_resume_finishes_the_demo(tmp_path: Path) -> None:
     rc = subprocess.run([*args, "--resume"], capture_output=True, text=True, timeout=600)
     assert rc.returncode == 0, rc.stdout + rc.stderr
     final = json.loads((out / "results.json").read_text())
-    assert len(final["experiments"]) == 10 and not [r for r in final["experiments"] if r.get("error")]
+    assert len(final["experiments"]) == 13 and not [r for r in final["experiments"] if r.get("error")]
     reused = {r["key"] for r in final["experiments"] if r["wall_s"] == 0.0}
     assert finished <= reused
     assert all(r["summary"]["complete"] for r in final["experiments"])

@@ -67,11 +67,15 @@ def plan_experiments(settings: DemoSettings) -> list[Experiment]:
     morph_limit = ["--iterations", "8"] if settings.quick else []
     plan: list[Experiment] = []
     for cost in COSTS:
-        for method in ("paper", "recovery"):
+        # 'paper' and 'recovery' are the paper-faithful runs (guard off, --min-sigma 0);
+        # 'sound' is larkit's default: recovery with the sound guard (issue 21)
+        for method in ("paper", "recovery", "sound"):
             d = out / "locomotion" / f"{cost}-{method}"
             args = ["locomote", settings.robot, "--path", "s-curve", "--cost", cost, "--out", str(d), "--quiet"]
             if method == "paper":
                 args.append("--no-recovery")
+            if method != "sound":
+                args += ["--min-sigma", "0"]
             plan.append(Experiment(f"locomotion/{cost}-{method}", "locomotion", cost, method, (*args, *loco_limit), d))
     for target in TARGETS:
         for method in ("paper", "aligned"):
@@ -118,6 +122,13 @@ def _run_one(exp: Experiment, settings: DemoSettings) -> dict[str, Any]:
         tail = (exp.out / "run.log").read_text(errors="replace").strip().splitlines()[-1:] or [""]
         result["error"] = f"exit status {rc}: {tail[0]}"
     traj = exp.out / "trajectory.npz"
+    if exp.kind == "locomotion" and traj.exists():
+        from .soundness import run_soundness
+
+        try:
+            result["soundness"] = run_soundness(traj)
+        except Exception as exc:
+            result["soundness"] = {"error": f"{exc.__class__.__name__}: {exc}"}
     result["renders"] = {}
     if settings.render and traj.exists() and state != "done":
         for suffix in (".html", ".gif"):

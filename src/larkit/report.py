@@ -116,6 +116,11 @@ def _sections(
                 _fmt(s.get("max_constraint_violation")),
                 _fmt(s.get("step_time_median_ms")),
                 _fmt(s.get("wall_time_s")),
+                _fmt(s.get("min_sigma")) if s.get("min_sigma") is not None else "off",
+                _fmt((r.get("soundness") or {}).get("sigma_h_min")),
+                _fmt((r.get("soundness") or {}).get("sigma_r_min")),
+                _fmt((r.get("soundness") or {}).get("peak_force_N")),
+                _fmt((r.get("soundness") or {}).get("friction_demand")),
                 paper.get(("locomotion", r["variant"]), "–") if r["method"] == "paper" else "(beyond the paper)",
             ]
         )
@@ -125,7 +130,10 @@ def _sections(
             "Centre-of-mass velocity control along the paper's S (§IV) with each cost. 'paper' is Algorithm 1 as "
             "published; 'recovery' adds larkit's recovery when a step has no feasible motion. The worst constraint "
             "value is the largest violation over every frame found by the independent checker (`larkit check`, "
-            "tolerance 1e-6 m: values of 1e-13 are round-off, ≤ 0 means none).",
+            "tolerance 1e-6 m: values of 1e-13 are round-off, ≤ 0 means none). 'paper' and 'recovery' run with "
+            "the sound guard off (--min-sigma 0); 'sound' is larkit's default, recovery with the guard (issue 21). "
+            "sigma(H) and sigma(R) are the lowest over the frames (larkit.soundness, own SVD per frame); the peak "
+            "force (N, pinned contacts) and the friction demand max |f_t|/f_n are from larkit.statics when present.",
         ),
         (
             "table",
@@ -142,6 +150,11 @@ def _sections(
                 "worst violation",
                 "median step (ms)",
                 "wall (s)",
+                "sigma guard",
+                "lowest sigma(H)",
+                "lowest sigma(R)",
+                "peak force (N)",
+                "friction demand",
                 "paper",
             ],
             table,
@@ -192,6 +205,11 @@ def _sections(
                 "converged",
                 "worst violation",
                 "wall (s)",
+                "sigma guard",
+                "lowest sigma(H)",
+                "lowest sigma(R)",
+                "peak force (N)",
+                "friction demand",
                 "paper",
             ],
             table,

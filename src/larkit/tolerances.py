@@ -33,6 +33,12 @@ class Tolerances:
     #: the curvature of sigma over one step (and the QP's 1e-9) so a cut that is just
     #: met does not fail the exact check and cost a re-solve; 0.1 % of the floor.
     sigma_band: float = 1e-3
+    #: The sound default of ``--min-sigma`` (issue 21; dimensionless, unit-row R and H):
+    #: below sigma(H) ~ 0.001 and sigma(R) ~ 0.0014 pyramid34's static actuator forces
+    #: exceed 10 times its weight (larkit.statics, pinned contacts, over the guard-off S
+    #: and seeded perturbations of it: ``benchmarks/bench_sigma_threshold.py``); 0.002 is
+    #: the round value above both.
+    sound_sigma: float = 0.002
     #: A QP row is reported active (``StepResult.active``) when its slack is within
     #: ``step_active * max(1, 1e3 margin)`` of zero: the QP tolerance is 1e-9, so 1e-7
     #: keeps rows at their bound to solver accuracy and no others.

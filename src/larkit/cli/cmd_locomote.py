@@ -13,6 +13,10 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
+from ..tolerances import TOL
+
+#: The sound guard's default floor (issue 21, ``TOL.sound_sigma``); ``--min-sigma 0``: off.
+DEFAULT_MIN_SIGMA = TOL.sound_sigma
 
 #: Defaults of the run options (None in argparse, so --resume can tell what was given).
 DEFAULTS: dict[str, Any] = {
@@ -25,7 +29,7 @@ DEFAULTS: dict[str, Any] = {
     "terrain": "flat",
     "fail_actuator": None,
     "no_recovery": False,
-    "min_sigma": None,
+    "min_sigma": DEFAULT_MIN_SIGMA,
 }
 
 
@@ -52,7 +56,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--min-sigma",
         type=float,
         metavar="S",
-        help="keep the smallest singular value of H = [R; C] above S (near loss of rigidity); recorded per frame",
+        help="sound guard: keep sigma_min(H = [R; C]) and the robot's own rigidity (R's (3n-6)-th singular value) "
+        f"at or above S at every frame, rolls included (default {DEFAULT_MIN_SIGMA:g}: below it pyramid34's "
+        "static forces pass 10x its weight); 0: off, the paper's controller; recorded per frame",
     )
     p.add_argument("--out", metavar="DIR", help="run directory (default locomote-ROBOT-COST)")
     p.add_argument("--resume", metavar="DIR", help="continue the interrupted run saved in DIR")
@@ -141,7 +147,7 @@ def run_locomote(args: argparse.Namespace) -> int:
             recovery=not v["no_recovery"],
             fail_actuator=fault[0],
             fail_time=fault[1],
-            min_sigma=v["min_sigma"],
+            min_sigma=None if v["min_sigma"] == 0 else v["min_sigma"],
         )
         options.check(robot)
         terrain = parse_terrain(v["terrain"], robot.positions)
@@ -183,6 +189,13 @@ def format_summary(s: dict[str, Any], out: Path) -> str:
         f"max {num(s['com_path_max_error_m'], '.3f')} m; largest constraint violation "
         f"{num(s['max_constraint_violation'], '.3g')}",
         f"  step time median {num(s['step_time_median_ms'], '.1f')} ms, wall time {s['wall_time_s']:.1f} s -> {out}",
+        "  guards: "
+        + (
+            f"sigma(H), sigma(R) >= {s['min_sigma']:g} (lowest {num(s.get('sigma_min_lowest'), '.3g')}, "
+            f"{num(s.get('sigma_rigidity_lowest'), '.3g')})"
+            if s.get("min_sigma") is not None
+            else "sigma off (--min-sigma 0, the paper's controller)"
+        ),
     ]
     if s["stop_reason"] == "infeasible":
         st = s["stop"]
