@@ -33,6 +33,10 @@ class Tolerances:
     #: the curvature of sigma over one step (and the QP's 1e-9) so a cut that is just
     #: met does not fail the exact check and cost a re-solve; 0.1 % of the floor.
     sigma_band: float = 1e-3
+    #: The guard cuts every singular value below ``sigma_cluster`` times its floor, not only
+    #: the smallest: where they cluster the smallest is not smooth, and guarding one lets
+    #: the next fall through (pyramid34's guarded S crept at the floor for 2800 steps).
+    sigma_cluster: float = 3.0
     #: The sound default of ``--min-sigma`` (issue 21; dimensionless, unit-row R and H):
     #: below sigma(H) ~ 0.001 and sigma(R) ~ 0.0014 pyramid34's static actuator forces
     #: exceed 10 times its weight (larkit.statics, pinned contacts, over the guard-off S

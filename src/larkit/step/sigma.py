@@ -174,6 +174,14 @@ def frame_sigmas(positions: np.ndarray, R: sp.csr_matrix, held: sp.csr_matrix) -
     return sigma_min(sp.vstack([R, held], format="csr"))[0], rigidity_sigma(positions, R)[0]
 
 
+def _low_pairs(A: sp.csr_matrix, k_last: int, cap: float) -> list[tuple[float, np.ndarray, np.ndarray]]:
+    """Singular triplets ``(s_i, u_i, v_i)`` of A with index <= ``k_last`` (descending order)
+    and ``s_i < cap``, smallest first; always the ``k_last``-th. Dense SVD only."""
+    U, s, Vt = scipy.linalg.svd(A.toarray(), full_matrices=False)
+    idx = [i for i in range(k_last, -1, -1) if s[i] < cap or i == k_last]
+    return [(float(s[i]), U[:, i], Vt[i]) for i in idx]
+
+
 def sigma_cuts(
     positions: np.ndarray,
     edges: np.ndarray,
@@ -182,24 +190,38 @@ def sigma_cuts(
     floor: float,
     which: str = "both",
 ) -> tuple[float, float, list[tuple[sp.csr_matrix, np.ndarray, str]]]:
-    """Both sigmas at ``positions`` and, for each below ``floor + band``, its linearised cut.
+    """Both sigmas at ``positions`` and their linearised cuts.
 
     Returns ``(sigma_H, sigma_R, cuts)`` with each cut ``(J (1, 3n), c (1,), label)`` meaning
-    ``sigma(y) + grad sigma(y) . (x' - y) >= floor (1 + TOL.sigma_band)`` for :meth:`larkit.step.cuts.Cuts.add`.
-    ``which``: ``"both"``, or ``"below"`` (only the sigmas already below ``floor``).
+    ``sigma(y) + grad sigma(y) . (x' - y) >= floor (1 + TOL.sigma_band)`` for
+    :meth:`larkit.step.cuts.Cuts.add`. Every singular value within ``TOL.sigma_cluster``
+    times the floor gets its own cut (dense path): the smallest singular value is not
+    smooth where several cluster, and a cut on one alone lets the next fall through, so
+    the step creeps at the floor (measured on pyramid34's S). ``which``: ``"both"``, or
+    ``"below"`` (only when the sigma is already below ``floor``).
     """
     x = positions.reshape(-1)
+    N = x.size
     H = sp.vstack([R, held], format="csr")
-    sH, uH, vH = sigma_min(H)
-    sR, uR, vR = rigidity_sigma(positions, R)
+    cap = TOL.sigma_cluster * floor
+    if N <= DENSE_SVD_MAX and H.shape[0] >= N and R.shape[0] >= N - 6:
+        pairs_H = _low_pairs(H, N - 1, cap)
+        pairs_R = _low_pairs(R, N - 7, cap)
+    else:
+        pairs_H = [sigma_min(H)]
+        pairs_R = [rigidity_sigma(positions, R)]
+    sH, sR = pairs_H[0][0], pairs_R[0][0]
     out = []
-    for sig, u, v, label in (
-        (sH, uH, vH, "smallest singular value of H"),
-        (sR, uR, vR, "rigidity of the robot: (3n-6)-th singular value of R"),
+    target = floor * (1.0 + TOL.sigma_band)
+    for pairs, label in (
+        (pairs_H, "smallest singular value of H"),
+        (pairs_R, "rigidity of the robot: (3n-6)-th singular value of R"),
     ):
-        if which == "below" and sig >= floor:
+        if which == "below" and pairs[0][0] >= floor:
             continue
-        g = sigma_min_gradient(positions, edges, u, v)
-        target = floor * (1.0 + TOL.sigma_band)
-        out.append((sp.csr_matrix(g[None, :]), np.array([target - sig + g @ x]), label))
+        for r, (sig, u, v) in enumerate(pairs):
+            g = sigma_min_gradient(positions, edges, u, v)
+            out.append(
+                (sp.csr_matrix(g[None, :]), np.array([target - sig + g @ x]), label if r == 0 else f"{label} (+{r})")
+            )
     return sH, sR, out
