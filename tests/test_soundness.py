@@ -38,7 +38,8 @@ def own_sigmas(p: np.ndarray, edges: np.ndarray, contacts: np.ndarray) -> tuple[
     C = np.zeros((3 * len(contacts), 3 * n))
     for r, v in enumerate(contacts):
         C[3 * r : 3 * r + 3, 3 * v : 3 * v + 3] = np.eye(3)
-    sH = np.linalg.svd(np.vstack([R, C]), compute_uv=False)[3 * n - 1]
+    s_all = np.linalg.svd(np.vstack([R, C]), compute_uv=False)
+    sH = s_all[3 * n - 1] if s_all.size >= 3 * n else 0.0
     sR = np.linalg.svd(R, compute_uv=False)[3 * n - 7]
     return float(sH), float(sR)
 
@@ -159,3 +160,26 @@ def test_pyramid34_s_under_the_default_guard_never_goes_below_it(tmp_path):
     opts = LocomotionOptions(cost="formation", min_sigma=DEFAULT_MIN_SIGMA)
     run_locomotion(robot, lambda c: resolve_path("s-curve", c), opts, tmp_path / "s", figures=False)
     _check_run_frames(tmp_path / "s", robot, DEFAULT_MIN_SIGMA)
+
+
+def test_guarded_morph_keeps_the_robots_own_rigidity(tmp_path):
+    """A morph holds no contacts: the guard keeps sigma(R) (own SVD) at or above the floor,
+    with the floor set just below the start so that the morph must press against it."""
+    from larkit.morphing.morph import MorphOptions
+    from larkit.morphing.rundir import FILES as MORPH_FILES
+    from larkit.morphing.rundir import run_morph
+
+    robot = get_robot("octet-1x1x1")
+    s0 = own_sigmas(robot.positions, robot.edges, np.zeros(0, dtype=int))[1]
+    floor = 0.98 * s0
+    opts = MorphOptions(iterations=12, min_sigma=floor)
+    s = run_morph(robot, "l-shape", opts, tmp_path / "m", n_points=200, figures=False)
+    assert s["guards"]["sigma"] == floor
+    traj = load_trajectory(tmp_path / "m" / MORPH_FILES["trajectory"])
+    sR = [own_sigmas(p, robot.edges, np.zeros(0, dtype=int))[1] for p in traj.positions]
+    assert min(sR) >= floor
+    off = run_morph(robot, "l-shape", MorphOptions(iterations=12), tmp_path / "off", n_points=200, figures=False)
+    t_off = load_trajectory(tmp_path / "off" / MORPH_FILES["trajectory"])
+    # unguarded, the same morph goes below that floor: the guard was needed
+    assert off["guards"]["sigma"] is None
+    assert min(own_sigmas(p, robot.edges, np.zeros(0, dtype=int))[1] for p in t_off.positions) < floor

@@ -82,7 +82,9 @@ def plan_experiments(settings: DemoSettings) -> list[Experiment]:
             d = out / "morph" / f"{target}-{method}"
             args = ["morph", settings.robot, "--target", target, "--placement", method, "--out", str(d), "--quiet"]
             if method == "aligned":  # larkit's improvement: aligned placement and per-vertex scaled descent
-                args += ["--descent", "scaled"]
+                args += ["--descent", "scaled"]  # under the sound guard (the default)
+            else:
+                args += ["--min-sigma", "0"]  # the paper's morph, guard off
             plan.append(Experiment(f"morph/{target}-{method}", "morph", target, method, (*args, *morph_limit), d))
     return plan
 

@@ -13,9 +13,11 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
+from ..tolerances import TOL
 
 #: Run options given on the command line (None in argparse, so --resume can tell).
 _RUN_OPTIONS = (
+    "min_sigma",
     "target",
     "placement",
     "scale",
@@ -63,6 +65,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--points", type=int, help="points sampled from a mesh target (default 2000)")
     p.add_argument("--seed", type=int, help="seed of the surface sampling (default 0)")
+    p.add_argument(
+        "--min-sigma",
+        type=float,
+        metavar="S",
+        help="sound guard: keep the robot's own rigidity (R's (3n-6)-th singular value) at or above S at every "
+        f"frame (default {TOL.sound_sigma:g}); 0: off, the paper's morph",
+    )
     p.add_argument("--out", metavar="DIR", help="run directory (default morph-ROBOT-TARGET)")
     p.add_argument("--resume", metavar="DIR", help="continue the interrupted run saved in DIR")
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
@@ -92,6 +101,8 @@ def run_morph_cmd(args: argparse.Namespace) -> int:
         robot = resolve_robot(args.robot)
         kw: dict[str, Any] = {k: getattr(args, k) for k in ("iterations", "dt", "kappa", "kappa_final")}
         kw["scaled"] = args.descent == "scaled"
+        sigma = TOL.sound_sigma if args.min_sigma is None else args.min_sigma
+        kw["min_sigma"] = None if sigma == 0 else sigma
         options = MorphOptions(**{k: v for k, v in kw.items() if v is not None}).check()
         if args.points is not None and args.points < 4:
             raise InputError(f"--points: must be at least 4, got {args.points}")

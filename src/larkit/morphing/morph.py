@@ -70,6 +70,10 @@ class MorphOptions:
         Keep the clearance constraint (eq. 2) in the step.
     projection : str
         ``"auto"``, ``"brute"``, ``"prune"`` or ``"grid"`` (:func:`~larkit.morphing.projection.closest_points`).
+    min_sigma : float or None
+        The sound guard (issue 21): keep the robot's own rigidity, the (3n-6)-th singular
+        value of R, at or above this at every frame (a morph holds no contacts, so H has no
+        held rows). None: off (the paper); the CLI's default is ``TOL.sound_sigma``.
     """
 
     iterations: int = 300
@@ -84,6 +88,7 @@ class MorphOptions:
     window: int = 10
     clearance: bool = True
     projection: str = "auto"
+    min_sigma: float | None = None
 
     def check(self) -> MorphOptions:
         """Raise InputError naming the option when a value is out of range."""
@@ -114,6 +119,8 @@ class MorphOptions:
                 raise bad(name, "must be a number >= 0", v)
         if self.max_move is not None and (not number(self.max_move) or self.max_move <= 0):
             raise bad("max_move", "must be a positive length (m)", self.max_move)
+        if self.min_sigma is not None and (not number(self.min_sigma) or self.min_sigma <= 0):
+            raise bad("min_sigma", "must be a positive number (0 on the command line: off)", self.min_sigma)
         if self.projection not in ("auto", "brute", "prune", "grid"):
             raise bad("projection", "must be auto, brute, prune or grid", self.projection)
         return self
@@ -213,7 +220,7 @@ class Morpher:
         """One Algorithm 1 step with the tracking objective of eq. 23; returns the StepResult."""
         from ..constraints import ConstraintOptions
         from ..objectives import Tracking
-        from ..step import next_config
+        from ..step import StepOptions, next_config
 
         return next_config(
             self.robot,
@@ -221,6 +228,9 @@ class Morpher:
             Tracking(self.direction(ev)),  # type: ignore[arg-type]
             self.options.dt,
             constraints=ConstraintOptions(ground=True, clearance=self.options.clearance),
+            options=StepOptions(
+                min_singular_value=self.options.min_sigma, keep_singular_value=self.options.min_sigma is not None
+            ),
         )
 
     @staticmethod

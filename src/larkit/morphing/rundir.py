@@ -115,6 +115,7 @@ def _summary(
         "step_time_median_ms": float(np.median(step_ms)) if step_ms else None,
         "wall_time_s": wall,
         "options": run["options"],
+        "guards": {"sigma": run["options"].get("min_sigma")},
         "files": dict(FILES),
     }
     if check:

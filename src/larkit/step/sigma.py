@@ -198,7 +198,8 @@ def sigma_cuts(
     times the floor gets its own cut (dense path): the smallest singular value is not
     smooth where several cluster, and a cut on one alone lets the next fall through, so
     the step creeps at the floor (measured on pyramid34's S). ``which``: ``"both"``, or
-    ``"below"`` (only when the sigma is already below ``floor``).
+    ``"below"`` (only when the sigma is already below ``floor``). Without held rows only
+    sigma(R) is guarded and ``sigma_H`` is NaN.
     """
     x = positions.reshape(-1)
     N = x.size
@@ -213,10 +214,12 @@ def sigma_cuts(
     sH, sR = pairs_H[0][0], pairs_R[0][0]
     out = []
     target = floor * (1.0 + TOL.sigma_band)
-    for pairs, label in (
-        (pairs_H, "smallest singular value of H"),
-        (pairs_R, "rigidity of the robot: (3n-6)-th singular value of R"),
-    ):
+    guarded = [(pairs_R, "rigidity of the robot: (3n-6)-th singular value of R")]
+    if held.shape[0]:  # without held rows (a morph) H = R has the 6 rigid motions: only sigma(R) means anything
+        guarded.insert(0, (pairs_H, "smallest singular value of H"))
+    else:
+        sH = float("nan")
+    for pairs, label in guarded:
         if which == "below" and pairs[0][0] >= floor:
             continue
         for r, (sig, u, v) in enumerate(pairs):
