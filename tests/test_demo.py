@@ -24,7 +24,8 @@ def quick_demo(tmp_path_factory: pytest.TempPathFactory) -> Path:
         timeout=900,
     )
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert "[13/13]" in proc.stdout  # progress is shown as experiments finish
+    n = len(plan_experiments(DemoSettings(out=out, quick=True)))
+    assert f"[{n}/{n}]" in proc.stdout  # progress is shown as experiments finish
     return out
 
 
@@ -59,13 +60,14 @@ def test_report_has_every_section_and_every_file_it_names(quick_demo: Path) -> N
 
 def test_results_table_has_every_run(quick_demo: Path) -> None:
     results = json.loads((quick_demo / "results.json").read_text())
-    assert len(results["experiments"]) == 13
+    assert len(results["experiments"]) == len(plan_experiments(DemoSettings(out=quick_demo, quick=True)))
     assert not [r["key"] for r in results["experiments"] if r.get("error")]
     md = (quick_demo / "report.md").read_text()
     for cost in COSTS:
         assert f"| {cost} | paper |" in md and f"| {cost} | recovery |" in md and f"| {cost} | sound |" in md
     for target in TARGETS:
         assert f"| {target} | paper |" in md and f"| {target} | aligned |" in md
+    assert "| forces |" in md and "| force-limits |" in md  # the Forces section's table
     # Every run is checked by the independent checker and is feasible.
     for r in results["experiments"]:
         assert r["summary"]["max_constraint_violation"] <= 1e-6, r["key"]
@@ -102,12 +104,13 @@ def test_sigterm_then_resume_finishes_the_demo(tmp_path: Path) -> None:
     assert "continue with --resume" in (proc.stdout.read() if proc.stdout else "")
     first = json.loads((out / "results.json").read_text())
     finished = {r["key"] for r in first["experiments"]}
-    assert 2 <= len(finished) < 10
+    n = len(plan_experiments(DemoSettings(out=out, quick=True)))
+    assert 2 <= len(finished) < n
     assert "Status: running" in (out / "report.md").read_text()
     rc = subprocess.run([*args, "--resume"], capture_output=True, text=True, timeout=600)
     assert rc.returncode == 0, rc.stdout + rc.stderr
     final = json.loads((out / "results.json").read_text())
-    assert len(final["experiments"]) == 13 and not [r for r in final["experiments"] if r.get("error")]
+    assert len(final["experiments"]) == n and not [r for r in final["experiments"] if r.get("error")]
     reused = {r["key"] for r in final["experiments"] if r["wall_s"] == 0.0}
     assert finished <= reused
     assert all(r["summary"]["complete"] for r in final["experiments"])

@@ -24,8 +24,18 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from .errors import InputError
+from .tolerances import TOL
 
-__all__ = ["FlatGround", "Slope", "Step", "Terrain", "check_xy", "terrain_from_spec"]
+__all__ = [
+    "FlatGround",
+    "Slope",
+    "Step",
+    "Terrain",
+    "check_xy",
+    "contact_vertices",
+    "height_above_ground",
+    "terrain_from_spec",
+]
 
 
 @runtime_checkable
@@ -230,3 +240,26 @@ def terrain_from_spec(spec: object) -> Terrain:
             z0=z0,
         )
     raise InputError(f"terrain.type: expected 'flat', 'slope' or 'step', got {kind!r}")
+
+
+# Where the robot meets the ground: here, below constraints and statics, so that neither has to
+# import the locomotion package for it (locomotion.contacts re-exports both).
+def height_above_ground(positions: np.ndarray, terrain: object | None = None) -> np.ndarray:
+    """Height of each vertex above the terrain, ``z - h(x, y)``, shape ``(n,)``, metres.
+
+    ``terrain`` is a :class:`larkit.terrain.Terrain` (``None``: the plane ``z = 0``).
+    """
+    positions = np.asarray(positions, dtype=np.float64)
+    if terrain is None:
+        return positions[:, 2].copy()
+    return positions[:, 2] - terrain.height(positions[:, :2])  # type: ignore[attr-defined]
+
+
+def contact_vertices(
+    positions: np.ndarray, terrain: object | None = None, atol: float = TOL.contact_atol
+) -> np.ndarray:
+    """Indices (sorted, int64) of the vertices within ``atol`` (m) of the terrain.
+
+    A vertex slightly below the ground (round-off of a roll) also counts as a contact.
+    """
+    return np.flatnonzero(height_above_ground(positions, terrain) <= atol).astype(np.int64)

@@ -72,6 +72,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="sound guard: keep the robot's own rigidity (R's (3n-6)-th singular value) at or above S at every "
         f"frame (default {TOL.sound_sigma:g}); 0: off, the paper's morph",
     )
+    from .cmd_locomote import add_force_options
+
+    add_force_options(p)
     p.add_argument("--out", metavar="DIR", help="run directory (default morph-ROBOT-TARGET)")
     p.add_argument("--resume", metavar="DIR", help="continue the interrupted run saved in DIR")
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
@@ -103,6 +106,7 @@ def run_morph_cmd(args: argparse.Namespace) -> int:
         kw["scaled"] = args.descent == "scaled"
         sigma = TOL.sound_sigma if args.min_sigma is None else args.min_sigma
         kw["min_sigma"] = None if sigma == 0 else sigma
+        kw.update(force_limits=bool(args.force_limits), mu=args.mu, contact_model=args.contact_model)
         options = MorphOptions(**{k: v for k, v in kw.items() if v is not None}).check()
         if args.points is not None and args.points < 4:
             raise InputError(f"--points: must be at least 4, got {args.points}")

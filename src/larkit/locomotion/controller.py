@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -79,6 +79,14 @@ class LocomotionOptions:
         land below it is rejected and the recovery ladder tries its next attempt); both are
         recorded with every frame, at the frame with its own contacts. ``None``: off (the
         paper). The CLI's default is ``DEFAULT_MIN_SIGMA``.
+    force_limits : bool
+        Keep every frame statically feasible (:mod:`larkit.constraints.forces`): the
+        robot's force limits, the friction cone of ``mu``, contacts that push; a roll
+        that would land on an infeasible pose is refused like an infeasible step.
+    mu : float
+        Friction coefficient between the joints and the ground (docs/statics.md).
+    contact_model : str
+        ``"pinned"`` or ``"unilateral"`` (:func:`larkit.statics.solve_statics`).
     """
 
     cost: str = "formation"
@@ -90,6 +98,9 @@ class LocomotionOptions:
     fail_actuator: int | None = None
     fail_time: float = 0.0
     min_sigma: float | None = None
+    force_limits: bool = False
+    mu: float = 0.5
+    contact_model: str = "pinned"
 
     def check(self, robot: Robot) -> None:
         """Raise InputError naming the first bad option."""
@@ -105,6 +116,10 @@ class LocomotionOptions:
             raise InputError(
                 f"--min-sigma: must be a positive number (0 on the command line: off), got {self.min_sigma!r}"
             )
+        if not (isinstance(self.mu, (int, float)) and math.isfinite(self.mu) and self.mu > 0):
+            raise InputError(f"--mu: must be a positive number, got {self.mu!r}")
+        if self.contact_model not in ("pinned", "unilateral"):
+            raise InputError(f"--contact-model: expected pinned or unilateral, got {self.contact_model!r}")
         if self.fail_actuator is not None:
             if not 0 <= self.fail_actuator < robot.n_edges:
                 raise InputError(
@@ -195,6 +210,11 @@ class Controller:
         self.nominal = lengths(robot.positions, robot.edges)
         self.M_xy = com_matrix(robot.masses)[:2]
         self.constraints = ConstraintOptions(ground=True, terrain=terrain)  # type: ignore[arg-type]
+        if options.force_limits:
+            from ..constraints import ForceOptions
+
+            forces = ForceOptions(mu=options.mu, contact_model=options.contact_model)
+            self.constraints = ConstraintOptions(ground=True, terrain=terrain, forces=forces)  # type: ignore[arg-type]
         self._cost = make_objective(options.cost, robot, robot.positions, self.nominal)
         self._formation = make_objective("formation", robot, robot.positions, self.nominal)
         #: Length (m) of the failed actuator, fixed at the first frame at or after its failure.
@@ -262,6 +282,33 @@ class Controller:
             rhs.append(np.array([(self.locked_length - L) / self.options.dt]))
         return sp.vstack(blocks, format="csr"), np.concatenate(rhs)
 
+    def roll_refused(self, stepped: np.ndarray, positions: np.ndarray, contacts: np.ndarray) -> str | None:
+        """With ``force_limits``: why the pose after the roll this step triggers is not
+        statically feasible (None when it is, or when the step does not roll)."""
+        if not self.options.force_limits:
+            return None
+        new = stepped.copy()
+        new[contacts] = positions[contacts]
+        try:
+            rolled = roll_until_supported(new, self.robot.masses, self.terrain)
+        except RollError:
+            return None  # the caller reports the roll failure itself
+        if not rolled.rolled:
+            return None
+        from ..constraints import ConstraintKind, evaluate_constraints
+
+        landed = _lift(rolled.positions, self.terrain)
+        assert self.constraints.forces is not None
+        forces = replace(self.constraints.forces, contacts=None)
+        cs = evaluate_constraints(
+            self.robot, landed, replace(self.constraints, forces=forces, clearance=False), within=0.0
+        )
+        bad = cs.of_kind(ConstraintKind.FORCE)
+        bad = bad[cs.values[bad] < 0]
+        if not bad.size:
+            return None
+        return "the pose after the roll is not statically feasible: " + cs.describe(int(bad[np.argmin(cs.values[bad])]))
+
     def step(
         self, positions: np.ndarray, t: float, waypoint: int, rstate: RecoveryState
     ) -> tuple[StepRecord | None, RecoveryState, Stop | None]:
@@ -292,19 +339,14 @@ class Controller:
                     keep_singular_value=self.options.min_sigma is not None,
                 ),
             )
-            if res.ok:
+            why = self.roll_refused(res.positions, positions, contacts) if res.ok else None
+            if res.ok and why is None:
                 landed = self._land(positions, res.positions, contacts, t)
-                if isinstance(landed, str):  # the guard rejects a landing below the floor
-                    failures.append(
-                        {
-                            "level": attempt.level,
-                            "objective": attempt.objective,
-                            "reason": landed,
-                            "constraints": ["sigma guard after the roll"],
-                        }
-                    )
-                    continue
-                break
+                if not isinstance(landed, str):
+                    break
+                why = landed  # the sound guard rejects a landing below the floor
+            if why is not None:
+                res = replace(res, status="infeasible", reason=why)
             failures.append(
                 {
                     "level": attempt.level,
@@ -353,12 +395,8 @@ class Controller:
         from ..kinematics import rigidity_matrix
         from ..step.sigma import frame_sigmas
 
-        n = self.robot.n_vertices
-        return frame_sigmas(
-            positions,
-            rigidity_matrix(positions, self.robot.edges),
-            contact_rows(n, contact_vertices(positions, self.terrain)),
-        )
+        held = contact_rows(self.robot.n_vertices, contact_vertices(positions, self.terrain))
+        return frame_sigmas(positions, rigidity_matrix(positions, self.robot.edges), held)
 
     def _land(
         self, start: np.ndarray, stepped: np.ndarray, contacts: np.ndarray, t: float

@@ -74,6 +74,12 @@ class MorphOptions:
         The sound guard (issue 21): keep the robot's own rigidity, the (3n-6)-th singular
         value of R, at or above this at every frame (a morph holds no contacts, so H has no
         held rows). None: off (the paper); the CLI's default is ``TOL.sound_sigma``.
+    force_limits : bool
+        Keep every frame statically feasible on its ground contacts (force limits,
+        friction cone of ``mu``, contacts that push; docs/statics.md).
+    mu : float
+    contact_model : str
+        ``"pinned"`` or ``"unilateral"``.
     """
 
     iterations: int = 300
@@ -89,6 +95,9 @@ class MorphOptions:
     clearance: bool = True
     projection: str = "auto"
     min_sigma: float | None = None
+    force_limits: bool = False
+    mu: float = 0.5
+    contact_model: str = "pinned"
 
     def check(self) -> MorphOptions:
         """Raise InputError naming the option when a value is out of range."""
@@ -123,6 +132,10 @@ class MorphOptions:
             raise bad("min_sigma", "must be a positive number (0 on the command line: off)", self.min_sigma)
         if self.projection not in ("auto", "brute", "prune", "grid"):
             raise bad("projection", "must be auto, brute, prune or grid", self.projection)
+        if not number(self.mu) or self.mu <= 0:
+            raise bad("mu", "must be a positive number", self.mu)
+        if self.contact_model not in ("pinned", "unilateral"):
+            raise bad("contact_model", "must be pinned or unilateral", self.contact_model)
         return self
 
     def kappa_at(self, iteration: int) -> float:
@@ -218,16 +231,25 @@ class Morpher:
 
     def step(self, positions: np.ndarray, ev: Evaluation) -> Any:
         """One Algorithm 1 step with the tracking objective of eq. 23; returns the StepResult."""
-        from ..constraints import ConstraintOptions
+        from ..constraints import ConstraintOptions, ForceOptions
         from ..objectives import Tracking
         from ..step import StepOptions, next_config
 
+        o = self.options
+        forces = eq = None
+        if o.force_limits:  # the statics assumes feet that do not slip: hold the ground contacts
+            from ..locomotion.contacts import contact_rows, contact_vertices
+
+            forces = ForceOptions(mu=o.mu, contact_model=o.contact_model)
+            held = contact_rows(self.robot.n_vertices, contact_vertices(positions))
+            eq = {"A_eq": held, "b_eq": np.zeros(held.shape[0])}
         return next_config(
             self.robot,
             positions,
             Tracking(self.direction(ev)),  # type: ignore[arg-type]
             self.options.dt,
-            constraints=ConstraintOptions(ground=True, clearance=self.options.clearance),
+            constraints=ConstraintOptions(ground=True, clearance=self.options.clearance, forces=forces),
+            **(eq or {}),
             options=StepOptions(
                 min_singular_value=self.options.min_sigma, keep_singular_value=self.options.min_sigma is not None
             ),

@@ -23,6 +23,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..constraints import ConstraintOptions
+from ..constraints.forces import with_held_contacts
 from ..model import Robot
 from ..tolerances import TOL
 from .certify import certify_step, motion_bounds, sweep_certifier
@@ -90,12 +91,15 @@ def next_config(
     vmax = robot.limits.rate_limit if options.rate_limit is None else float(options.rate_limit)
     has_rate = vmax is not None and math.isfinite(vmax)
     min_angle = robot.limits.min_angle if constraints.min_angle is None else float(constraints.min_angle)
-    exhaustive = options.exhaustive or min_angle > 0
+    # Force rows (and angle rows) are re-evaluated in full at every trial point: evaluate_subset has no statics.
+    exhaustive = options.exhaustive or min_angle > 0 or constraints.forces is not None
     # [R; -R] from R's arrays and the cached pattern (a vstack costs more at this size)
     G_rate = static.rate_rows(R, data.n_extra) if has_rate else sp.csr_matrix((0, 3 * n + data.n_extra))
     cuts = Cuts(3 * n)
     messages: list[str] = []
     free = free_coordinates(A, b)  # coordinates held by contacts: their constraints are not cut
+    if constraints.forces is not None and constraints.forces.contacts is None:
+        constraints = with_held_contacts(constraints, free)  # the statics pins what the step holds
     sig = sig_R = None
     held = held_rows(A, 3 * n)
     floor = options.min_singular_value
