@@ -34,8 +34,9 @@ class Tolerances:
     #: met does not fail the exact check and cost a re-solve; 0.1 % of the floor.
     sigma_band: float = 1e-3
     #: The guard cuts every singular value below ``sigma_cluster`` times its floor, not only
-    #: the smallest: where they cluster the smallest is not smooth, and guarding one lets
-    #: the next fall through (pyramid34's guarded S crept at the floor for 2800 steps).
+    #: the smallest: where they cluster the smallest is not smooth, and a cut on one alone
+    #: lets the next fall through to a re-cut at the trial point. (It did not change
+    #: pyramid34's guarded formation S, which stalls at the floor either way: docs/soundness.md.)
     sigma_cluster: float = 3.0
     #: The sound default of ``--min-sigma`` (issue 21; dimensionless, unit-row R and H):
     #: below sigma(H) ~ 0.001 and sigma(R) ~ 0.0014 pyramid34's static actuator forces
