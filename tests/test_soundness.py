@@ -183,3 +183,26 @@ def test_guarded_morph_keeps_the_robots_own_rigidity(tmp_path):
     # unguarded, the same morph goes below that floor: the guard was needed
     assert off["guards"]["sigma"] is None
     assert min(own_sigmas(p, robot.edges, np.zeros(0, dtype=int))[1] for p in t_off.positions) < floor
+
+
+def test_run_soundness_matches_own_svd_and_the_statics_history(tmp_path):
+    from larkit.soundness import run_soundness
+    from larkit.statics.history import force_history
+
+    robot = get_robot("octet-1x1x1")
+
+    def path(com: np.ndarray) -> WaypointPath:
+        return WaypointPath("short", com[None, :2] + np.array([[0.3, 0.0]]), com[:2].copy())
+
+    run_locomotion(robot, path, LocomotionOptions(speed=0.2, max_steps=20), tmp_path / "r", figures=False)
+    traj_path = tmp_path / "r" / FILES["trajectory"]
+    got = run_soundness(traj_path)
+    traj = load_trajectory(traj_path)
+    own = np.array(
+        [own_sigmas(p, robot.edges, np.flatnonzero(c)) for p, c in zip(traj.positions, traj.contacts, strict=True)]
+    )
+    assert got["frames"] == traj.n_frames
+    assert got["sigma_h_min"] == pytest.approx(own[:, 0].min(), rel=1e-8)
+    assert got["sigma_r_min"] == pytest.approx(own[:, 1].min(), rel=1e-8)
+    hist = force_history(traj)
+    assert got["peak_force_N"] == pytest.approx(float(np.nanmax(np.abs(hist.axial_force))), rel=1e-6)

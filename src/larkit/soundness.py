@@ -9,12 +9,14 @@ paper-faithful ones (``--min-sigma 0``):
 * ``sigma_r_min``: the smallest (3n-6)-th singular value of R, the robot's own rigidity;
 * with :mod:`larkit.statics` (when installed in this tree): the peak actuator force (N,
   largest |axial force| over the frames, pinned contacts) and its ratio to the robot's
-  weight, and the friction demand ``max |f_t| / f_n`` over the contacts and frames (to
-  compare with a friction coefficient mu).
+  weight, the friction demand ``max |f_t| / f_n`` over the contacts and frames (to
+  compare with a friction coefficient mu; ``StaticsResult.friction_utilisation(1)``) and
+  the frames where a pinned contact pulls.
 """
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -30,8 +32,10 @@ def run_soundness(traj_path: str | Path, *, every: int = 1) -> dict[str, Any]:
     -------
     dict
         ``sigma_h_min``, ``sigma_r_min``, ``sigma_frame`` (the frame of the lower one);
-        ``peak_force_N``, ``peak_force_per_weight``, ``friction_demand`` (None without
-        :mod:`larkit.statics`); ``frames`` analysed.
+        ``peak_force_N``, ``peak_force_per_weight``, ``friction_demand`` (the largest
+        ``max |f_t| / f_n`` over the frames whose contacts all push: the friction
+        coefficient the run needs) and ``pulling_frames`` (frames where a pinned contact
+        pulls on the ground), None without :mod:`larkit.statics`; ``frames`` analysed.
     """
     from .kinematics import rigidity_matrix
     from .locomotion.contacts import contact_rows
@@ -59,12 +63,13 @@ def run_soundness(traj_path: str | Path, *, every: int = 1) -> dict[str, Any]:
         "peak_force_N": None,
         "peak_force_per_weight": None,
         "friction_demand": None,
+        "pulling_frames": None,
     }
     try:
         from .statics import solve_statics  # type: ignore[attr-defined,unused-ignore]
     except ImportError:
         return out
-    peak, demand, weight = 0.0, 0.0, None
+    peak, demand, weight, pulling = 0.0, 0.0, None, 0
     for k, c in zip(frames, contacts, strict=True):
         if c.size == 0:
             continue
@@ -74,15 +79,15 @@ def run_soundness(traj_path: str | Path, *, every: int = 1) -> dict[str, Any]:
             peak = float("inf")
             continue
         peak = max(peak, float(np.nanmax(np.abs(res.axial_force))))
-        f = res.contact_force[res.contacts]
-        fn = np.einsum("ij,ij->i", f, res.normals)
-        ft = np.linalg.norm(f - fn[:, None] * res.normals, axis=1)
-        loaded = fn > 0
-        if loaded.any():
-            demand = max(demand, float(np.max(ft[loaded] / fn[loaded])))
+        fu = res.friction_utilisation(1.0)  # max |f_t| / f_n: the mu the frame needs; inf if a contact pulls
+        if math.isinf(fu):
+            pulling += 1
+        else:
+            demand = max(demand, fu)
     out.update(
         peak_force_N=peak,
         peak_force_per_weight=None if not weight else peak / weight,
         friction_demand=demand,
+        pulling_frames=pulling,
     )
     return out
