@@ -119,7 +119,8 @@ def test_sigterm_leaves_a_readable_run_that_resumes_to_the_same_result(tmp_path:
     """End a real ``larkit morph`` process with SIGTERM, then resume it."""
     out = tmp_path / "killed"
     cmd = [sys.executable, "-m", "larkit", "morph", "pyramid34", "--target", "cube", "--points", "200"]
-    cmd += ["--iterations", "100", "--no-figures", "--quiet", "--out", str(out)]
+    # --min-sigma 0: the paper's morph, as the API's reference run below (the guard is the CLI's default)
+    cmd += ["--iterations", "100", "--min-sigma", "0", "--no-figures", "--quiet", "--out", str(out)]
     proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
     try:
