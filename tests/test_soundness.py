@@ -153,12 +153,14 @@ def test_guarded_run_never_goes_below_its_floor_with_rolls(tmp_path):
 
 
 @pytest.mark.slow
-def test_pyramid34_s_under_the_default_guard_never_goes_below_it(tmp_path):
+def test_pyramid34_min_rate_s_completes_under_the_default_guard_never_below_it(tmp_path):
+    """docs/soundness.md: min-rate completes the S under the sound default (583 steps measured)."""
     from larkit.cli.cmd_locomote import DEFAULT_MIN_SIGMA
 
     robot = get_robot("pyramid34")
-    opts = LocomotionOptions(cost="formation", min_sigma=DEFAULT_MIN_SIGMA)
-    run_locomotion(robot, lambda c: resolve_path("s-curve", c), opts, tmp_path / "s", figures=False)
+    opts = LocomotionOptions(cost="min-rate", min_sigma=DEFAULT_MIN_SIGMA)
+    s = run_locomotion(robot, lambda c: resolve_path("s-curve", c), opts, tmp_path / "s", figures=False)
+    assert s["completed"] and s["check_ok"]
     _check_run_frames(tmp_path / "s", robot, DEFAULT_MIN_SIGMA)
 
 
