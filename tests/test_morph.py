@@ -124,7 +124,7 @@ def test_sigterm_leaves_a_readable_run_that_resumes_to_the_same_result(tmp_path:
     """End a real ``larkit morph`` process with SIGTERM, then resume it."""
     out = tmp_path / "killed"
     cmd = [sys.executable, "-m", "larkit", "morph", "pyramid34", "--target", "cube", "--points", "200"]
-    cmd += ["--iterations", "100", "--no-figures", "--quiet", "--out", str(out)]
+    cmd += ["--iterations", "100", "--min-sigma", "0", "--no-figures", "--quiet", "--out", str(out)]
     # The run pauses after its 5th frame until signalled: no race with the machine's speed.
     proc = start_paused(cmd, tmp_path / "paused", 5, stderr=subprocess.PIPE, text=True)
     try:

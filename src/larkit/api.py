@@ -197,6 +197,7 @@ def morph(
     descent: str = "gradient",
     points: int = 2000,
     seed: int = 0,
+    min_sigma: float | None = None,
     force_limits: bool = False,
     mu: float = 0.5,
     contact_model: str = "pinned",
@@ -228,6 +229,9 @@ def morph(
         ``"gradient"`` (the paper's -grad E) or ``"scaled"`` (per-vertex Gershgorin scaling).
     points, seed : int
         Points sampled from a mesh target, and the sampling seed.
+    min_sigma : float or None
+        The sound guard: keep the robot's own rigidity (the (3n-6)-th singular value of R)
+        at or above this at every frame (docs/soundness.md); None: off (the paper).
     force_limits, mu, contact_model
         As :func:`locomote`; a morph with force limits holds its ground contacts (the
         statics' no-slip assumption).
@@ -260,6 +264,7 @@ def morph(
             dt=dt,
             kappa=kappa,
             kappa_final=kappa_final,
+            min_sigma=min_sigma,
             force_limits=force_limits,
             mu=mu,
             contact_model=contact_model,

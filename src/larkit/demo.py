@@ -20,6 +20,7 @@ from typing import Any
 from .errors import InputError
 from .runio import sigterm_as_interrupt
 from .sweep.engine import Attempt, open_client, run_tasks
+from .tolerances import TOL
 
 __all__ = ["DemoSettings", "Experiment", "plan_experiments", "run_demo"]
 
@@ -68,17 +69,21 @@ def plan_experiments(settings: DemoSettings) -> list[Experiment]:
     morph_limit = ["--iterations", "8"] if settings.quick else []
     plan: list[Experiment] = []
     for cost in COSTS:
-        for method in ("paper", "recovery"):
+        # 'paper' and 'recovery' are the paper-faithful runs (guard off, --min-sigma 0);
+        # 'sound' adds the sound guard at its measured floor (issue 21, docs/soundness.md)
+        for method in ("paper", "recovery", "sound"):
             d = out / "locomotion" / f"{cost}-{method}"
             args = ["locomote", settings.robot, "--path", "s-curve", "--cost", cost, "--out", str(d), "--quiet"]
             if method == "paper":
                 args.append("--no-recovery")
+            args += ["--min-sigma", f"{TOL.sound_sigma:g}" if method == "sound" else "0"]
             plan.append(Experiment(f"locomotion/{cost}-{method}", "locomotion", cost, method, (*args, *loco_limit), d))
     # Statics (docs/statics.md): the formation S on pyramid34 with force parameters, its forces
     # measured (method "forces") and then kept within the limits by the step ("force-limits").
     for method, flags in (("forces", []), ("force-limits", ["--force-limits"])):
         d = out / "forces" / f"formation-{method}"
         args = ["locomote", FORCE_ROBOT, "--path", "s-curve", "--cost", "formation", *flags, "--out", str(d), "--quiet"]
+        args += ["--min-sigma", "0"]  # as measured in docs/statics.md: the sound guard off
         plan.append(
             Experiment(f"forces/formation-{method}", "locomotion", "formation", method, (*args, *loco_limit), d)
         )
@@ -88,6 +93,8 @@ def plan_experiments(settings: DemoSettings) -> list[Experiment]:
             args = ["morph", settings.robot, "--target", target, "--placement", method, "--out", str(d), "--quiet"]
             if method == "aligned":  # larkit's improvement: aligned placement and per-vertex scaled descent
                 args += ["--descent", "scaled"]
+            else:
+                args += ["--min-sigma", "0"]  # the paper's morph, guard off
             plan.append(Experiment(f"morph/{target}-{method}", "morph", target, method, (*args, *morph_limit), d))
     # planning (issue 17): the octahedron round a wall through its gap (docs/planning.md)
     d = out / "planning" / "wall-gap"
@@ -132,6 +139,13 @@ def _run_one(exp: Experiment, settings: DemoSettings) -> dict[str, Any]:
         tail = (exp.out / "run.log").read_text(errors="replace").strip().splitlines()[-1:] or [""]
         result["error"] = f"exit status {rc}: {tail[0]}"
     traj = exp.out / "trajectory.npz"
+    if exp.kind == "locomotion" and traj.exists():
+        from .soundness import run_soundness
+
+        try:
+            result["soundness"] = run_soundness(traj)
+        except Exception as exc:
+            result["soundness"] = {"error": f"{exc.__class__.__name__}: {exc}"}
     if exp.method.startswith("force") and traj.exists():  # the force history and its figure
         _larkit(["forces", str(traj), "--out", str(exp.out)], exp.out / "forces.log")
     result["renders"] = {}

@@ -28,13 +28,16 @@ END = "<!-- results: end -->"
 _COST_NAME = {"min-rate": "min-rate (eq. 14)", "sparse": "sparse (L1)", "formation": "formation (eq. 17)"}
 
 
+_LOCO_METHODS = {"paper": ", paper", "recovery": " + recovery", "sound": " + recovery, sound guard"}
+
+
 def _loco_rows(results: dict[str, Any]) -> list[str]:
     rows = []
     for r in results["experiments"]:
-        if r["kind"] != "locomotion":
+        if r["kind"] != "locomotion" or r["method"] not in _LOCO_METHODS:  # the S runs, not the statics runs
             continue
         s = r["summary"]
-        name = _COST_NAME.get(r["variant"], r["variant"]) + (", paper" if r["method"] == "paper" else " + recovery")
+        name = _COST_NAME.get(r["variant"], r["variant"]) + _LOCO_METHODS[r["method"]]
         if s["completed"]:
             done = "yes"
         else:

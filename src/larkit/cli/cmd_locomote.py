@@ -13,6 +13,11 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
+from ..tolerances import TOL
+
+#: The sound guard's measured floor (issue 21, ``TOL.sound_sigma``), offered, not yet the
+#: default: under it the formation S stalls and a step costs ~7x (docs/soundness.md).
+DEFAULT_MIN_SIGMA = TOL.sound_sigma
 
 __all__ = ["DEFAULTS", "format_summary", "parse_fault", "parse_terrain", "register", "run_locomote"]
 
@@ -57,7 +62,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--min-sigma",
         type=float,
         metavar="S",
-        help="keep the smallest singular value of H = [R; C] above S (near loss of rigidity); recorded per frame",
+        help="sound guard: keep sigma_min(H = [R; C]) and the robot's own rigidity (R's (3n-6)-th singular value) "
+        f"at or above S at every frame, rolls included (e.g. {DEFAULT_MIN_SIGMA:g}: below it pyramid34's static forces "
+        "pass 10x its weight, docs/soundness.md); default and 0: off, the paper's controller; recorded per frame",
     )
     add_force_options(p)
     p.add_argument("--out", metavar="DIR", help="run directory (default locomote-ROBOT-COST)")
@@ -128,6 +135,8 @@ def run_locomote(args: argparse.Namespace) -> int:
         out = Path(args.out or f"locomote-{robot.name}-{v['cost']}")
         recovery = not v.pop("no_recovery")
         v["force_limits"] = bool(v["force_limits"])
+        if v["min_sigma"] == 0:  # --min-sigma 0: the guard off, as by default
+            v["min_sigma"] = None
         run = locomote(robot, **v, recovery=recovery, out=out, progress=progress, figures=not args.no_figures)
     assert run.out is not None
     if not args.quiet:
@@ -155,6 +164,13 @@ def format_summary(s: dict[str, Any], out: Path) -> str:
         f"max {num(s['com_path_max_error_m'], '.3f')} m; largest constraint violation "
         f"{num(s['max_constraint_violation'], '.3g')}",
         f"  step time median {num(s['step_time_median_ms'], '.1f')} ms, wall time {s['wall_time_s']:.1f} s -> {out}",
+        "  guards: "
+        + (
+            f"sigma(H), sigma(R) >= {s['min_sigma']:g} (lowest {num(s.get('sigma_min_lowest'), '.3g')}, "
+            f"{num(s.get('sigma_rigidity_lowest'), '.3g')})"
+            if s.get("min_sigma") is not None
+            else "sigma off (--min-sigma 0, the paper's controller)"
+        ),
     ]
     if s["stop_reason"] == "infeasible":
         st = s["stop"]

@@ -14,9 +14,11 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
+from ..tolerances import TOL
 
 #: Run options given on the command line (None in argparse, so --resume can tell).
 _RUN_OPTIONS = (
+    "min_sigma",
     "target",
     "placement",
     "scale",
@@ -67,6 +69,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--points", type=int, help="points sampled from a mesh target (default 2000)")
     p.add_argument("--seed", type=int, help="seed of the surface sampling (default 0)")
+    p.add_argument(
+        "--min-sigma",
+        type=float,
+        metavar="S",
+        help="sound guard: keep the robot's own rigidity (R's (3n-6)-th singular value) at or above S at every "
+        f"frame (e.g. {TOL.sound_sigma:g}, docs/soundness.md); default and 0: off, the paper's morph",
+    )
     from .cmd_locomote import add_force_options
 
     add_force_options(p)
@@ -97,6 +106,8 @@ def run_morph_cmd(args: argparse.Namespace) -> int:
         robot = as_robot(args.robot)
         kw: dict[str, Any] = {k: getattr(args, k) for k in _RUN_OPTIONS if getattr(args, k) is not None}
         kw.pop("out", None)
+        if kw.get("min_sigma") == 0:  # --min-sigma 0: the guard off, as by default
+            del kw["min_sigma"]
         name = Path(args.target).stem if Path(args.target).suffix else args.target
         out = Path(args.out or f"morph-{robot.name}-{name}")
         run = morph(robot, **kw, out=out, progress=progress, figures=not args.no_figures)

@@ -15,7 +15,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import scipy.sparse as sp
 
 from ..frames import Frame, Stop
 from .contacts import contact_vertices
@@ -79,22 +78,23 @@ def frame_state(waypoint: int, rstate: RecoveryState, rolls: int, level: int, cl
     return out
 
 
-def sigma_record(ctl: Controller, sigma: float | None, positions: np.ndarray) -> dict[str, Any]:
-    """``sigma_min`` of a frame (the step's, at the start of the step into it; computed at
-    the frame when the step gives none), recorded when the run keeps it above ``min_sigma``."""
+def sigma_record(ctl: Controller, sigmas: tuple[float, float] | None, positions: np.ndarray) -> dict[str, Any]:
+    """``sigma_min`` (of H with the frame's own contacts) and ``sigma_rigidity`` (R's
+    (3n-6)-th) at a frame, recorded when the run keeps them above ``min_sigma``; computed
+    at the frame when ``sigmas`` (the controller's, at the landing) is None."""
     if ctl.options.min_sigma is None:
         return {}
-    return {"sigma_min": np.float64(sigma_at(ctl, positions) if sigma is None else sigma)}
+    sH, sR = ctl.frame_sigmas(positions) if sigmas is None else sigmas
+    return {"sigma_min": np.float64(sH), "sigma_rigidity": np.float64(sR)}
+
+
+def _landing_sigmas(rec: Any) -> tuple[float, float] | None:
+    return None if rec.sigma_min is None or rec.sigma_rigidity is None else (rec.sigma_min, rec.sigma_rigidity)
 
 
 def sigma_at(ctl: Controller, positions: np.ndarray) -> float:
-    """Smallest singular value of ``H = [R; C]`` with the contacts of ``positions`` held."""
-    from ..kinematics import rigidity_matrix
-    from ..step.sigma import held_rows, sigma_min
-
-    A_eq, _ = ctl.equalities(positions, contact_vertices(positions, ctl.terrain), None, 0.0)
-    R = rigidity_matrix(positions, ctl.robot.edges)
-    return float(sigma_min(sp.vstack([R, held_rows(A_eq, R.shape[1])], format="csr"))[0])
+    """The smaller of sigma_min(H) (``H = [R; C]``, the contacts of ``positions``) and sigma(R)."""
+    return float(min(ctl.frame_sigmas(positions)))
 
 
 def start_frame(ctl: Controller, start: np.ndarray) -> Frame:
@@ -121,9 +121,8 @@ def owed_rolls(ctl: Controller, traj: Any) -> tuple[Frame, ...]:
     x = traj.extra
     rstate = RecoveryState(int(x["ctl_level"][-1]), int(x["ctl_left"][-1]), int(x["ctl_events"][-1]))
     clearance = float(x["clearance_bound"][-1]) if "clearance_bound" in x else math.inf
-    sigma = float(x["sigma_min"][-1]) if "sigma_min" in x else None
     t, wp = float(traj.time[-1]), int(x["ctl_waypoint"][-1])
-    return tuple(_roll_frame(ctl, t, p, wp, rstate, clearance, sigma, None) for p in poses)
+    return tuple(_roll_frame(ctl, t, p, wp, rstate, clearance, None, None) for p in poses)
 
 
 def _roll_frame(
@@ -133,13 +132,13 @@ def _roll_frame(
     wp: int,
     rstate: RecoveryState,
     clearance: float,
-    sigma: float | None,
+    sigmas: tuple[float, float] | None,
     contacts: np.ndarray | None,
 ) -> Frame:
     """One roll's frame: the rigid rotation's end, no commanded rates, roll_count 1."""
     records = {
         **frame_state(waypoint=wp, rstate=rstate, rolls=1, level=-1, clearance=clearance),
-        **sigma_record(ctl, sigma, p),
+        **sigma_record(ctl, sigmas, p),
     }
     c = contact_vertices(p, ctl.terrain) if contacts is None else contacts
     return Frame(t, p, contacts=contact_mask(len(p), c), rolled=True, records=records)
@@ -177,18 +176,20 @@ def steps(ctl: Controller, state: LoopState, owed: tuple[Frame, ...] = ()) -> Ge
             p0 = rec.commanded
             records = {
                 **frame_state(waypoint=wp, rstate=rstate, rolls=0, level=rec.level, clearance=rec.min_clearance),
-                **sigma_record(ctl, rec.sigma_min, p0),
+                **sigma_record(ctl, None, p0),
             }
             c0 = contact_mask(len(p0), contact_vertices(p0, ctl.terrain))
             yield Frame(t, p0, length_rates=rec.L_dot, contacts=c0, records=records, step_time_s=rec.step_time_s)
             last = len(rec.roll_frames) - 1
             for i, p in enumerate(rec.roll_frames):
-                contacts = rec.contacts if i == last else None
-                yield _roll_frame(ctl, t, p, wp, rstate, rec.min_clearance, rec.sigma_min, contacts)
+                at_landing = i == last
+                contacts = rec.contacts if at_landing else None
+                sig = _landing_sigmas(rec) if at_landing else None
+                yield _roll_frame(ctl, t, p, wp, rstate, rec.min_clearance, sig, contacts)
             continue
         records = {
             **frame_state(waypoint=wp, rstate=rstate, rolls=rec.n_rolls, level=rec.level, clearance=rec.min_clearance),
-            **sigma_record(ctl, rec.sigma_min, pos),
+            **sigma_record(ctl, _landing_sigmas(rec), pos),
         }
         yield Frame(
             t,

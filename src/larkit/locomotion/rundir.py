@@ -86,6 +86,8 @@ def summarize(
         "min_clearance_bound_m": float(np.min(x["clearance_bound"])) if "clearance_bound" in x else None,
         "min_sigma": run["options"].get("min_sigma"),
         "sigma_min_lowest": float(np.min(x["sigma_min"])) if "sigma_min" in x else None,
+        "sigma_rigidity_lowest": float(np.min(x["sigma_rigidity"])) if "sigma_rigidity" in x else None,
+        "guards": {"sigma": run["options"].get("min_sigma")},
         "max_constraint_violation": None,
         "check_ok": None,
         "step_time_median_ms": float(np.median(step_times) * 1e3) if step_times else None,

@@ -73,6 +73,10 @@ class MorphOptions:
         Keep the clearance constraint (eq. 2) in the step.
     projection : str
         ``"auto"``, ``"brute"``, ``"prune"`` or ``"grid"`` (:func:`~larkit.morphing.projection.closest_points`).
+    min_sigma : float or None
+        The sound guard (issue 21): keep the robot's own rigidity, the (3n-6)-th singular
+        value of R, at or above this at every frame (a morph holds no contacts, so H has no
+        held rows). None: off (the paper); the CLI's default is ``TOL.sound_sigma``.
     force_limits : bool
         Keep every frame statically feasible on its ground contacts (force limits,
         friction cone of ``mu``, contacts that push; docs/statics.md).
@@ -93,6 +97,7 @@ class MorphOptions:
     window: int = 10
     clearance: bool = True
     projection: str = "auto"
+    min_sigma: float | None = None
     force_limits: bool = False
     mu: float = 0.5
     contact_model: str = "pinned"
@@ -126,6 +131,8 @@ class MorphOptions:
                 raise bad(name, "must be a number >= 0", v)
         if self.max_move is not None and (not number(self.max_move) or self.max_move <= 0):
             raise bad("max_move", "must be a positive length (m)", self.max_move)
+        if self.min_sigma is not None and (not number(self.min_sigma) or self.min_sigma <= 0):
+            raise bad("min_sigma", "must be a positive number (0 on the command line: off)", self.min_sigma)
         if self.projection not in ("auto", "brute", "prune", "grid"):
             raise bad("projection", "must be auto, brute, prune or grid", self.projection)
         if not number(self.mu) or self.mu <= 0:
@@ -221,7 +228,7 @@ class Morpher:
         """One Algorithm 1 step with the tracking objective of eq. 23; returns the StepResult."""
         from ..constraints import ConstraintOptions, ForceOptions
         from ..objectives import Tracking
-        from ..step import next_config
+        from ..step import StepOptions, next_config
 
         o = self.options
         forces = eq = None
@@ -238,6 +245,9 @@ class Morpher:
             self.options.dt,
             constraints=ConstraintOptions(ground=True, clearance=self.options.clearance, forces=forces),
             **(eq or {}),
+            options=StepOptions(
+                min_singular_value=self.options.min_sigma, keep_singular_value=self.options.min_sigma is not None
+            ),
         )
 
     @staticmethod

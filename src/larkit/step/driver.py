@@ -30,7 +30,7 @@ from .certify import certify_step, end_rate_excess, motion_bounds, sweep_certifi
 from .cuts import Candidates, Cuts, active_names, free_coordinates, take_rows, trial_violations
 from .infeasibility import confirm_infeasible
 from .rounds import StepQP
-from .sigma import singular_value_floor
+from .sigma import held_rows, sigma_cuts, singular_value_floor
 from .structure import static_for
 from .types import FactorCache, StepOptions, StepResult, check_step_args
 
@@ -102,13 +102,17 @@ def next_config(
     free = free_coordinates(A, b)  # coordinates held by contacts: their constraints are not cut
     if constraints.forces is not None and constraints.forces.contacts is None:
         constraints = with_held_contacts(constraints, free)  # the statics pins what the step holds
-    sig = None
-    if options.min_singular_value is not None:
-        sig, floor_cut = singular_value_floor(
-            pos, robot.edges, R, A, options.min_singular_value, options.keep_singular_value, messages
-        )
-        if floor_cut is not None:
-            cuts.add(*floor_cut, 0.0, 1.0, ["smallest singular value of H"])
+    sig = sig_R = None
+    held = held_rows(A, 3 * n)
+    floor = options.min_singular_value
+    if floor is not None and options.keep_singular_value:
+        # the sound guard (issue 21): sigma(H) and the robot's own sigma(R), cut at the start
+        # and re-cut at every trial point where either is below the floor
+        sig, sig_R, sig_cuts = sigma_cuts(pos, robot.edges, R, held, floor)
+        for J_s, c_s, label in sig_cuts:
+            cuts.add(J_s, c_s, 0.0, 1.0, [label])
+    elif floor is not None:
+        sig, _ = singular_value_floor(pos, robot.edges, R, A, floor, False, messages)
     qp = StepQP(data, A, b, G_rate, vmax, options, messages, timings)
     timings["setup"] = time.perf_counter() - t_start
 
@@ -170,6 +174,14 @@ def next_config(
                 if over is not None:
                     qp.tighten_rates(*over, messages)
                     continue
+            if floor is not None and options.keep_singular_value:
+                t0 = time.perf_counter()
+                _, _, low = sigma_cuts(p_new, robot.edges, static.rigidity(p_new), held, floor, "below")
+                timings["constraints"] += time.perf_counter() - t0
+                if low:  # the linearisation overshot: cut again where it landed
+                    for J_s, c_s, label in low:
+                        cuts.add(J_s, c_s, 0.0, 1.0, [label])
+                    continue
             # 4. between steps: certify the straight-line motion
             min_clear = float("nan")
             if options.certify != "off":
@@ -183,7 +195,9 @@ def next_config(
             if dt_cur < dt:
                 messages.append(f"step shortened to dt = {dt_cur:g} s")
             active = active_names(slack, G_rate.shape[0], m, vmax, cuts.labels, margin)
-            return _result("ok", p_new, R, x_dot, dt_cur, rounds, active, min_clear, messages, sig, timings, t_start)
+            return _result(
+                "ok", p_new, R, x_dot, dt_cur, rounds, active, min_clear, messages, sig, timings, t_start, sig_R=sig_R
+            )
         if failure is not None:
             break
         dt_cur /= 2
@@ -193,7 +207,9 @@ def next_config(
         reason = f"{last_fail} after {rounds} rounds and {options.max_halvings} halvings of dt"
         failure = (reason, sorted(set(cuts.labels)))
     # the one place the step declares infeasibility
-    return _result("infeasible", pos, R, None, dt, rounds, [], np.nan, messages, sig, timings, t_start, *failure)
+    return _result(
+        "infeasible", pos, R, None, dt, rounds, [], np.nan, messages, sig, timings, t_start, *failure, sig_R=sig_R
+    )
 
 
 def _result(
@@ -211,6 +227,8 @@ def _result(
     t_start: float,
     reason: str = "",
     involved: list[str] | None = None,
+    *,
+    sig_R: float | None = None,
 ) -> StepResult:
     """The :class:`StepResult`: for an infeasible step, zero velocities and the start
     ``positions`` (n, 3) unchanged; for an ok one, ``L_dot = R x_dot`` (eq. 5)."""
@@ -231,4 +249,5 @@ def _result(
         list(involved or []),
         sig,
         timings,
+        sig_R,
     )

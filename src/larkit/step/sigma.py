@@ -13,6 +13,11 @@ As a framework approaches a configuration where it loses infinitesimal rigidity,
         \frac{(I - n_k n_k^T)(v_i - v_j)}{L_k}
 
 (``+`` for the first vertex of the actuator, ``-`` for the second).
+
+The same formula gives the derivative of the robot's own rigidity, the (3n-6)-th singular
+value of R alone (issue 21): it does not depend on the contacts, so it means something for
+morphs (no held rows) and is unchanged by a roll (a rigid motion), while sigma(H) jumps
+when a roll changes the contact rows; :func:`frame_sigmas` gives both at a frame.
 """
 
 from __future__ import annotations
@@ -22,7 +27,17 @@ import scipy.linalg
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-__all__ = ["held_rows", "sigma_min", "sigma_min_gradient", "singular_value_floor"]
+from ..tolerances import TOL
+
+__all__ = [
+    "frame_sigmas",
+    "held_rows",
+    "rigidity_sigma",
+    "sigma_cuts",
+    "sigma_min",
+    "sigma_min_gradient",
+    "singular_value_floor",
+]
 
 #: Dense SVD up to this many columns; above it, shift-invert Lanczos on H^T H.
 DENSE_SVD_MAX = 1500
@@ -110,3 +125,106 @@ def singular_value_floor(
         return sig, None
     g = sigma_min_gradient(positions, edges, u, v)
     return sig, (sp.csr_matrix(g[None, :]), np.array([floor - sig + g @ positions.reshape(-1)]))
+
+
+def _trivial_basis(positions: np.ndarray) -> np.ndarray:
+    """Orthonormal basis ``(3n, 6)`` of the rigid motions (3 translations, 3 rotations) at ``positions``."""
+    n = positions.shape[0]
+    c = positions - positions.mean(axis=0)
+    T = np.zeros((3 * n, 6))
+    for a in range(3):
+        T[a::3, a] = 1.0
+        e = np.zeros(3)
+        e[a] = 1.0
+        T[:, 3 + a] = np.cross(e, c).reshape(-1)
+    Q, _ = np.linalg.qr(T)
+    return Q
+
+
+def rigidity_sigma(positions: np.ndarray, R: sp.csr_matrix) -> tuple[float, np.ndarray, np.ndarray]:
+    """``(sigma, u, v)``: the (3n-6)-th singular value of R (eq. 5) and its singular vectors.
+
+    The robot's own rigidity: zero exactly when the free framework has a non-trivial flex.
+    ``sigma = 0`` with a flex when R has fewer than 3n-6 rows. Dense SVD up to
+    ``DENSE_SVD_MAX`` columns; above it, the smallest eigenpair of ``R^T R + c T T^T``
+    (``T`` the rigid motions, ``c = 2 max degree + 1`` above ``||R||^2`` for unit rows).
+    """
+    m, N = R.shape
+    k = N - 6  # index (from 0) after the 3n-6 largest: the (3n-6)-th is s[k - 1]
+    if m < k:
+        U, s, Vt = scipy.linalg.svd(R.toarray(), full_matrices=True)
+        return 0.0, np.zeros(m), Vt[-1]
+    if N <= DENSE_SVD_MAX:
+        U, s, Vt = scipy.linalg.svd(R.toarray(), full_matrices=False)
+        return float(s[k - 1]), U[:, k - 1], Vt[k - 1]
+    T = _trivial_basis(positions)
+    deg = np.bincount(R.indices // 3, minlength=N // 3).max()
+    c = 2.0 * float(deg) + 1.0
+    RtR = (R.T @ R).tocsc()
+    op = spla.LinearOperator((N, N), matvec=lambda y: RtR @ y + c * (T @ (T.T @ y)), dtype=np.float64)
+    vals, vecs = spla.eigsh(op, k=1, which="SA", tol=1e-10)
+    v = vecs[:, 0]
+    s_ = float(np.sqrt(max(float(vals[0]), 0.0)))
+    Rv = R @ v
+    return s_, (Rv / s_ if s_ > 0 else Rv), v
+
+
+def frame_sigmas(positions: np.ndarray, R: sp.csr_matrix, held: sp.csr_matrix) -> tuple[float, float]:
+    """``(sigma_min(H), sigma_R)`` at one frame: ``H = [R; held]`` (its contact rows) and R's (3n-6)-th."""
+    return sigma_min(sp.vstack([R, held], format="csr"))[0], rigidity_sigma(positions, R)[0]
+
+
+def _low_pairs(A: sp.csr_matrix, k_last: int, cap: float) -> list[tuple[float, np.ndarray, np.ndarray]]:
+    """Singular triplets ``(s_i, u_i, v_i)`` of A with index <= ``k_last`` (descending order)
+    and ``s_i < cap``, smallest first; always the ``k_last``-th. Dense SVD only."""
+    U, s, Vt = scipy.linalg.svd(A.toarray(), full_matrices=False)
+    idx = [i for i in range(k_last, -1, -1) if s[i] < cap or i == k_last]
+    return [(float(s[i]), U[:, i], Vt[i]) for i in idx]
+
+
+def sigma_cuts(
+    positions: np.ndarray,
+    edges: np.ndarray,
+    R: sp.csr_matrix,
+    held: sp.csr_matrix,
+    floor: float,
+    which: str = "both",
+) -> tuple[float, float, list[tuple[sp.csr_matrix, np.ndarray, str]]]:
+    """Both sigmas at ``positions`` and their linearised cuts.
+
+    Returns ``(sigma_H, sigma_R, cuts)`` with each cut ``(J (1, 3n), c (1,), label)`` meaning
+    ``sigma(y) + grad sigma(y) . (x' - y) >= floor (1 + TOL.sigma_band)`` for
+    :meth:`larkit.step.cuts.Cuts.add`. Every singular value within ``TOL.sigma_cluster``
+    times the floor gets its own cut (dense path): the smallest singular value is not
+    smooth where several cluster, and a cut on one alone lets the next fall through, so
+    the step creeps at the floor (measured on pyramid34's S). ``which``: ``"both"``, or
+    ``"below"`` (only when the sigma is already below ``floor``). Without held rows only
+    sigma(R) is guarded and ``sigma_H`` is NaN.
+    """
+    x = positions.reshape(-1)
+    N = x.size
+    H = sp.vstack([R, held], format="csr")
+    cap = TOL.sigma_cluster * floor
+    if N <= DENSE_SVD_MAX and H.shape[0] >= N and R.shape[0] >= N - 6:
+        pairs_H = _low_pairs(H, N - 1, cap)
+        pairs_R = _low_pairs(R, N - 7, cap)
+    else:
+        pairs_H = [sigma_min(H)]
+        pairs_R = [rigidity_sigma(positions, R)]
+    sH, sR = pairs_H[0][0], pairs_R[0][0]
+    out = []
+    target = floor * (1.0 + TOL.sigma_band)
+    guarded = [(pairs_R, "rigidity of the robot: (3n-6)-th singular value of R")]
+    if held.shape[0]:  # without held rows (a morph) H = R has the 6 rigid motions: only sigma(R) means anything
+        guarded.insert(0, (pairs_H, "smallest singular value of H"))
+    else:
+        sH = float("nan")
+    for pairs, label in guarded:
+        if which == "below" and pairs[0][0] >= floor:
+            continue
+        for r, (sig, u, v) in enumerate(pairs):
+            g = sigma_min_gradient(positions, edges, u, v)
+            out.append(
+                (sp.csr_matrix(g[None, :]), np.array([target - sig + g @ x]), label if r == 0 else f"{label} (+{r})")
+            )
+    return sH, sR, out
