@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 OUT ?= out/demo
 
-.PHONY: install demo test lint clean
+.PHONY: install demo test lint mutation clean
 
 $(BIN)/larkit: pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -19,6 +19,10 @@ demo: install
 
 test: install
 	$(BIN)/python -m pytest -q
+
+# Mutation testing of the safety-critical modules (docs/testing.md); not part of `make test`.
+mutation: install
+	OPENBLAS_NUM_THREADS=1 nice -n 10 $(BIN)/python benchmarks/mutation.py --children 2 --list-survivors --json out/mutation.json
 
 lint: install
 	$(BIN)/ruff check src tests benchmarks examples

@@ -48,7 +48,11 @@ MODULES = (
         ("src/larkit/constraints/*.py",),
         ("tests/test_constraints.py", "tests/test_segments.py", "tests/test_broadphase.py", "tests/test_sweep.py"),
     ),
-    Module("certification", ("src/larkit/step/certify.py",), ("tests/test_step.py", "tests/test_certify.py")),
+    Module(
+        "certification",
+        ("src/larkit/step/certify.py",),
+        ("tests/test_between_steps.py", "tests/test_step.py", "tests/test_sweep.py"),
+    ),
     Module("checker", ("src/larkit/check.py",), ("tests/test_check.py",)),
     Module(
         "rolling-contacts",
@@ -75,6 +79,8 @@ def _pyproject_for(module: Module, sources: list[str], tests: list[str]) -> str:
         "",
         "[tool.mutmut]",
         'source_paths = ["src/larkit"]',
+        # tests/test_step.py loads benchmarks/bench_step.py (its reference step).
+        'also_copy = ["benchmarks"]',
         f"only_mutate = {json.dumps(sources)}",
         f"pytest_add_cli_args_test_selection = {json.dumps(tests)}",
         'pytest_add_cli_args = ["-x", "-q", "-p", "no:cacheprovider"]',
@@ -99,6 +105,7 @@ def run_module(module: Module, *, children: int) -> dict[str, object]:
         work = Path(tmp)
         shutil.copytree(ROOT / "src", work / "src", ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
         shutil.copytree(ROOT / "tests", work / "tests", ignore=shutil.ignore_patterns("__pycache__"))
+        shutil.copytree(ROOT / "benchmarks", work / "benchmarks", ignore=shutil.ignore_patterns("__pycache__"))
         (work / "pyproject.toml").write_text(_pyproject_for(module, sources, tests))
         env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "MPLBACKEND": "Agg"}
         t0 = time.perf_counter()

@@ -1,0 +1,308 @@
+"""The step's own certifier against brute force (issue 22, item 3: mutants in step/certify.py).
+
+Each property is checked against an independent method: dense sampling of the straight
+motion with ``evaluate_constraints`` and pairwise brute force for the motion bounds, on
+seeded random motions and on hand-made ones placed just inside and just outside a bound.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from larkit.constraints import ConstraintKind, ConstraintOptions, evaluate_constraints
+from larkit.model import ActuatorLimits, Robot
+from larkit.step.certify import certify_segment, motion_bounds
+from larkit.terrain import Slope, Step
+from larkit.tolerances import TOL
+
+SAMPLES = 401
+LIMITS = ActuatorLimits(min_length=0.3, max_length=1.6, diameter=0.02)
+
+
+def tetra() -> Robot:
+    p = np.array([[0.0, 0.0, 0.1], [1.0, 0.0, 0.1], [0.5, 0.9, 0.1], [0.5, 0.3, 0.9]])
+    e = np.array([[0, 1], [0, 2], [0, 3], [1, 2], [1, 3], [2, 3]])
+    return Robot("tetra", p, e, LIMITS)
+
+
+def two_bars() -> Robot:
+    """Two actuators sharing no joint: (0, 1) along x, (2, 3) along y, 0.3 m above it."""
+    p = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [0.5, -0.5, 1.3], [0.5, 0.5, 1.3]])
+    return Robot("bars", p, np.array([[0, 1], [2, 3]]), ActuatorLimits(min_length=0.05, max_length=5.0, diameter=0.02))
+
+
+def sampled_rows(
+    robot: Robot, p0: np.ndarray, p1: np.ndarray, opts: ConstraintOptions, samples: int = SAMPLES
+) -> dict[tuple[int, ...], tuple[float, float]]:
+    """Per constraint row ``(kind, *members)``: (smallest sampled value, its t) along ``p0 -> p1``."""
+    out: dict[tuple[int, ...], tuple[float, float]] = {}
+    for t in np.linspace(0.0, 1.0, samples):
+        cs = evaluate_constraints(robot, p0 + t * (p1 - p0), opts)
+        for i in range(len(cs)):
+            key = (int(cs.kind[i]), *(int(m) for m in cs.members[i]))
+            if key not in out or cs.values[i] < out[key][0]:
+                out[key] = (float(cs.values[i]), float(t))
+    return out
+
+
+def sampled(robot: Robot, p0: np.ndarray, p1: np.ndarray, opts: ConstraintOptions) -> dict[int, tuple[float, float]]:
+    """Per constraint kind: (smallest sampled value, its t) along ``p0 -> p1``."""
+    out: dict[int, tuple[float, float]] = {}
+    for key, v in sampled_rows(robot, p0, p1, opts).items():
+        if key[0] not in out or v[0] < out[key[0]][0]:
+            out[key[0]] = v
+    return out
+
+
+def certify(robot: Robot, p0: np.ndarray, p1: np.ndarray, opts: ConstraintOptions, within: float = np.inf):
+    cand = evaluate_constraints(robot, p0, opts, within=within)
+    cert = certify_segment(
+        robot, p0, p1, cand, within=within, terrain=opts.terrain, ground=opts.ground, clearance=opts.clearance
+    )
+    return cand, cert
+
+
+# --- motion_bounds -------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_motion_bounds_cover_every_pair_and_are_tight(seed: int) -> None:
+    """``rel`` bounds every pairwise relative displacement and is within sqrt(3) of the
+    largest (bounding-box centre); ``ground`` is the largest change of ``z - h`` on a slope
+    (exact for a linear terrain), equal to brute force over the vertices."""
+    rng = np.random.default_rng(seed)
+    p0 = rng.normal(size=(7, 3))
+    d = rng.normal(scale=0.2, size=(7, 3))
+    rel, ground = motion_bounds(p0, p0 + d, None)
+    pair = max(np.linalg.norm(d[i] - d[j]) for i in range(7) for j in range(7))
+    assert pair <= rel + 1e-12
+    assert rel <= np.sqrt(3.0) * pair + 1e-12
+    assert ground == pytest.approx(np.max(np.abs(d[:, 2])), abs=1e-15)
+    slope = Slope.from_angle(0.3, (1.0, 0.0))
+    rel_s, ground_s = motion_bounds(p0, p0 + d, slope)
+    assert rel_s == rel
+    lip = np.tan(0.3)
+    brute = np.max(np.abs(d[:, 2]) + lip * np.linalg.norm(d[:, :2], axis=1))
+    assert ground_s == pytest.approx(brute, rel=1e-12)
+    h = lambda p: p[:, 2] - slope.height(p[:, :2])  # noqa: E731
+    assert np.max(np.abs(h(p0 + d) - h(p0))) <= ground_s + 1e-12
+
+
+def test_motion_bounds_of_a_translation_and_of_no_motion() -> None:
+    """A rigid translation changes no relative distance: ``rel == 0``; no motion: both 0."""
+    p0 = np.random.default_rng(1).normal(size=(5, 3))
+    rel, ground = motion_bounds(p0, p0 + np.array([0.3, -0.2, 0.1]), None)
+    assert rel == pytest.approx(0.0, abs=1e-15) and ground == pytest.approx(0.1)
+    assert motion_bounds(p0, p0, None) == (0.0, 0.0)
+    # Two vertices moving apart by 0.4 m along x: the relative motion is exactly 0.4 m.
+    q0 = np.zeros((2, 3))
+    q1 = np.array([[-0.2, 0.0, 0.0], [0.2, 0.0, 0.0]])
+    assert motion_bounds(q0, q1, None)[0] == pytest.approx(0.4, rel=1e-12)
+
+
+# --- certify_segment against sampling -------------------------------------------------
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_certify_segment_matches_sampling(seed: int) -> None:
+    """Random motions of a tetrahedron above a slope: the length minima are exact, the
+    ground minimum (linear terrain) is the end points' minimum, every bound is at or below
+    the sampled minimum, ``ok`` agrees with sampling, and the failing rows are exactly the
+    rows that sampling finds violated."""
+    rng = np.random.default_rng(seed)
+    robot = tetra()
+    p0 = robot.positions + np.array([0.0, 0.0, 0.2])
+    p1 = p0 + rng.normal(scale=0.25, size=p0.shape)
+    opts = ConstraintOptions(terrain=Slope.from_angle(0.1, (1.0, 1.0)), clearance=False)
+    cand, cert = certify(robot, p0, p1, opts)
+    ref = sampled(robot, p0, p1, opts)
+    for kind in (ConstraintKind.MIN_LENGTH, ConstraintKind.MAX_LENGTH, ConstraintKind.GROUND):
+        low = ref[int(kind)][0]
+        assert cert.minima[kind] <= low + 1e-12
+        assert cert.minima[kind] == pytest.approx(low, abs=1e-4)  # sampling spacing 1/400
+    sampled_ok = all(ref[int(k)][0] >= -TOL.step_violation for k in ref if k != int(ConstraintKind.ANGLE))
+    assert cert.ok == sampled_ok
+    assert not cert.uncovered
+    # The failing rows: each row's own sampled minimum below zero.
+    rows = sampled_rows(robot, p0, p1, opts, samples=201)
+    bad_rows = [
+        i
+        for i in range(len(cand))
+        if int(cand.kind[i]) != int(ConstraintKind.ANGLE)
+        and rows[(int(cand.kind[i]), *(int(m) for m in cand.members[i]))][0] < -1e-9
+    ]
+    assert sorted(cert.failing.tolist()) == bad_rows
+    assert cert.failing.size == cert.worst_t.size
+    assert np.all((cert.worst_t >= 0.0) & (cert.worst_t <= 1.0))
+
+
+def test_seeded_motions_include_failures() -> None:
+    """The premise of the test above: some seeds fail some class, some pass."""
+    robot = tetra()
+    oks = []
+    for seed in range(8):
+        rng = np.random.default_rng(seed)
+        p0 = robot.positions + np.array([0.0, 0.0, 0.2])
+        p1 = p0 + rng.normal(scale=0.25, size=p0.shape)
+        opts = ConstraintOptions(terrain=Slope.from_angle(0.1, (1.0, 1.0)), clearance=False)
+        oks.append(certify(robot, p0, p1, opts)[1].ok)
+    assert any(oks) and not all(oks)
+
+
+@pytest.mark.parametrize("kind", ["min", "max"])
+@pytest.mark.parametrize("side", [-1.0, 1.0])
+def test_length_bound_threshold(kind: str, side: float) -> None:
+    """A length that ends 1e-9 m inside its bound is certified; 1e-9 m outside is not, its
+    row is the failing one, at ``t`` where it is smallest (``1`` for the end of a growing
+    length). ``atol`` (1e-12) is far below the offset."""
+    robot = Robot("bar", np.array([[0.0, 0.0, 0.5], [0.5, 0.0, 0.5]]), np.array([[0, 1]]), LIMITS)
+    p0 = robot.positions
+    target = (LIMITS.min_length if kind == "min" else LIMITS.max_length) + side * 1e-9
+    p1 = np.array([[0.0, 0.0, 0.5], [target, 0.0, 0.5]])
+    opts = ConstraintOptions()
+    cand, cert = certify(robot, p0, p1, opts)
+    inside = (side > 0) == (kind == "min")
+    assert cert.ok is inside
+    ck = ConstraintKind.MIN_LENGTH if kind == "min" else ConstraintKind.MAX_LENGTH
+    expect = (target - LIMITS.min_length) if kind == "min" else (LIMITS.max_length - target)
+    assert cert.minima[ck] == pytest.approx(expect, abs=1e-13)
+    if inside:
+        assert cert.failing.size == 0
+    else:
+        assert cert.failing.tolist() == cand.of_kind(ck).tolist()
+        assert cert.worst_t.tolist() == [1.0]
+
+
+def test_length_minimum_in_the_middle_is_cut_where_it_is() -> None:
+    """A joint passing the other: the length's minimum is mid-motion (closed form t = 0.5)."""
+    robot = Robot("passer", np.array([[0.0, 0.0, 0.5], [0.3, 0.1, 0.5]]), np.array([[0, 1]]), LIMITS)
+    p0 = robot.positions
+    p1 = np.array([[0.0, 0.0, 0.5], [-0.3, 0.1, 0.5]])
+    cand, cert = certify(robot, p0, p1, ConstraintOptions())
+    assert not cert.ok
+    assert cert.minima[ConstraintKind.MIN_LENGTH] == pytest.approx(0.1 - LIMITS.min_length, abs=1e-12)
+    assert cert.failing.tolist() == cand.of_kind(ConstraintKind.MIN_LENGTH).tolist()
+    assert cert.worst_t == pytest.approx([0.5], abs=1e-12)
+    # Not moving at all: b = 0, the length is its start value, certified.
+    _, still = certify(robot, p0, p0, ConstraintOptions())
+    assert still.ok and still.minima[ConstraintKind.MIN_LENGTH] == pytest.approx(np.hypot(0.3, 0.1) - 0.3)
+
+
+@pytest.mark.parametrize("start_low", [True, False])
+def test_ground_flat_end_points_exact(start_low: bool) -> None:
+    """Flat ground: a joint that ends (or starts) 1e-3 m below is the failing row, cut at
+    that end; 1e-3 m above everywhere is certified with the exact minimum."""
+    robot = Robot("bar", np.array([[0.0, 0.0, 0.2], [0.5, 0.0, 0.2]]), np.array([[0, 1]]), LIMITS)
+    low = np.array([[0.0, 0.0, -1e-3], [0.5, 0.0, 0.2]])
+    p0, p1 = (low, robot.positions) if start_low else (robot.positions, low)
+    cand, cert = certify(robot, p0, p1, ConstraintOptions())
+    assert not cert.ok
+    assert cert.minima[ConstraintKind.GROUND] == pytest.approx(-1e-3, abs=1e-15)
+    rows = cand.of_kind(ConstraintKind.GROUND)
+    assert cert.failing.tolist() == [int(rows[cand.members[rows, 0] == 0][0])]
+    assert cert.worst_t.tolist() == [0.0 if start_low else 1.0]
+    high = low + np.array([0.0, 0.0, 2e-3])
+    _, ok = certify(robot, robot.positions, high, ConstraintOptions())
+    assert ok.ok and ok.minima[ConstraintKind.GROUND] == pytest.approx(1e-3, abs=1e-15)
+    # Ground not enforced: the same motion is certified and no ground minimum is reported.
+    _, off = certify(robot, p0, p1, ConstraintOptions(ground=False))
+    assert off.ok and ConstraintKind.GROUND not in off.minima
+
+
+def test_ground_nonlinear_terrain_bound_is_conservative_and_tight() -> None:
+    """A step terrain: the certified ground minimum is at or below dense sampling, for a
+    motion that clears the step (a proof: >= 0) and one that hits it (refined to
+    ``max_depth``: within the bisection's resolution of the sampled minimum)."""
+    terrain = Step(height_m=0.1, position=0.0, ramp=0.01)
+    robot = Robot("climber", np.array([[-0.1, 0.0, 0.15], [-0.1, 0.5, 0.15]]), np.array([[0, 1]]), LIMITS)
+    opts = ConstraintOptions(terrain=terrain, clearance=False)
+    for z1, ok in ((0.16, True), (0.03, False)):
+        p0 = np.array([[-0.1, 0.0, 0.05], [-0.1, 0.5, 0.05]]) if not ok else robot.positions
+        p1 = np.array([[0.1, 0.0, 0.12], [0.1, 0.5, 0.12]]) if not ok else np.array([[0.1, 0.0, z1], [0.1, 0.5, z1]])
+        _, cert = certify(robot, p0, p1, opts)
+        low, t_low = sampled(robot, p0, p1, opts)[int(ConstraintKind.GROUND)]
+        assert cert.minima[ConstraintKind.GROUND] <= low + 1e-12
+        assert cert.ok is ok
+        assert cert.minima[ConstraintKind.GROUND] >= (0.0 if ok else low - 2e-3)
+        if not ok:
+            assert cert.failing.size == 2
+            assert np.all(np.abs(cert.worst_t - t_low) < 0.02)
+
+
+def test_clearance_min_distance_is_a_tight_lower_bound() -> None:
+    """Actuator (2, 3) descends towards (0, 1): to 0.05 m above it (certified), or through
+    it to 0.3 m below (not). ``min_distance`` is at or below the sampled distance, and for
+    the failing motion within the bisection's resolution of it, cut mid-motion."""
+    robot = two_bars()
+    p0 = robot.positions
+    for z_end, ok in ((1.05, True), (0.7, False)):
+        p1 = p0.copy()
+        p1[2:, 2] = z_end
+        opts = ConstraintOptions()
+        cand, cert = certify(robot, p0, p1, opts)
+        low = sampled(robot, p0, p1, opts)[int(ConstraintKind.CLEARANCE)][0]
+        assert cert.minima[ConstraintKind.CLEARANCE] <= low + 1e-12
+        assert cert.minima[ConstraintKind.CLEARANCE] >= (0.0 if ok else low - 1e-3)
+        assert cert.min_distance == pytest.approx(cert.minima[ConstraintKind.CLEARANCE] + 0.02, abs=1e-15)
+        assert cert.ok is ok
+        rows = cand.of_kind(ConstraintKind.CLEARANCE)
+        assert cert.failing.tolist() == ([] if ok else rows.tolist())
+        if not ok:
+            assert cert.worst_t == pytest.approx([0.5], abs=0.01)
+    # Clearance not enforced: no distance and no clearance minimum.
+    _, off = certify(robot, p0, p1, ConstraintOptions(clearance=False))
+    assert np.isnan(off.min_distance) and ConstraintKind.CLEARANCE not in off.minima
+
+
+def test_values1_give_the_same_certificate() -> None:
+    """Passing the candidates' end values (``values1``) must not change the verdict."""
+    robot = two_bars()
+    p0 = robot.positions
+    p1 = p0.copy()
+    p1[2:, 2] = 0.7
+    opts = ConstraintOptions()
+    cand, ref = certify(robot, p0, p1, opts)
+    g1 = evaluate_constraints(robot, p1, opts).values
+    cert = certify_segment(robot, p0, p1, cand, within=np.inf, terrain=None, ground=True, clearance=True, values1=g1)
+    assert cert.ok == ref.ok and cert.failing.tolist() == ref.failing.tolist()
+    assert cert.minima == pytest.approx(ref.minima)
+
+
+def test_uncovered_when_the_motion_outgrows_the_window() -> None:
+    """Rows outside the candidate window are certified by the motion bound only: a motion
+    larger than the window is ``uncovered`` (and not ok), also when the violated length
+    is not a candidate; a motion well inside the window is covered."""
+    robot = tetra()
+    p0 = robot.positions + np.array([0.0, 0.0, 0.5])
+    within = 0.05
+    # Stretch actuator (2, 3) by pulling joint 3 up by 1 m: far beyond the window.
+    p1 = p0.copy()
+    p1[3, 2] += 1.0
+    _, cert = certify(robot, p0, p1, ConstraintOptions(), within=within)
+    assert cert.uncovered and not cert.ok
+    # Only lengths enforced: the length rows are not candidates (all > within), still uncovered.
+    opts = ConstraintOptions(ground=False, clearance=False)
+    cand = evaluate_constraints(robot, p0, opts, within=within)
+    assert len(cand.of_kind(ConstraintKind.MAX_LENGTH)) == 0
+    cert = certify_segment(robot, p0, p1, cand, within=within, terrain=None, ground=False, clearance=False)
+    assert cert.uncovered and not cert.ok
+    # A 1 mm motion with a 0.05 m window: covered and certified.
+    q1 = p0.copy()
+    q1[3, 2] += 1e-3
+    _, small = certify(robot, p0, q1, ConstraintOptions(), within=within)
+    assert small.ok and not small.uncovered
+
+
+def test_uncovered_ground_on_a_nonlinear_terrain() -> None:
+    """On a step terrain the ground rows outside the window are bounded by ``within - gmove``:
+    a vertical drop larger than the window is uncovered; a small one is not."""
+    terrain = Step(height_m=0.1, position=5.0, ramp=0.01)
+    robot = tetra()
+    p0 = robot.positions + np.array([0.0, 0.0, 1.0])
+    opts = ConstraintOptions(terrain=terrain, clearance=False)
+    within = 0.2
+    _, big = certify(robot, p0, p0 - np.array([0.0, 0.0, 0.5]), opts, within=within)
+    assert big.uncovered and not big.ok
+    _, small = certify(robot, p0, p0 - np.array([0.0, 0.0, 0.01]), opts, within=within)
+    assert small.ok and not small.uncovered
