@@ -51,7 +51,7 @@ MODULES = (
     Module(
         "certification",
         ("src/larkit/step/certify.py",),
-        ("tests/test_between_steps.py", "tests/test_step.py", "tests/test_sweep.py"),
+        ("tests/test_between_steps.py", "tests/test_certify_strength.py", "tests/test_step.py", "tests/test_sweep.py"),
     ),
     Module("checker", ("src/larkit/check.py",), ("tests/test_check.py",)),
     Module(

@@ -7,12 +7,17 @@ seeded random motions and on hand-made ones placed just inside and just outside 
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 import pytest
 
 from larkit.constraints import ConstraintKind, ConstraintOptions, evaluate_constraints
+from larkit.constraints.sweep import certify_motion
+from larkit.errors import InputError
 from larkit.model import ActuatorLimits, Robot
-from larkit.step.certify import certify_segment, motion_bounds
+from larkit.step.certify import certify_segment, certify_step, motion_bounds, sweep_certifier
+from larkit.step.cuts import Candidates, Cuts
 from larkit.terrain import Slope, Step
 from larkit.tolerances import TOL
 
@@ -306,3 +311,135 @@ def test_uncovered_ground_on_a_nonlinear_terrain() -> None:
     assert big.uncovered and not big.ok
     _, small = certify(robot, p0, p0 - np.array([0.0, 0.0, 0.01]), opts, within=within)
     assert small.ok and not small.uncovered
+
+
+# --- certify_step: failures become cuts where they happen, or a shortened step ---------
+
+DT = 0.1  # s
+
+
+def _step_inputs(robot: Robot, p0: np.ndarray, p1: np.ndarray, opts: ConstraintOptions, W: float = np.inf):
+    cand = Candidates(robot, p0, opts, activation=0.01, margin=1e-3, timings={"constraints": 0.0})
+    cand.evaluate(W)
+    return cand, Cuts(3 * p0.shape[0]), (p1 - p0).reshape(-1) / DT
+
+
+def _row_of(cs, label: str) -> int:
+    return next(i for i in range(len(cs)) if cs.describe(i) == label)
+
+
+@pytest.mark.parametrize("mode", ["own", "sweep"])
+def test_certify_step_cuts_where_the_motion_fails(mode: str) -> None:
+    """The crossing actuators: the verdict is not ok, and each cut is the failing row's
+    linearisation ``g(y) + J (x - y) >= margin`` at the point ``y`` of the motion where it
+    fails (checked against ``evaluate_constraints`` at ``y``), asked at that fraction."""
+    robot = two_bars()
+    p0 = robot.positions
+    p1 = p0.copy()
+    p1[2:, 2] = 0.7
+    opts = ConstraintOptions()
+    cand, cuts, x_dot = _step_inputs(robot, p0, p1, opts)
+    messages: list[str] = []
+    certifier = sweep_certifier("sweep") if mode == "sweep" else None
+    v = certify_step(robot, p0, x_dot, DT, cand, cuts, opts, certifier, None, messages)
+    assert not v.ok and v.dt == DT and np.array_equal(v.positions, p1)
+    assert v.failure.startswith("motion between steps not certified")
+    assert cuts.count >= 1 and all("clearance" in lab for lab in cuts.labels)
+    for J, c, marg, tfac, lab in zip(cuts.J, cuts.c, cuts.marg, cuts.tfac, cuts.labels, strict=True):
+        t = float(tfac[0])
+        assert 0.4 < t < 0.6  # the bars cross half-way
+        y = p0 + t * DT * x_dot.reshape(-1, 3)
+        at_y = evaluate_constraints(robot, y, opts)
+        i = _row_of(at_y, lab)
+        np.testing.assert_allclose(c, -at_y.values[i] + at_y.jacobian[i] @ y.reshape(-1), atol=1e-12)
+        np.testing.assert_allclose(J.toarray(), at_y.jacobian[i].toarray(), atol=1e-12)
+        assert marg.tolist() == [1e-3]
+    if mode == "sweep":
+        res = certify_motion(robot, p0, p1, opts)
+        assert v.min_clearance == pytest.approx(res.min_clearance + robot.limits.diameter)
+    else:
+        assert v.min_clearance < robot.limits.diameter
+
+
+@pytest.mark.parametrize("mode", ["own", "sweep"])
+def test_certify_step_accepts_a_feasible_motion(mode: str) -> None:
+    """Bars descending to 0.05 m apart: certified, the step unchanged, no cut, and the
+    reported clearance is a lower bound of the sampled smallest distance."""
+    robot = two_bars()
+    p0 = robot.positions
+    p1 = p0.copy()
+    p1[2:, 2] = 1.05
+    opts = ConstraintOptions()
+    cand, cuts, x_dot = _step_inputs(robot, p0, p1, opts)
+    certifier = sweep_certifier("sweep") if mode == "sweep" else None
+    v = certify_step(robot, p0, x_dot, DT, cand, cuts, opts, certifier, None, [])
+    assert v.ok and v.dt == DT and v.failure == "" and cuts.count == 0
+    np.testing.assert_allclose(v.positions, p1, atol=1e-15)
+    low = sampled(robot, p0, p1, opts)[int(ConstraintKind.CLEARANCE)][0] + robot.limits.diameter
+    assert 0.02 < v.min_clearance <= low + 1e-12
+
+
+@pytest.mark.parametrize("kind", ["min_length", "ground"])
+def test_certify_step_sweep_cuts_each_class(kind: str) -> None:
+    """The sweep certifier's class names map onto the step's constraint rows: a length
+    dipping below its minimum and a joint dipping into a step terrain are cut as such."""
+    if kind == "min_length":
+        lim = ActuatorLimits(min_length=0.2, max_length=5.0, diameter=0.02)
+        robot = Robot("passer", np.array([[0.0, 0.0, 0.5], [0.3, 0.1, 0.5]]), np.array([[0, 1]]), lim)
+        p0, p1 = robot.positions, np.array([[0.0, 0.0, 0.5], [-0.3, 0.1, 0.5]])
+        opts = ConstraintOptions()
+    else:
+        robot = Robot("climber", np.array([[-0.1, 0.0, 0.05], [-0.1, 0.5, 0.05]]), np.array([[0, 1]]), LIMITS)
+        p0, p1 = robot.positions, np.array([[0.1, 0.0, 0.12], [0.1, 0.5, 0.12]])
+        opts = ConstraintOptions(terrain=Step(height_m=0.1, position=0.0, ramp=0.01))
+    cand, cuts, x_dot = _step_inputs(robot, p0, p1, opts)
+    v = certify_step(robot, p0, x_dot, DT, cand, cuts, opts, sweep_certifier("sweep"), None, [])
+    assert not v.ok and cuts.count >= 1
+    word = "min length" if kind == "min_length" else "ground"
+    assert all(word in lab.replace("_", " ") for lab in cuts.labels), cuts.labels
+
+
+def test_certify_step_sweep_shortens_when_it_cannot_cut() -> None:
+    """A joint angle closing mid-step (the step has no cut for angles between steps): the
+    sweep certifier's proven prefix is taken, ``dt`` becomes ``0.99 t_safe dt``, the end
+    is on the asked line and feasible by sampling, and a message says so."""
+    limits = ActuatorLimits(min_length=0.05, max_length=5.0, diameter=0.02, min_angle=0.3)
+    robot = Robot("swing", np.array([[0, 0, 0.5], [1, 0, 0.5], [2, 1, 0.5]], float), np.array([[0, 1], [0, 2]]), limits)
+    p0 = robot.positions
+    p1 = p0.copy()
+    p1[2, 1] = -1.0
+    opts = ConstraintOptions()
+    cand, cuts, x_dot = _step_inputs(robot, p0, p1, opts)
+    messages: list[str] = []
+    res = certify_motion(robot, p0, p1, opts)
+    assert 0.1 < res.t_safe < 1.0
+    v = certify_step(robot, p0, x_dot, DT, cand, cuts, opts, sweep_certifier("sweep"), None, messages)
+    assert v.ok and cuts.count == 0
+    assert v.dt == pytest.approx(0.99 * res.t_safe * DT, rel=1e-12)
+    np.testing.assert_allclose(v.positions, p0 + v.dt * x_dot.reshape(-1, 3), atol=1e-15)
+    assert min(sampled(robot, p0, v.positions, opts).values())[0] >= -TOL.feasibility_atol
+    assert messages == [f"step shortened to the certified part of the motion ({res.t_safe:.3f})"]
+
+
+def test_certify_step_widens_the_window_when_uncovered() -> None:
+    """The own certifier with a motion larger than the candidate window: the window is
+    doubled (the rows outside it were not bounded) and the motion is not certified."""
+    robot = tetra()
+    p0 = robot.positions + np.array([0.0, 0.0, 0.5])
+    p1 = p0.copy()
+    p1[3, 2] += 1.0
+    opts = ConstraintOptions()
+    cand, cuts, x_dot = _step_inputs(robot, p0, p1, opts, W=0.05)
+    v = certify_step(robot, p0, x_dot, DT, cand, cuts, opts, None, None, [])
+    assert not v.ok and cand.W == pytest.approx(0.1)
+
+
+def test_sweep_certifier_modes(monkeypatch: pytest.MonkeyPatch) -> None:
+    """``auto`` and ``sweep`` give ``certify_motion``, other modes the own certifier; when the
+    sweep module cannot be imported, ``auto`` falls back and ``sweep`` is a one-line InputError."""
+    assert sweep_certifier("sweep") is certify_motion and sweep_certifier("auto") is certify_motion
+    assert sweep_certifier("own") is None and sweep_certifier("off") is None
+    monkeypatch.setitem(sys.modules, "larkit.constraints.sweep", None)
+    assert sweep_certifier("auto") is None
+    with pytest.raises(InputError, match=r"StepOptions.certify='sweep': larkit.constraints.sweep is not available"):
+        sweep_certifier("sweep")
