@@ -51,7 +51,9 @@ MODULES = (
     Module(
         "certification",
         ("src/larkit/step/certify.py",),
-        ("tests/test_between_steps.py", "tests/test_certify_strength.py", "tests/test_step.py", "tests/test_sweep.py"),
+        # test_step.py and test_sweep.py also reach certify.py, but through whole steps
+        # (~60 s of CPU per surviving mutant on this machine): the two files below test it.
+        ("tests/test_between_steps.py", "tests/test_certify_strength.py"),
     ),
     Module("checker", ("src/larkit/check.py",), ("tests/test_check.py",)),
     Module(

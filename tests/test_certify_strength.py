@@ -328,6 +328,18 @@ def _row_of(cs, label: str) -> int:
     return next(i for i in range(len(cs)) if cs.describe(i) == label)
 
 
+def assert_cuts_are_linearisations(robot: Robot, p0: np.ndarray, x_dot: np.ndarray, cuts: Cuts, opts) -> None:
+    """Each cut is ``g(y) + J(y) (x - y) >= margin`` at ``y = p0 + tfac dt x_dot``: checked
+    against ``evaluate_constraints`` at ``y``, the row found by its label."""
+    for J, c, marg, tfac, lab in zip(cuts.J, cuts.c, cuts.marg, cuts.tfac, cuts.labels, strict=True):
+        y = p0 + float(tfac[0]) * DT * x_dot.reshape(-1, 3)
+        at_y = evaluate_constraints(robot, y, opts)
+        i = _row_of(at_y, lab)
+        np.testing.assert_allclose(c, -at_y.values[i] + at_y.jacobian[i] @ y.reshape(-1), atol=1e-12)
+        np.testing.assert_allclose(J.toarray(), at_y.jacobian[i].toarray(), atol=1e-12)
+        assert marg.tolist() == [1e-3]
+
+
 @pytest.mark.parametrize("mode", ["own", "sweep"])
 def test_certify_step_cuts_where_the_motion_fails(mode: str) -> None:
     """The crossing actuators: the verdict is not ok, and each cut is the failing row's
@@ -345,15 +357,8 @@ def test_certify_step_cuts_where_the_motion_fails(mode: str) -> None:
     assert not v.ok and v.dt == DT and np.array_equal(v.positions, p1)
     assert v.failure.startswith("motion between steps not certified")
     assert cuts.count >= 1 and all("clearance" in lab for lab in cuts.labels)
-    for J, c, marg, tfac, lab in zip(cuts.J, cuts.c, cuts.marg, cuts.tfac, cuts.labels, strict=True):
-        t = float(tfac[0])
-        assert 0.4 < t < 0.6  # the bars cross half-way
-        y = p0 + t * DT * x_dot.reshape(-1, 3)
-        at_y = evaluate_constraints(robot, y, opts)
-        i = _row_of(at_y, lab)
-        np.testing.assert_allclose(c, -at_y.values[i] + at_y.jacobian[i] @ y.reshape(-1), atol=1e-12)
-        np.testing.assert_allclose(J.toarray(), at_y.jacobian[i].toarray(), atol=1e-12)
-        assert marg.tolist() == [1e-3]
+    assert all(0.4 < float(tf[0]) < 0.6 for tf in cuts.tfac)  # the bars cross half-way
+    assert_cuts_are_linearisations(robot, p0, x_dot, cuts, opts)
     if mode == "sweep":
         res = certify_motion(robot, p0, p1, opts)
         assert v.min_clearance == pytest.approx(res.min_clearance + robot.limits.diameter)
@@ -397,6 +402,9 @@ def test_certify_step_sweep_cuts_each_class(kind: str) -> None:
     assert not v.ok and cuts.count >= 1
     word = "min length" if kind == "min_length" else "ground"
     assert all(word in lab.replace("_", " ") for lab in cuts.labels), cuts.labels
+    # Lengths and a ramp are not linear in x: the cut depends on where it is taken.
+    assert_cuts_are_linearisations(robot, p0, x_dot, cuts, opts)
+    assert all(0.05 < float(tf[0]) < 0.95 for tf in cuts.tfac)
 
 
 def test_certify_step_sweep_shortens_when_it_cannot_cut() -> None:
@@ -441,5 +449,6 @@ def test_sweep_certifier_modes(monkeypatch: pytest.MonkeyPatch) -> None:
     assert sweep_certifier("own") is None and sweep_certifier("off") is None
     monkeypatch.setitem(sys.modules, "larkit.constraints.sweep", None)
     assert sweep_certifier("auto") is None
-    with pytest.raises(InputError, match=r"StepOptions.certify='sweep': larkit.constraints.sweep is not available"):
+    line = r"^StepOptions\.certify='sweep': larkit\.constraints\.sweep is not available$"
+    with pytest.raises(InputError, match=line):
         sweep_certifier("sweep")
