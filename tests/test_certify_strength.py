@@ -299,6 +299,23 @@ def test_uncovered_when_the_motion_outgrows_the_window() -> None:
     assert small.ok and not small.uncovered
 
 
+def test_uncovered_ground_moving_sideways_onto_a_step() -> None:
+    """A joint 0.08 m above flat ground, outside a 0.05 m window, moves sideways (no vertical
+    motion) onto a 0.1 m step and ends 0.02 m inside it. Only the motion bound speaks for
+    rows outside the window: it must count the terrain's slope (Lipschitz 10), so the
+    motion is uncovered and not certified."""
+    terrain = Step(height_m=0.1, position=0.0, ramp=0.01)
+    robot = Robot("slider", np.array([[-0.1, 0.0, 0.08], [-0.1, 0.5, 0.08]]), np.array([[0, 1]]), LIMITS)
+    opts = ConstraintOptions(terrain=terrain, clearance=False)
+    p0 = robot.positions
+    p1 = p0 + np.array([0.2, 0.0, 0.0])
+    assert sampled(robot, p0, p1, opts)[int(ConstraintKind.GROUND)][0] < -0.01  # the premise
+    cand, cert = certify(robot, p0, p1, opts, within=0.05)
+    assert len(cand.of_kind(ConstraintKind.GROUND)) == 0
+    assert cert.uncovered and not cert.ok
+    assert cert.minima[ConstraintKind.GROUND] <= 0.05 - 10.0 * 0.2 + 1e-9
+
+
 def test_uncovered_ground_on_a_nonlinear_terrain() -> None:
     """On a step terrain the ground rows outside the window are bounded by ``within - gmove``:
     a vertical drop larger than the window is uncovered; a small one is not."""
@@ -354,7 +371,7 @@ def test_certify_step_cuts_where_the_motion_fails(mode: str) -> None:
     messages: list[str] = []
     certifier = sweep_certifier("sweep") if mode == "sweep" else None
     v = certify_step(robot, p0, x_dot, DT, cand, cuts, opts, certifier, None, messages)
-    assert not v.ok and v.dt == DT and np.array_equal(v.positions, p1)
+    assert v.ok is False and v.dt == DT and np.array_equal(v.positions, p1)
     assert v.failure.startswith("motion between steps not certified")
     assert cuts.count >= 1 and all("clearance" in lab for lab in cuts.labels)
     assert all(0.4 < float(tf[0]) < 0.6 for tf in cuts.tfac)  # the bars cross half-way
@@ -384,10 +401,12 @@ def test_certify_step_accepts_a_feasible_motion(mode: str) -> None:
     assert 0.02 < v.min_clearance <= low + 1e-12
 
 
+@pytest.mark.parametrize("mode", ["own", "sweep"])
 @pytest.mark.parametrize("kind", ["min_length", "ground"])
-def test_certify_step_sweep_cuts_each_class(kind: str) -> None:
-    """The sweep certifier's class names map onto the step's constraint rows: a length
-    dipping below its minimum and a joint dipping into a step terrain are cut as such."""
+def test_certify_step_cuts_each_class(kind: str, mode: str) -> None:
+    """A length dipping below its minimum and a joint dipping into a step terrain are cut
+    as such (for the sweep certifier: its class names map onto the step's rows), at the
+    point of the motion where they fail."""
     if kind == "min_length":
         lim = ActuatorLimits(min_length=0.2, max_length=5.0, diameter=0.02)
         robot = Robot("passer", np.array([[0.0, 0.0, 0.5], [0.3, 0.1, 0.5]]), np.array([[0, 1]]), lim)
@@ -398,8 +417,9 @@ def test_certify_step_sweep_cuts_each_class(kind: str) -> None:
         p0, p1 = robot.positions, np.array([[0.1, 0.0, 0.12], [0.1, 0.5, 0.12]])
         opts = ConstraintOptions(terrain=Step(height_m=0.1, position=0.0, ramp=0.01))
     cand, cuts, x_dot = _step_inputs(robot, p0, p1, opts)
-    v = certify_step(robot, p0, x_dot, DT, cand, cuts, opts, sweep_certifier("sweep"), None, [])
-    assert not v.ok and cuts.count >= 1
+    certifier = sweep_certifier("sweep") if mode == "sweep" else None
+    v = certify_step(robot, p0, x_dot, DT, cand, cuts, opts, certifier, None, [])
+    assert v.ok is False and cuts.count >= 1
     word = "min length" if kind == "min_length" else "ground"
     assert all(word in lab.replace("_", " ") for lab in cuts.labels), cuts.labels
     # Lengths and a ramp are not linear in x: the cut depends on where it is taken.
@@ -427,6 +447,21 @@ def test_certify_step_sweep_shortens_when_it_cannot_cut() -> None:
     np.testing.assert_allclose(v.positions, p0 + v.dt * x_dot.reshape(-1, 3), atol=1e-15)
     assert min(sampled(robot, p0, v.positions, opts).values())[0] >= -TOL.feasibility_atol
     assert messages == [f"step shortened to the certified part of the motion ({res.t_safe:.3f})"]
+    assert v.min_clearance == pytest.approx(res.min_clearance + limits.diameter, rel=1e-12)
+
+
+def test_certify_step_sweep_without_clearance_reports_no_distance() -> None:
+    """Clearance not enforced: the sweep certifier has no clearance bound (``inf``) and the
+    verdict's distance is ``nan`` (not computed), not an infinite distance."""
+    robot = two_bars()
+    p0 = robot.positions
+    p1 = p0.copy()
+    p1[2:, 2] = 0.7  # through each other: allowed when clearance is off
+    opts = ConstraintOptions(clearance=False)
+    cand, cuts, x_dot = _step_inputs(robot, p0, p1, opts)
+    assert certify_motion(robot, p0, p1, opts).min_clearance == np.inf
+    v = certify_step(robot, p0, x_dot, DT, cand, cuts, opts, sweep_certifier("sweep"), None, [])
+    assert v.ok and np.isnan(v.min_clearance)
 
 
 def test_certify_step_widens_the_window_when_uncovered() -> None:
@@ -439,7 +474,7 @@ def test_certify_step_widens_the_window_when_uncovered() -> None:
     opts = ConstraintOptions()
     cand, cuts, x_dot = _step_inputs(robot, p0, p1, opts, W=0.05)
     v = certify_step(robot, p0, x_dot, DT, cand, cuts, opts, None, None, [])
-    assert not v.ok and cand.W == pytest.approx(0.1)
+    assert v.ok is False and cand.W == pytest.approx(0.1)
 
 
 def test_sweep_certifier_modes(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -452,3 +487,24 @@ def test_sweep_certifier_modes(monkeypatch: pytest.MonkeyPatch) -> None:
     line = r"^StepOptions\.certify='sweep': larkit\.constraints\.sweep is not available$"
     with pytest.raises(InputError, match=line):
         sweep_certifier("sweep")
+
+
+def test_certify_step_failure_names_the_first_three_failures() -> None:
+    """Four classes fail (a length too short, one too long, two joints under the ground):
+    the one-line reason names the sweep certifier's first three failures, '; '-separated."""
+    robot = two_bars()
+    p0 = robot.positions
+    p1 = p0.copy()
+    p1[0, 2] = -0.1
+    p1[1] = [0.02, 0.0, -0.1]
+    p1[2:, 2] = 0.7
+    p1[2, 1], p1[3, 1] = -3.0, 3.0
+    opts = ConstraintOptions()
+    res = certify_motion(robot, p0, p1, opts)
+    assert len(res.failures) == 4
+    cand, cuts, x_dot = _step_inputs(robot, p0, p1, opts)
+    v = certify_step(robot, p0, x_dot, DT, cand, cuts, opts, sweep_certifier("sweep"), None, [])
+    assert v.ok is False and "\n" not in v.failure
+    prefix = "motion between steps not certified: "
+    assert v.failure.startswith(prefix)
+    assert v.failure.removeprefix(prefix).split("; ") == res.failures[:3]
