@@ -8,6 +8,7 @@ seeded random motions and on hand-made ones placed just inside and just outside 
 from __future__ import annotations
 
 import sys
+import warnings
 
 import numpy as np
 import pytest
@@ -189,8 +190,11 @@ def test_length_minimum_in_the_middle_is_cut_where_it_is() -> None:
     assert cert.minima[ConstraintKind.MIN_LENGTH] == pytest.approx(0.1 - LIMITS.min_length, abs=1e-12)
     assert cert.failing.tolist() == cand.of_kind(ConstraintKind.MIN_LENGTH).tolist()
     assert cert.worst_t == pytest.approx([0.5], abs=1e-12)
-    # Not moving at all: b = 0, the length is its start value, certified.
-    _, still = certify(robot, p0, p0, ConstraintOptions())
+    # Not moving at all: b = 0, the length is its start value, certified, without a
+    # RuntimeWarning from the closed form's 0 / 0 (the CLI's output stays clean).
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        _, still = certify(robot, p0, p0, ConstraintOptions())
     assert still.ok and still.minima[ConstraintKind.MIN_LENGTH] == pytest.approx(np.hypot(0.3, 0.1) - 0.3)
 
 
