@@ -140,7 +140,13 @@ def test_certify_segment_matches_sampling(seed: int) -> None:
     ]
     assert sorted(cert.failing.tolist()) == bad_rows
     assert cert.failing.size == cert.worst_t.size
-    assert np.all((cert.worst_t >= 0.0) & (cert.worst_t <= 1.0))
+    # Each failing row is cut where it is smallest: its value at worst_t is its minimum.
+    for i, t in zip(cert.failing, cert.worst_t, strict=True):
+        assert 0.0 <= t <= 1.0
+        at_t = evaluate_constraints(robot, p0 + t * (p1 - p0), opts)
+        j = np.flatnonzero((at_t.kind == cand.kind[i]) & np.all(at_t.members == cand.members[i], axis=1))[0]
+        key = (int(cand.kind[i]), *(int(m) for m in cand.members[i]))
+        assert at_t.values[j] <= rows[key][0] + 1e-12
 
 
 def test_seeded_motions_include_failures() -> None:
@@ -512,3 +518,40 @@ def test_certify_step_failure_names_the_first_three_failures() -> None:
     prefix = "motion between steps not certified: "
     assert v.failure.startswith(prefix)
     assert v.failure.removeprefix(prefix).split("; ") == res.failures[:3]
+
+
+def three_bars() -> Robot:
+    p = np.array([[0.0, 0.0, 0.5], [0.5, 0.0, 0.5], [0.0, 1.0, 0.5], [0.5, 1.0, 0.5], [0.0, 2.0, 0.5], [0.5, 2.0, 0.5]])
+    return Robot("bars3", p, np.array([[0, 1], [2, 3], [4, 5]]), LIMITS)
+
+
+def test_bounds_hold_to_round_off_only() -> None:
+    """Values down to ``-atol`` (1e-12, round-off of a vertex held at a bound) are satisfied:
+    lengths ending 5e-13 m beyond either bound are certified; a length exactly at its bound
+    is not reported failing when another one fails; a joint resting on the ground
+    (z = 0 exactly) is certified."""
+    robot = three_bars()
+    p0 = robot.positions
+    opts = ConstraintOptions(clearance=False)
+    p1 = p0.copy()
+    p1[1, 0] = LIMITS.min_length - 5e-13
+    p1[3, 0] = LIMITS.max_length + 5e-13
+    _, cert = certify(robot, p0, p1, opts)
+    assert cert.ok and cert.failing.size == 0
+    assert -1e-12 < cert.minima[ConstraintKind.MIN_LENGTH] < 0 and -1e-12 < cert.minima[ConstraintKind.MAX_LENGTH] < 0
+    # Exactly at the bounds (sqrt(x^2) == x in IEEE arithmetic), and bar (4, 5) too short.
+    p1 = p0.copy()
+    p1[1, 0] = LIMITS.min_length
+    p1[3, 0] = LIMITS.max_length
+    p1[5, 0] = 0.1
+    cand, cert = certify(robot, p0, p1, opts)
+    assert not cert.ok
+    short = cand.of_kind(ConstraintKind.MIN_LENGTH)
+    assert cert.failing.tolist() == short[cand.members[short, 0] == 2].tolist()
+    # Resting on the ground and staying there while the other joints move.
+    p0g = p0.copy()
+    p0g[:, 2] = 0.0
+    p1g = p0g.copy()
+    p1g[1, 0] = 0.45
+    _, cert = certify(robot, p0g, p1g, opts)
+    assert cert.ok and cert.minima[ConstraintKind.GROUND] == 0.0
