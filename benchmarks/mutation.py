@@ -91,6 +91,12 @@ def _pyproject_for(module: Module, sources: list[str], tests: list[str]) -> str:
     return text + "\n".join(cfg)
 
 
+def _match(name: str, patterns: list[str]) -> bool:
+    import fnmatch
+
+    return any(name == p or fnmatch.fnmatch(name, p) for p in patterns)
+
+
 def load_equivalents() -> dict[str, str]:
     """Mutant name -> the reason it cannot change behaviour."""
     if not EQUIVALENTS.exists():
@@ -99,7 +105,7 @@ def load_equivalents() -> dict[str, str]:
     return {str(k): str(v) for k, v in data.get("equivalent", {}).items()}
 
 
-def run_module(module: Module, *, children: int) -> dict[str, object]:
+def run_module(module: Module, *, children: int, only: list[str] | None = None) -> dict[str, object]:
     sources, tests = _files(module.sources), [t for t in module.tests if (ROOT / t).exists()]
     if not sources or not tests:
         return {"module": module.name, "skipped": "no sources or no tests in this checkout"}
@@ -112,7 +118,7 @@ def run_module(module: Module, *, children: int) -> dict[str, object]:
         env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "MPLBACKEND": "Agg"}
         t0 = time.perf_counter()
         run = subprocess.run(
-            [sys.executable, "-m", "mutmut", "run", "--max-children", str(children)],
+            [sys.executable, "-m", "mutmut", "run", "--max-children", str(children), *(only or [])],
             cwd=work,
             env=env,
             capture_output=True,
@@ -130,6 +136,19 @@ def run_module(module: Module, *, children: int) -> dict[str, object]:
         survivors = sorted(
             line.split(":")[0].strip() for line in res.stdout.splitlines() if line.strip().endswith(": survived")
         )
+        if only:  # every status, not only the survivors ("results --all")
+            res = subprocess.run(
+                [sys.executable, "-m", "mutmut", "results", "--all", "true"],
+                cwd=work,
+                env=env,
+                capture_output=True,
+                text=True,
+            )
+            status = dict(
+                (k.strip(), v.strip()) for k, _, v in (ln.rpartition(":") for ln in res.stdout.splitlines()) if k
+            )
+            chosen = {n: status[n] for n in sorted(status) if _match(n, only)}
+            return {"module": module.name, "recheck": chosen}
     return {
         "module": module.name,
         "sources": sources,
@@ -166,6 +185,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--children", type=int, default=2, help="parallel mutant workers (default 2)")
     ap.add_argument("--list-survivors", action="store_true", help="print the unexplained survivors")
     ap.add_argument("--json", type=Path, help="also write the results here")
+    ap.add_argument(
+        "--mutant",
+        action="append",
+        help="re-check only these mutants (names or fnmatch patterns, with one --module): print each one's status",
+    )
     args = ap.parse_args(argv)
     equivalents = load_equivalents()
     chosen = [m for m in MODULES if not args.module or m.name in args.module]
@@ -173,8 +197,12 @@ def main(argv: list[str] | None = None) -> int:
     print("| module | mutants | killed | survived | equivalent | no tests | score | wall (s) |")
     print("|---|---|---|---|---|---|---|---|")
     for module in chosen:
-        result = run_module(module, children=args.children)
+        result = run_module(module, children=args.children, only=args.mutant)
         results.append(result)
+        if "recheck" in result:
+            for name, status in result["recheck"].items():  # type: ignore[union-attr]
+                print(f"    {name}: {status}")
+            continue
         if "stats" not in result:
             print(f"| {module.name} | – | – | – | – | – | {result.get('skipped') or result.get('error')} | – |")
             continue
