@@ -55,14 +55,24 @@ MODULES = (
         # (~60 s of CPU per surviving mutant on this machine): the two files below test it.
         ("tests/test_between_steps.py", "tests/test_certify_strength.py"),
     ),
-    Module("checker", ("src/larkit/check.py",), ("tests/test_check.py",)),
+    # check_between.py and test_check_between.py arrive with branch reliab (absent files are skipped).
+    Module(
+        "checker",
+        ("src/larkit/check.py", "src/larkit/check_between.py"),
+        ("tests/test_check.py", "tests/test_check_between.py"),
+    ),
     Module(
         "rolling-contacts",
         ("src/larkit/locomotion/rolling.py", "src/larkit/locomotion/contacts.py"),
         ("tests/test_rolling.py", "tests/test_contacts.py"),
     ),
     Module("qp-schur", ("src/larkit/qp/schur.py",), ("tests/test_qp.py",)),
-    Module("statics", ("src/larkit/statics.py", "src/larkit/statics/*.py"), ("tests/test_statics.py",)),
+    # Branch statics: the package src/larkit/statics/ (its figure.py draws, the rest computes).
+    Module(
+        "statics",
+        ("src/larkit/statics/*.py",),
+        ("tests/test_statics.py", "tests/test_step_static.py"),
+    ),
 )
 
 
