@@ -555,3 +555,68 @@ def test_bounds_hold_to_round_off_only() -> None:
     p1g[1, 0] = 0.45
     _, cert = certify(robot, p0g, p1g, opts)
     assert cert.ok and cert.minima[ConstraintKind.GROUND] == 0.0
+
+
+def test_lengths_only_feasible_motion() -> None:
+    """Only lengths enforced and none failing: ok, with empty (and equally long) failures."""
+    robot = tetra()
+    p0 = robot.positions
+    p1 = p0 + np.array([0.01, 0.0, 0.0])
+    cand = evaluate_constraints(robot, p0, ConstraintOptions(ground=False, clearance=False))
+    cert = certify_segment(robot, p0, p1, cand, within=np.inf, terrain=None, ground=False, clearance=False)
+    assert cert.ok and not cert.uncovered
+    assert cert.failing.size == 0 and cert.worst_t.size == 0 and cert.failing.dtype == np.int64
+
+
+def test_uncovered_translation_below_flat_ground() -> None:
+    """A rigid translation 0.6 m down (no relative motion, rel = 0) through flat ground from
+    0.5 m: the ground rows were outside the 0.05 m window, so the motion is uncovered."""
+    robot = tetra()
+    p0 = robot.positions + np.array([0.0, 0.0, 0.4])
+    p1 = p0 - np.array([0.0, 0.0, 0.6])
+    cand, cert = certify(robot, p0, p1, ConstraintOptions(clearance=False), within=0.05)
+    assert len(cand.of_kind(ConstraintKind.GROUND)) == 0
+    assert cert.uncovered and not cert.ok
+
+
+def test_step_terrain_one_joint_dips_one_rests() -> None:
+    """Step terrain: joint 0 crosses the step's edge below its top (fails, the only failing
+    row) while joint 1 stays on the top; a joint held at exactly the top's height (g = 0) is
+    satisfied."""
+    terrain = Step(height_m=0.1, position=0.0, ramp=0.01)
+    p0 = np.array([[-0.1, 0.0, 0.05], [0.5, 0.0, 0.1]])
+    robot = Robot("two", p0, np.array([[0, 1]]), ActuatorLimits(min_length=0.05, max_length=5.0, diameter=0.02))
+    p1 = np.array([[0.1, 0.0, 0.12], [0.5, 0.0, 0.1]])
+    opts = ConstraintOptions(terrain=terrain, clearance=False)
+    assert terrain.height(p0[1:, :2])[0] == 0.1
+    cand, cert = certify(robot, p0, p1, opts)
+    rows = cand.of_kind(ConstraintKind.GROUND)
+    assert not cert.ok
+    assert cert.failing.tolist() == rows[cand.members[rows, 0] == 0].tolist()
+    # Joint 1 held resting on the top (lip 0 there), joint 0 moving 0.2 m above it: certified.
+    r0 = np.array([[0.5, 0.0, 0.3], [0.7, 0.0, 0.1]])
+    _, rest = certify(robot, r0, r0 + np.array([[0.1, 0.0, 0.0], [0.0, 0.0, 0.0]]), opts)
+    assert rest.ok and rest.minima[ConstraintKind.GROUND] == 0.0
+
+
+def test_clearance_among_three_bars() -> None:
+    """Three bars; bar 0 rotates (its ends move differently) down through bar 1 while bar 2
+    is far: the only failing row is the pair (0, 1). Bars ending exactly a diameter apart
+    (0.0625 m, exact in binary) are certified."""
+    p = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [0.5, -0.5, 0.8], [0.5, 0.5, 0.8], [5.0, 0, 1.0], [6.0, 0, 1.0]])
+    lim = ActuatorLimits(min_length=0.05, max_length=5.0, diameter=0.0625)
+    robot = Robot("bars3", p, np.array([[0, 1], [2, 3], [4, 5]]), lim)
+    opts = ConstraintOptions(ground=False)
+    p1 = p.copy()
+    p1[0, 2], p1[1, 2] = 0.4, 0.8  # bar 0 tilts and drops: crosses bar 1 near x = 0.5
+    cand, cert = certify(robot, p, p1, opts)
+    rows = cand.of_kind(ConstraintKind.CLEARANCE)
+    pair = rows[(cand.members[rows, 0] == 0) & (cand.members[rows, 1] == 1)]
+    assert not cert.ok and cert.failing.tolist() == pair.tolist()
+    low, t_low = sampled(robot, p, p1, opts)[int(ConstraintKind.CLEARANCE)]
+    assert cert.minima[ConstraintKind.CLEARANCE] <= low + 1e-12
+    assert abs(float(cert.worst_t[0]) - t_low) < 0.02
+    touch = p.copy()
+    touch[2:4, 2] = 1.0 - 0.0625  # bar 1 exactly a diameter below bar 0
+    _, ok = certify(robot, p, touch, opts)
+    assert ok.ok and ok.minima[ConstraintKind.CLEARANCE] >= 0.0
