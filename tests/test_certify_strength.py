@@ -620,3 +620,20 @@ def test_clearance_among_three_bars() -> None:
     touch[2:4, 2] = 1.0 - 0.0625  # bar 1 exactly a diameter below bar 0
     _, ok = certify(robot, p, touch, opts)
     assert ok.ok and ok.minima[ConstraintKind.CLEARANCE] >= 0.0
+
+
+def test_ground_lipschitz_is_each_joints_own() -> None:
+    """A joint close above a step's top is certified only if its bound uses its own motion:
+    held still 1e-3 m above while the other joint travels 1 m (Lipschitz 0 for it), or rising
+    straight up from 1e-4 m above (no horizontal term). Pooling the joints' motions or
+    counting vertical motion against the terrain's slope (15) would refuse both."""
+    terrain = Step(height_m=0.1, position=0.0, ramp=0.01)
+    opts = ConstraintOptions(terrain=terrain, clearance=False)
+    lim = ActuatorLimits(min_length=0.05, max_length=5.0, diameter=0.02)
+    p0 = np.array([[-3.0, 0.0, 0.5], [0.7, 0.0, 0.101]])
+    robot = Robot("pair", p0, np.array([[0, 1]]), lim)
+    _, held = certify(robot, p0, p0 + np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 0.0]]), opts)
+    assert held.ok
+    q0 = np.array([[-3.0, 0.0, 0.5], [0.7, 0.0, 0.1001]])
+    _, rising = certify(robot, q0, q0 + np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.1]]), opts)
+    assert rising.ok
