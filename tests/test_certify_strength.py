@@ -568,13 +568,15 @@ def test_lengths_only_feasible_motion() -> None:
     assert cert.failing.size == 0 and cert.worst_t.size == 0 and cert.failing.dtype == np.int64
 
 
-def test_uncovered_translation_below_flat_ground() -> None:
+@pytest.mark.parametrize("clearance", [False, True])
+def test_uncovered_translation_below_flat_ground(clearance: bool) -> None:
     """A rigid translation 0.6 m down (no relative motion, rel = 0) through flat ground from
-    0.5 m: the ground rows were outside the 0.05 m window, so the motion is uncovered."""
+    0.5 m: the ground rows were outside the 0.05 m window, so the motion is uncovered (also
+    when the clearance rows, bounded by rel = 0, are covered)."""
     robot = tetra()
     p0 = robot.positions + np.array([0.0, 0.0, 0.4])
     p1 = p0 - np.array([0.0, 0.0, 0.6])
-    cand, cert = certify(robot, p0, p1, ConstraintOptions(clearance=False), within=0.05)
+    cand, cert = certify(robot, p0, p1, ConstraintOptions(clearance=clearance), within=0.05)
     assert len(cand.of_kind(ConstraintKind.GROUND)) == 0
     assert cert.uncovered and not cert.ok
 
@@ -609,6 +611,7 @@ def test_clearance_among_three_bars() -> None:
     opts = ConstraintOptions(ground=False)
     p1 = p.copy()
     p1[0, 2], p1[1, 2] = 0.4, 0.8  # bar 0 tilts and drops: crosses bar 1 near x = 0.5
+    p1[2, 2], p1[3, 2] = 0.75, 0.85  # bar 1 tilts too
     cand, cert = certify(robot, p, p1, opts)
     rows = cand.of_kind(ConstraintKind.CLEARANCE)
     pair = rows[(cand.members[rows, 0] == 0) & (cand.members[rows, 1] == 1)]
@@ -637,3 +640,45 @@ def test_ground_lipschitz_is_each_joints_own() -> None:
     q0 = np.array([[-3.0, 0.0, 0.5], [0.7, 0.0, 0.1001]])
     _, rising = certify(robot, q0, q0 + np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.1]]), opts)
     assert rising.ok
+
+
+def test_length_cut_where_its_own_minimum_is() -> None:
+    """Two actuators: (0, 1) passes its minimum half-way, (0, 2) keeps its length. The cut
+    of (0, 1) is at its own minimiser t = 0.5, not another actuator's."""
+    p0 = np.array([[0.0, 0.0, 0.5], [0.3, 0.1, 0.5], [0.0, 1.0, 0.5]])
+    robot = Robot("vee", p0, np.array([[0, 1], [0, 2]]), LIMITS)
+    p1 = p0.copy()
+    p1[1, 0] = -0.3
+    cand, cert = certify(robot, p0, p1, ConstraintOptions(clearance=False))
+    assert cert.failing.tolist() == cand.of_kind(ConstraintKind.MIN_LENGTH)[:1].tolist()
+    assert cert.worst_t == pytest.approx([0.5], abs=1e-12)
+
+
+def test_uncovered_clearance_outside_the_window() -> None:
+    """Bar (2, 3) starts 0.3 m above bar (0, 1), outside a 0.05 m window, and sweeps down
+    through it: no clearance row is a candidate, only the motion bound (within - rel < 0)
+    can refuse the motion, and it must."""
+    robot = two_bars()
+    p0 = robot.positions
+    p1 = p0.copy()
+    p1[2:, 2] = 0.7
+    cand, cert = certify(robot, p0, p1, ConstraintOptions(ground=False), within=0.05)
+    assert len(cand.of_kind(ConstraintKind.CLEARANCE)) == 0
+    assert cert.uncovered and not cert.ok
+    assert cert.minima[ConstraintKind.CLEARANCE] < 0
+
+
+@pytest.mark.parametrize(("move", "uncovered"), [(0.4, True), (0.22, False)])
+def test_uncovered_follows_the_motion_against_the_window(move: float, uncovered: bool) -> None:
+    """A candidate length fails (0.5 m -> below 0.3 m, window 0.25 m): the rows outside the
+    window are unbounded when the motion (0.4 m) exceeds the window, bounded when it
+    (0.22 m) does not."""
+    robot = Robot("bar", np.array([[0.0, 0.0, 0.5], [0.5, 0.0, 0.5]]), np.array([[0, 1]]), LIMITS)
+    p0 = robot.positions
+    p1 = p0.copy()
+    p1[1, 0] -= move
+    opts = ConstraintOptions(ground=False, clearance=False)
+    cand = evaluate_constraints(robot, p0, opts, within=0.25)
+    assert len(cand.of_kind(ConstraintKind.MIN_LENGTH)) == 1
+    cert = certify_segment(robot, p0, p1, cand, within=0.25, terrain=None, ground=False, clearance=False)
+    assert not cert.ok and cert.uncovered is uncovered
