@@ -48,15 +48,31 @@ MODULES = (
         ("src/larkit/constraints/*.py",),
         ("tests/test_constraints.py", "tests/test_segments.py", "tests/test_broadphase.py", "tests/test_sweep.py"),
     ),
-    Module("certification", ("src/larkit/step/certify.py",), ("tests/test_step.py", "tests/test_certify.py")),
-    Module("checker", ("src/larkit/check.py",), ("tests/test_check.py",)),
+    Module(
+        "certification",
+        ("src/larkit/step/certify.py",),
+        # test_step.py and test_sweep.py also reach certify.py, but through whole steps
+        # (~60 s of CPU per surviving mutant on this machine): the two files below test it.
+        ("tests/test_between_steps.py", "tests/test_certify_strength.py"),
+    ),
+    # check_between.py and test_check_between.py arrive with branch reliab (absent files are skipped).
+    Module(
+        "checker",
+        ("src/larkit/check.py", "src/larkit/check_between.py"),
+        ("tests/test_check.py", "tests/test_check_between.py"),
+    ),
     Module(
         "rolling-contacts",
         ("src/larkit/locomotion/rolling.py", "src/larkit/locomotion/contacts.py"),
         ("tests/test_rolling.py", "tests/test_contacts.py"),
     ),
     Module("qp-schur", ("src/larkit/qp/schur.py",), ("tests/test_qp.py",)),
-    Module("statics", ("src/larkit/statics.py", "src/larkit/statics/*.py"), ("tests/test_statics.py",)),
+    # Branch statics: the package src/larkit/statics/ (its figure.py draws, the rest computes).
+    Module(
+        "statics",
+        ("src/larkit/statics/*.py",),
+        ("tests/test_statics.py", "tests/test_step_static.py"),
+    ),
 )
 
 
@@ -75,12 +91,20 @@ def _pyproject_for(module: Module, sources: list[str], tests: list[str]) -> str:
         "",
         "[tool.mutmut]",
         'source_paths = ["src/larkit"]',
+        # tests/test_step.py loads benchmarks/bench_step.py (its reference step).
+        'also_copy = ["benchmarks"]',
         f"only_mutate = {json.dumps(sources)}",
         f"pytest_add_cli_args_test_selection = {json.dumps(tests)}",
         'pytest_add_cli_args = ["-x", "-q", "-p", "no:cacheprovider"]',
         "",
     ]
     return text + "\n".join(cfg)
+
+
+def _match(name: str, patterns: list[str]) -> bool:
+    import fnmatch
+
+    return any(name == p or fnmatch.fnmatch(name, p) for p in patterns)
 
 
 def load_equivalents() -> dict[str, str]:
@@ -91,7 +115,7 @@ def load_equivalents() -> dict[str, str]:
     return {str(k): str(v) for k, v in data.get("equivalent", {}).items()}
 
 
-def run_module(module: Module, *, children: int) -> dict[str, object]:
+def run_module(module: Module, *, children: int, only: list[str] | None = None) -> dict[str, object]:
     sources, tests = _files(module.sources), [t for t in module.tests if (ROOT / t).exists()]
     if not sources or not tests:
         return {"module": module.name, "skipped": "no sources or no tests in this checkout"}
@@ -99,11 +123,12 @@ def run_module(module: Module, *, children: int) -> dict[str, object]:
         work = Path(tmp)
         shutil.copytree(ROOT / "src", work / "src", ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
         shutil.copytree(ROOT / "tests", work / "tests", ignore=shutil.ignore_patterns("__pycache__"))
+        shutil.copytree(ROOT / "benchmarks", work / "benchmarks", ignore=shutil.ignore_patterns("__pycache__"))
         (work / "pyproject.toml").write_text(_pyproject_for(module, sources, tests))
         env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "MPLBACKEND": "Agg"}
         t0 = time.perf_counter()
         run = subprocess.run(
-            [sys.executable, "-m", "mutmut", "run", "--max-children", str(children)],
+            [sys.executable, "-m", "mutmut", "run", "--max-children", str(children), *(only or [])],
             cwd=work,
             env=env,
             capture_output=True,
@@ -121,6 +146,19 @@ def run_module(module: Module, *, children: int) -> dict[str, object]:
         survivors = sorted(
             line.split(":")[0].strip() for line in res.stdout.splitlines() if line.strip().endswith(": survived")
         )
+        if only:  # every status, not only the survivors ("results --all")
+            res = subprocess.run(
+                [sys.executable, "-m", "mutmut", "results", "--all", "true"],
+                cwd=work,
+                env=env,
+                capture_output=True,
+                text=True,
+            )
+            status = dict(
+                (k.strip(), v.strip()) for k, _, v in (ln.rpartition(":") for ln in res.stdout.splitlines()) if k
+            )
+            chosen = {n: status[n] for n in sorted(status) if _match(n, only)}
+            return {"module": module.name, "recheck": chosen}
     return {
         "module": module.name,
         "sources": sources,
@@ -157,6 +195,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--children", type=int, default=2, help="parallel mutant workers (default 2)")
     ap.add_argument("--list-survivors", action="store_true", help="print the unexplained survivors")
     ap.add_argument("--json", type=Path, help="also write the results here")
+    ap.add_argument(
+        "--mutant",
+        action="append",
+        help="re-check only these mutants (names or fnmatch patterns, with one --module): print each one's status",
+    )
     args = ap.parse_args(argv)
     equivalents = load_equivalents()
     chosen = [m for m in MODULES if not args.module or m.name in args.module]
@@ -164,8 +207,12 @@ def main(argv: list[str] | None = None) -> int:
     print("| module | mutants | killed | survived | equivalent | no tests | score | wall (s) |")
     print("|---|---|---|---|---|---|---|---|")
     for module in chosen:
-        result = run_module(module, children=args.children)
+        result = run_module(module, children=args.children, only=args.mutant)
         results.append(result)
+        if "recheck" in result:
+            for name, status in result["recheck"].items():  # type: ignore[union-attr]
+                print(f"    {name}: {status}")
+            continue
         if "stats" not in result:
             print(f"| {module.name} | – | – | – | – | – | {result.get('skipped') or result.get('error')} | – |")
             continue
