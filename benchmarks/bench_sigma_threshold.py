@@ -24,10 +24,10 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-from larkit.statics import solve_statics
 
 from larkit.kinematics import rigidity_matrix
 from larkit.robots import get_robot
+from larkit.statics import solve_statics
 from larkit.trajectory import load_trajectory
 
 FACTOR = 10.0
