@@ -219,7 +219,8 @@ def test_cli_export_xml_and_locomote_simulate(tmp_path, capsys):
     rc = main(["locomote", "tetrahedron", "--max-steps", "30", "--out", str(run), "--quiet", "--simulate"])
     assert rc == 1  # 30 steps do not reach the last waypoint
     physics = json.loads((run / "simulate" / "physics.json").read_text())
-    assert physics["verdict"] in ("follows", "diverges") and physics["frames_simulated"] == 31
+    planned = load_trajectory(run / "trajectory.npz").n_frames  # 31, and one more per roll (its own frame)
+    assert physics["verdict"] in ("follows", "diverges") and physics["frames_simulated"] == planned >= 31
     assert main(["export", str(run / "trajectory.npz"), "--to", str(tmp_path / "robot.xml")]) == 0
     model = mujoco.MjModel.from_xml_path(str(tmp_path / "robot.xml"))
     assert model.nu == 6
