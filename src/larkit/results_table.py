@@ -87,6 +87,17 @@ def readme_block(results: dict[str, Any]) -> str:
         if m == "recovery" and c != "formation"
     ]
     all_done = all(s["completed"] for s in rec)
+    sound = {c: s for (c, m), s in by_kind.items() if m == "sound"}
+    sound_txt = ""
+    if sound:
+        floor = next(iter(sound.values())).get("min_sigma")
+        done = [c for c, s in sound.items() if s["completed"]]
+        not_done = [f"{c} ({s['stop_reason']} at step {s['steps']})" for c, s in sound.items() if not s["completed"]]
+        sound_txt = (
+            f" With the sound guard (`--min-sigma {floor:g}`: sigma of H and of the robot's own R kept at or above "
+            f"it at every frame; not yet the default, docs/soundness.md) these complete: {', '.join(done) or 'none'}"
+            f"; these do not: {', '.join(not_done) or 'none'}."
+        )
     lines = [
         BEGIN,
         "",
@@ -98,7 +109,8 @@ def readme_block(results: dict[str, Any]) -> str:
         f"Without recovery (the paper's controller) these runs stop: {', '.join(stuck) or 'none'}. "
         f"With larkit's recovery {'every run completes' if all_done else 'not every run completes'}; "
         "the recovery ladder switches to the formation cost (and, when stuck, to the nominal shape) "
-        f"for part of the way: formation steps are {', '.join(formation_share) or 'none'} of the steps. "
+        f"for part of the way: formation steps are {', '.join(formation_share) or 'none'} of the steps."
+        f"{sound_txt} "
         f"{'Every run passes' if checked else 'Not every run passes'} `larkit check`: every frame and every "
         "transition between frames (straight-line steps: lengths, exact segment clearance, ground, joint angles "
         "and rates from positions; rolls: lengths unchanged, rigid, a vertex lands, nothing below the ground); "
