@@ -199,6 +199,8 @@ def test_actuator_and_morph_modes_from_the_page(browser, live):
     _poll(lambda: _state(api)["mode"] == "actuator", "the mode chosen in the page reaches the loop")
     _set_number(b, "actuator", k)
     _set_number(b, "length (m)", target)
+    # The page's edits reach the server as separate messages: wait for both before the click reads them.
+    _poll(lambda: int(ui._act.value) == k and abs(float(ui._len.value) - target) < 1e-9, "the page's values arrive")
     _click_button(b, "command length")
     _poll(lambda: _state(api)["status"] == "at length", f"actuator {k} reaches {target} m")
     p = np.array(_state(api)["positions"])
