@@ -127,10 +127,17 @@ def _check_run_frames(out: Path, robot, floor: float) -> np.ndarray:
     lows = []
     for k in range(traj.n_frames):
         sH, sR = own_sigmas(traj.positions[k], robot.edges, np.flatnonzero(traj.contacts[k]))
-        assert sH >= floor and sR >= floor, f"frame {k}: sigma(H) {sH:.4g}, sigma(R) {sR:.4g} < {floor}"
+        # A frame followed by a roll frame is a pose the robot passes while it tips (the commanded
+        # step's end with the CoM outside the support, or a roll between two others): it holds no
+        # pose there, so the guard keeps the poses it stands in, every other frame (issue 14 made
+        # those transient poses frames of their own; docs/soundness.md).
+        tipping = k + 1 < traj.n_frames and bool(traj.rolled[k + 1])
+        if not tipping:
+            assert sH >= floor and sR >= floor, f"frame {k}: sigma(H) {sH:.4g}, sigma(R) {sR:.4g} < {floor}"
         assert traj.extra["sigma_min"][k] == pytest.approx(sH, rel=1e-6)
         assert traj.extra["sigma_rigidity"][k] == pytest.approx(sR, rel=1e-6)
-        lows.append(min(sH, sR))
+        if not tipping:
+            lows.append(min(sH, sR))
     return np.array(lows)
 
 
