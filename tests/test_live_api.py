@@ -321,7 +321,11 @@ def test_bad_content_length_and_an_unwritable_record_dir_get_400(tmp_path):
         assert code == 400 and "cannot record in" in out["error"], out
         with socket.create_connection(("127.0.0.1", api.port), timeout=30) as s:
             s.sendall(b"POST /api/goal HTTP/1.1\r\nHost: x\r\nContent-Length: -5\r\n\r\n")
-            reply = s.recv(4096).decode()
+            # Read to the end of the reply: headers and body may come in separate packets under load.
+            chunks = []
+            while chunk := s.recv(4096):
+                chunks.append(chunk)
+            reply = b"".join(chunks).decode()
         assert reply.startswith("HTTP/1.0 400") and "at most" in reply, reply
         assert loop.running
     finally:
