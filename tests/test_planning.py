@@ -90,6 +90,7 @@ def test_roll_certificate_is_a_lower_bound() -> None:
     roll = roll_until_supported(pos, robot.masses)
     assert roll.rolled
     rng = np.random.default_rng(2)
+    n_not_ok = 0
     for _ in range(4):
         c = roll.positions.mean(axis=0) + rng.normal(scale=0.6, size=3)
         box = Box((float(c[0]), float(c[1]), float(c[2])), tuple(rng.uniform(0.1, 0.5, 3)), float(rng.uniform(0, 3)))
@@ -105,10 +106,19 @@ def test_roll_certificate_is_a_lower_bound() -> None:
                 pts = a[:, None, :] + s[None, :, None] * (b - a)[:, None, :]
                 worst = min(worst, float(point_distance(pts, box).min()) - robot.limits.diameter / 2)
             p = rotate_about_axis(p, pivot.point, pivot.axis, angle)
-        assert bound <= worst + 1e-9
         assert ok == (bound >= 0)
+        if ok:
+            assert bound <= worst + 1e-9  # a lower bound
+        else:
+            # a witness: a value at some angle of the roll, so within the dense samples'
+            # Lipschitz slack (r_max x the sample spacing of the angle) of their minimum
+            radii = [np.linalg.norm(pos - pv.point, axis=1).max() for pv in roll.pivots]  # rigid: any frame
+            slack = max(r * a / 200 for r, a in zip(radii, roll.angles, strict=True))
+            assert worst <= bound + slack
         if worst > 0.05:
             assert ok
+        n_not_ok += not ok
+    assert n_not_ok >= 1  # both branches are exercised
 
 
 def _opts(nodes: int = 30, seed: int = 0) -> PlanOptions:

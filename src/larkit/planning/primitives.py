@@ -14,15 +14,18 @@ distance is Lipschitz in the angle and bisection gives a proven lower bound.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.sparse as sp
 
 from ..constraints import ConstraintOptions
 from ..constraints.obstacles import Obstacle, segment_values
-from ..kinematics import centre_of_mass
+from ..kinematics import centre_of_mass, contact_matrix
 from ..locomotion.contacts import contact_vertices, height_above_ground
 from ..locomotion.controller import CONTACT_LIFT, Controller, LocomotionOptions
+from ..locomotion.lifting import liftable_contacts
 from ..locomotion.paths import WaypointPath
 from ..locomotion.recovery import RecoveryState, after_step, attempts
 from ..locomotion.rolling import RollError, RollResult, roll_until_supported, rotate_about_axis
@@ -53,7 +56,8 @@ class EdgeResult:
     status : str
         ``"rolled"`` (a new support), ``"goal"`` (centre of mass within tolerance of the
         goal), ``"stalled"`` (step budget spent without a roll), ``"infeasible"`` (no
-        certified step), ``"roll_blocked"`` (the roll would hit an obstacle or fail).
+        certified step), ``"roll_blocked"`` (the roll would hit an obstacle or fail), ``"time_budget"``
+        (the deadline passed).
     frames : list of Frame
     path_length : float
         Horizontal distance the centre of mass travelled (m).
@@ -77,8 +81,13 @@ def certify_roll(
 ) -> tuple[bool, float]:
     """Certify the rigid rotations of ``roll`` from ``before`` against ``obstacles``.
 
-    Returns ``(ok, lower_bound)``: the certified smallest ``d - diameter/2`` over the
-    rolls (m); ``ok`` when it is ``>= -atol``.
+    Returns ``(ok, value)`` (m). When ``ok``, ``value`` is a certified lower bound of the
+    smallest ``d - diameter/2`` over the rolls, ``>= -atol``. When not, ``value < -atol``
+    is a witness, ``d - diameter/2`` evaluated at an angle of the roll (or, if the
+    bisection's depth ran out first, the lower bound); the
+    bisection stops at the first such sample (a roll already known to fail need not be
+    bounded further: bisecting a violated row to full depth cost ~2 s per blocked roll
+    near a wall, measured in docs/planning.md).
     """
     if not obstacles or not roll.rolled:
         return True, math.inf
@@ -109,6 +118,9 @@ def certify_roll(
         ga, gb = g(rows, ta), g(rows, tb)
         bound = np.full(k, np.inf)
         for depth in range(_ROLL_DEPTH + 1):
+            seen = float(min(ga.min(), gb.min()))
+            if seen < -atol:
+                return False, seen
             lb = 0.5 * (ga + gb - lip[rows] * (tb - ta))
             done = (lb >= 0) | (depth == _ROLL_DEPTH)
             np.minimum.at(bound, rows[done], np.minimum(lb[done], np.minimum(ga[done], gb[done])))
@@ -134,11 +146,25 @@ def drive(
     goal: np.ndarray | None,
     goal_tolerance: float,
     max_steps: int,
+    deadline: float | None = None,
+    lift: bool = True,
+    lift_margin: float = 2.0,
 ) -> EdgeResult:
     """Drive the centre of mass toward ``target`` ``(2,)`` until a roll, the goal or a stop.
 
     ``ctl.constraints`` (with the obstacles) is used for every step; ``ctl.terrain`` for
     contacts and rolls.
+
+    Parameters
+    ----------
+    deadline : float, optional
+        A ``time.perf_counter()`` instant: checked before every step, so an edge stops
+        within one step's time of it (status ``"time_budget"``).
+    lift : bool
+        Let trailing contacts lift (:func:`larkit.locomotion.lifting.liftable_contacts`)
+        while the contacts held keep the centre of mass ``lift_margin`` commanded steps
+        (``lift_margin x speed x dt`` m) inside their support polygon. No effect on a
+        face of three contacts.
     """
     from ..step import StepOptions, next_config
 
@@ -151,12 +177,26 @@ def drive(
     out = EdgeResult("stalled")
     rstate = RecoveryState()
     com0 = centre_of_mass(pos, robot.masses)[:2]
+    margin = lift_margin * ctl.options.speed * ctl.options.dt
     for _ in range(max_steps):
+        if deadline is not None and time.perf_counter() > deadline:
+            out.status, out.why = "time_budget", "the time budget ran out during the edge"
+            return out
         contacts = contact_vertices(pos, ctl.terrain)
+        com_xy = centre_of_mass(pos, robot.masses)[:2]
+        free = (
+            liftable_contacts(pos, contacts, com_xy, np.asarray(target) - com_xy, margin)
+            if lift
+            else np.zeros(0, dtype=np.int64)
+        )
+        held = np.setdiff1d(contacts, free)
         res = None
         for attempt in attempts(rstate, ctl.options.recovery):
             v = ctl.command(pos, 0, attempt.speed_scale) if attempt.hold_com else None
-            A_eq, b_eq = ctl.equalities(pos, contacts, v, 0.0)
+            A_eq, b_eq = ctl.equalities(pos, held, v, 0.0)
+            if free.size:  # released contacts: no slip while they touch, free to rise
+                A_eq = sp.vstack([A_eq, contact_matrix(robot.n_vertices, free, "xy")], format="csr")
+                b_eq = np.concatenate([b_eq, np.zeros(2 * free.size)])
             res = next_config(
                 robot,
                 pos,
@@ -175,7 +215,8 @@ def drive(
             return out
         rstate = after_step(rstate, attempt)
         new = res.positions.copy()
-        new[contacts] = pos[contacts]
+        new[held] = pos[held]
+        new[free, :2] = pos[free, :2]
         out.steps += 1
         try:
             rolled = roll_until_supported(new, robot.masses, ctl.terrain)
