@@ -195,20 +195,20 @@ def test_unreachable_goal_in_a_closed_box_is_reported() -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="known gap (docs/planning.md): the search dithers along the wall; measured not reached with w = 1.5 "
-    "(25 s budget, 3 variants), w = 3 (124 expansions) and cell-only merging (26 expansions)",
-)
 def test_wall_forces_a_detour_to_the_open_side(tmp_path: Path) -> None:
-    scene = get_scene("wall-detour")  # wall at x = 3 from y = -6 to 1.6; open on +y
+    """The wall at x = 3 spans y = -6 to 1.6: the only way is round its +y end."""
+    scene = get_scene("wall-detour")
     res = plan(get_robot("octahedron"), scene, options=_opts(150))
-    assert res.reached
+    assert res.reached and res.distance_to_goal <= scene.goal_tolerance
     com = res.com
-    crossing = com[np.argmin(np.abs(com[:, 0] - 3.0))]
-    assert crossing[1] > 1.6  # it went round the open end
+    assert com[0, 0] < 2.9 and com[-1, 0] > 3.1  # it started before the wall and ended past it
+    # where the centre of mass's path (frames joined by straight lines) crosses x = 3
+    x, y = com[:, 0] - 3.0, com[:, 1]
+    k = np.flatnonzero(np.sign(x[:-1]) != np.sign(x[1:]))
+    crossings = y[k] + (y[k + 1] - y[k]) * (-x[k]) / (x[k + 1] - x[k])
+    assert crossings.size >= 1 and np.all(crossings > 1.6)  # round the open end, every time
     summary = write_plan(res, tmp_path / "run", figure=False)
-    assert summary["check_ok"]
+    assert summary["check_ok"] and check_trajectory(load_trajectory(tmp_path / "run" / "trajectory.npz")).ok
 
 
 def test_cli_scenes_and_bad_input(tmp_path: Path) -> None:

@@ -14,13 +14,14 @@ import numpy as np
 
 from ..constraints import ConstraintOptions, evaluate_constraints
 from ..errors import InfeasibleStartError, InputError
-from ..kinematics import centre_of_mass
+from ..kinematics import centre_of_mass, lengths
 from ..locomotion.contacts import support_polygon
 from ..locomotion.controller import LocomotionOptions, place_robot
 from ..locomotion.rolling import RollError
 from ..model import Robot
 from ..scene import Scene
 from ..tolerances import TOL
+from .heuristic import GridHeuristic
 from .primitives import make_controller
 from .search import SearchOptions, SearchResult, search
 
@@ -207,9 +208,30 @@ def plan(
         raise InputError(f"max_nodes: must be a positive integer, got {so.max_nodes!r}")
     if not so.time_budget_s > 0:
         raise InputError(f"time_budget_s: must be > 0 s, got {so.time_budget_s}")
+    if so.heuristic not in ("grid", "euclidean"):
+        raise InputError(f"heuristic: expected 'grid' or 'euclidean', got {so.heuristic!r}")
+    if so.inflate is not None and not (math.isfinite(so.inflate) and so.inflate >= 0):
+        raise InputError(f"inflate: must be a number >= 0 m, got {so.inflate}")
     start = place_in_scene(robot, scene)
     ctl = make_controller(robot, scene.terrain, scene.obstacles, options.locomotion)
-    res = search(ctl, start, g, scene.goal_tolerance, _region(scene, start, g, so.margin), so)  # type: ignore[arg-type]
+    region = _region(scene, start, g, so.margin)
+    h = along = None
+    if so.heuristic == "grid":
+        size = float(np.ptp(start[:, :2], axis=0).max())
+        L = float(np.mean(lengths(robot.positions, robot.edges)))
+        grid = GridHeuristic(
+            g,
+            region,
+            scene.obstacles,
+            inflate=0.4 * size if so.inflate is None else so.inflate,
+            resolution=max(0.05, 0.1 * L),
+        )
+        h = grid
+
+        def along(xy: np.ndarray) -> np.ndarray:
+            return grid.waypoint(xy, 3.0 * L)
+
+    res = search(ctl, start, g, scene.goal_tolerance, region, so, heuristic=h, along=along)  # type: ignore[arg-type]
     frames_pos = [start]
     times = [0.0]
     rates: list[np.ndarray] = []

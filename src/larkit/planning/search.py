@@ -25,6 +25,7 @@ from __future__ import annotations
 import heapq
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -65,6 +66,15 @@ class SearchOptions:
         Merge nodes on (contact vertices, cell) (the default, measured in
         docs/planning.md) or, when False, on the cell alone (one node per cell: fewer
         nodes near an obstacle, at the price of completeness over supports).
+    heuristic : str
+        ``"grid"``: the grid distance around the obstacles' footprints
+        (:class:`.heuristic.GridHeuristic`), with an extra edge per node aimed along its
+        path; ``"euclidean"``: the straight line to the goal.
+    inflate : float or None
+        Footprints are inflated by this (m) in the grid heuristic; ``None``: 0.4 x the
+        robot's size.
+    lift : bool
+        Trailing contacts may lift during an edge (:func:`.primitives.drive`).
     """
 
     weight: float = 1.5
@@ -76,6 +86,9 @@ class SearchOptions:
     margin: float | None = None
     seed: int = 0
     merge_contacts: bool = True
+    heuristic: str = "grid"
+    inflate: float | None = None
+    lift: bool = True
 
 
 @dataclass
@@ -123,10 +136,13 @@ class SearchResult:
     plan_time_s: float = 0.0
 
 
-def _targets(ctl: Controller, node: Node, reach: float, goal: np.ndarray) -> list[np.ndarray]:
-    """Aim points: beyond the middle of each support edge, and the goal."""
+def _targets(
+    ctl: Controller, node: Node, reach: float, goal: np.ndarray, along: np.ndarray | None = None
+) -> list[np.ndarray]:
+    """Aim points: the goal (or ``along``, a point on the heuristic's path), and beyond the
+    middle of each support edge."""
     pos = node.positions
-    out = [goal.copy()]
+    out = [goal.copy() if along is None else np.asarray(along, dtype=np.float64)]
     poly = support_polygon(pos, np.asarray(node.contacts, dtype=np.int64))
     if poly.k >= 2:
         pts = pos[poly.vertices, :2]
@@ -149,18 +165,28 @@ def search(
     goal_tolerance: float,
     region: tuple[float, float, float, float],
     options: SearchOptions = SearchOptions(),
+    heuristic: Callable[[np.ndarray], float] | None = None,
+    along: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> SearchResult:
     """Weighted A* from the configuration ``start`` ``(n, 3)`` to ``goal`` ``(2,)``.
 
     ``region`` ``(xmin, ymin, xmax, ymax)`` bounds the centre of mass of every node (m).
+    ``heuristic(com_xy)``: the cost-to-go (m); default the straight line to the goal.
+    ``along(com_xy)``: a point to aim the first edge of a node at instead of the goal
+    (:meth:`.heuristic.GridHeuristic.waypoint`). The time budget is checked before every
+    motion step of an edge, so it holds within one step's time.
     """
     t0 = time.perf_counter()
+    deadline = t0 + options.time_budget_s if math.isfinite(options.time_budget_s) else None
     robot = ctl.robot
     L = float(np.mean(lengths(robot.positions, robot.edges)))
     cell = options.cell if options.cell is not None else 0.3 * L
     reach = options.reach if options.reach is not None else 0.5 * L
     rng = np.random.default_rng(options.seed)
     goal = np.asarray(goal, dtype=np.float64)
+
+    def h_of(com: np.ndarray) -> float:
+        return float(np.hypot(*(com - goal))) if heuristic is None else float(heuristic(com))
 
     def key(pos: np.ndarray, com: np.ndarray) -> tuple[Any, ...]:
         c = tuple(int(v) for v in contact_vertices(pos, ctl.terrain)) if options.merge_contacts else ()
@@ -170,7 +196,7 @@ def search(
     root = Node(0, start, tuple(int(v) for v in contact_vertices(start, ctl.terrain)), com0, 0.0, -1, [], 0, 0)
     nodes = [root]
     best_g = {key(start, com0): 0.0}
-    heap: list[tuple[float, int, int]] = [(options.weight * float(np.hypot(*(com0 - goal))), 0, 0)]
+    heap: list[tuple[float, int, int]] = [(options.weight * h_of(com0), 0, 0)]
     counter = 1
     expanded = tried = 0
     rejected: dict[str, int] = {}
@@ -201,7 +227,12 @@ def search(
             if node.g > best_g.get(key(node.positions, node.com), math.inf) + 1e-12:
                 continue  # a cheaper way to this state was found after it was queued
             expanded += 1
-            targets = _targets(ctl, node, reach, goal)
+            aim = None
+            if along is not None:
+                aim = along(node.com)
+                if float(np.hypot(*(aim - goal))) <= 1e-9:
+                    aim = None
+            targets = _targets(ctl, node, reach, goal, aim)
             order = [0, *(1 + rng.permutation(len(targets) - 1))]
             for k in order:
                 tried += 1
@@ -212,7 +243,11 @@ def search(
                     goal=goal,
                     goal_tolerance=goal_tolerance,
                     max_steps=options.max_steps_per_edge,
+                    deadline=deadline,
+                    lift=options.lift,
                 )
+                if edge.status == "time_budget":
+                    return result(False, "time_budget", closest)
                 if edge.status not in ("rolled", "goal"):
                     rejected[edge.status] = rejected.get(edge.status, 0) + 1
                     continue
@@ -244,7 +279,7 @@ def search(
                 nodes.append(child)
                 if np.hypot(*(com - goal)) < np.hypot(*(nodes[closest].com - goal)):
                     closest = child.index
-                h = float(np.hypot(*(com - goal)))
+                h = h_of(com)
                 heapq.heappush(heap, (child.g + options.weight * h, counter, child.index))
                 counter += 1
     except KeyboardInterrupt:
