@@ -2,8 +2,11 @@
 
 The trajectory records the scene (key ``scene``) and its terrain, so ``larkit check`` and
 the viewer see the obstacles; the summary holds the issue's keys and the independent
-checker's verdict (``max_constraint_violation``: the largest amount, metres, by which any
-constraint is violated in any frame; 0 when all hold).
+checker's verdict: ``max_constraint_violation`` (m), the largest amount by which any
+constraint measured in metres (lengths, ground, clearance, obstacles, ...) is violated in
+any frame, 0 when all hold; ``constraint_violation_by_kind``, every check's largest
+violation in its own unit (``{"name": {"violation": v, "unit": "m" | "rad" | "m/s"}}``),
+so an angle or a rate is never compared with a distance; ``check_ok`` covers them all.
 """
 
 from __future__ import annotations
@@ -101,14 +104,20 @@ def write_plan(result: PlanResult, out_dir: str | Path, *, figure: bool = True) 
         },
     )
     report = check_trajectory(traj)
-    worst = min((c.worst for c in report.results), default=math.inf)
+    by_kind = {
+        c.name: {"violation": max(0.0, -float(c.worst)) if math.isfinite(c.worst) else 0.0, "unit": c.unit}
+        for c in report.results
+    }
+    metres = [v["violation"] for v in by_kind.values() if v["unit"] == "m"]
     summary = dict(result.summary())
     summary.update(
         {
             "robot": result.robot.name,
             "scene": result.scene.name,
             "goal": result.goal.tolist(),
-            "max_constraint_violation": max(0.0, -float(worst)),
+            "max_constraint_violation": max(metres, default=0.0),
+            "max_constraint_violation_unit": "m",
+            "constraint_violation_by_kind": by_kind,
             "check_ok": bool(report.ok),
             "complete": True,
             "check": {c.name: (c.worst if math.isfinite(c.worst) else None) for c in report.results},
