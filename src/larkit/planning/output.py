@@ -104,11 +104,9 @@ def write_plan(result: PlanResult, out_dir: str | Path, *, figure: bool = True) 
         },
     )
     report = check_trajectory(traj)
-    by_kind = {
-        c.name: {"violation": max(0.0, -float(c.worst)) if math.isfinite(c.worst) else 0.0, "unit": c.unit}
-        for c in report.results
-    }
-    metres = [v["violation"] for v in by_kind.values() if v["unit"] == "m"]
+    violation = {c.name: max(0.0, -float(c.worst)) if math.isfinite(c.worst) else 0.0 for c in report.results}
+    by_kind = {c.name: {"violation": violation[c.name], "unit": c.unit} for c in report.results}
+    metres = [violation[c.name] for c in report.results if c.unit == "m"]
     summary = dict(result.summary())
     summary.update(
         {
