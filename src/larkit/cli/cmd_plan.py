@@ -29,7 +29,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", metavar="DIR", help="run directory (default plan-ROBOT-SCENE)")
     p.add_argument("--max-nodes", type=int, default=200, help="node expansions before giving up (default 200)")
     p.add_argument("--time-budget", type=float, default=math.inf, metavar="S", help="seconds before giving up")
-    p.add_argument("--weight", type=float, default=1.5, help="A* weight w >= 1 of f = g + w h (default 1.5)")
+    p.add_argument("--weight", type=float, default=2.5, help="A* weight w >= 1 of f = g + w h (default 2.5)")
+    p.add_argument(
+        "--heuristic",
+        choices=("grid", "euclidean"),
+        default="grid",
+        help="cost-to-go h: grid distance round the obstacles (default) or the straight line",
+    )
     p.add_argument("--seed", type=int, default=0, help="seed of the edge order (default 0)")
     p.add_argument("--quiet", action="store_true", help="no report on stdout")
     p.set_defaults(func=run_plan)
@@ -67,7 +73,11 @@ def run_plan(args: argparse.Namespace) -> int:
         raise InputError(f"--weight: must be a number >= 1, got {args.weight}")
     opts = PlanOptions(
         search=SearchOptions(
-            weight=args.weight, max_nodes=args.max_nodes, time_budget_s=args.time_budget, seed=args.seed
+            weight=args.weight,
+            max_nodes=args.max_nodes,
+            time_budget_s=args.time_budget,
+            seed=args.seed,
+            heuristic=args.heuristic,
         )
     )
     out = Path(args.out or f"plan-{robot.name}-{scene.name}".replace("/", "_"))

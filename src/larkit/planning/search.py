@@ -46,7 +46,9 @@ class SearchOptions:
     Attributes
     ----------
     weight : float
-        ``w`` of ``f = g + w h`` (>= 1).
+        ``w`` of ``f = g + w h`` (>= 1). 2.5 by measurement with the grid heuristic
+        (docs/planning.md: 127 expansions over the wall scenes' 9 variants, all reached,
+        against 1.5's more).
     max_nodes : int
         Node expansions after which the search gives up.
     time_budget_s : float
@@ -77,7 +79,7 @@ class SearchOptions:
         Trailing contacts may lift during an edge (:func:`.primitives.drive`).
     """
 
-    weight: float = 1.5
+    weight: float = 2.5
     max_nodes: int = 200
     time_budget_s: float = math.inf
     cell: float | None = None
