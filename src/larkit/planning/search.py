@@ -47,8 +47,8 @@ class SearchOptions:
     ----------
     weight : float
         ``w`` of ``f = g + w h`` (>= 1). 2.5 by measurement with the grid heuristic
-        (docs/planning.md: 127 expansions over the wall scenes' 9 variants, all reached,
-        against 1.5's more).
+        (``benchmarks/planning_weights.py``, docs/planning.md: fewer expansions on the
+        wall scenes than 1.5, all reached by both).
     max_nodes : int
         Node expansions after which the search gives up.
     time_budget_s : float
@@ -119,7 +119,7 @@ class SearchResult:
         ``"reached"``, ``"exhausted"`` (no certified edge leads further: unreachable in
         the region), ``"node_budget"``, ``"time_budget"`` or ``"interrupted"``.
     path : list of Node
-        From the start to the goal node (or to the node closest to the goal).
+        From the start to the goal node (or to the node of least cost-to-go).
     nodes_expanded : int
     nodes_created : int
     edges_tried : int
@@ -279,9 +279,9 @@ def search(
                     continue
                 best_g[kk] = child.g
                 nodes.append(child)
-                if np.hypot(*(com - goal)) < np.hypot(*(nodes[closest].com - goal)):
-                    closest = child.index
                 h = h_of(com)
+                if h < h_of(nodes[closest].com):  # the best partial plan: least cost-to-go
+                    closest = child.index
                 heapq.heappush(heap, (child.g + options.weight * h, counter, child.index))
                 counter += 1
     except KeyboardInterrupt:
