@@ -13,6 +13,8 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 from larkit.planning import PlanOptions, SearchOptions, plan
 from larkit.robots import get_robot
 
@@ -28,15 +30,25 @@ def main() -> None:
     ap.add_argument("--heuristic", default="grid")
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--max-nodes", type=int, default=120)
+    ap.add_argument("--inflate-factor", type=float, default=None, help="footprint inflation over the robot's size")
     args = ap.parse_args()
     robot = get_robot(args.robot)
+    inflate = None
+    if args.inflate_factor is not None:  # the robot's size as the planner takes it: its start footprint
+        from larkit.planning.planner import place_in_scene
+        from larkit.scene import get_scene
+
+        start = place_in_scene(robot, get_scene("flat"))
+        inflate = args.inflate_factor * float(np.ptp(start[:, :2], axis=0).max())
     head = ("kind", "seed", "weight", "reached", "expanded", "edges", "rolls", "time (s)")
     print("{:<14} {:>4} {:>6} {:>7} {:>8} {:>5} {:>5} {:>8}".format(*head))
     total: dict[float, int] = {}
     for w in (float(v) for v in args.weights.split(",")):
         for kind in args.kinds.split(","):
             for seed in range(args.seeds):
-                so = SearchOptions(max_nodes=args.max_nodes, time_budget_s=600.0, weight=w, heuristic=args.heuristic)
+                so = SearchOptions(
+                    max_nodes=args.max_nodes, time_budget_s=600.0, weight=w, heuristic=args.heuristic, inflate=inflate
+                )
                 t0 = time.perf_counter()
                 r = plan(robot, variant(kind, seed), options=PlanOptions(search=so))
                 s = r.search
