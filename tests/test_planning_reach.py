@@ -188,3 +188,14 @@ def test_time_budget_holds_inside_an_expansion(monkeypatch: pytest.MonkeyPatch) 
     ctl = make_controller(octa, None, (), PlanOptions().locomotion)
     out = drive(ctl, pos, np.array([5.0, 0.0]), goal=None, goal_tolerance=0.3, max_steps=40, deadline=-1.0)
     assert out.status == "time_budget" and out.steps == 0 and not out.frames
+
+
+@pytest.mark.parametrize(
+    ("opts", "match"),
+    [({"heuristic": "manhattan"}, r"heuristic: expected 'grid' or 'euclidean'"), ({"inflate": -1.0}, r"inflate: must")],
+)
+def test_bad_search_options_are_named(opts: dict, match: str) -> None:
+    from larkit.errors import InputError
+
+    with pytest.raises(InputError, match=match):
+        plan(get_robot("octahedron"), get_scene("flat"), options=PlanOptions(search=SearchOptions(**opts)))
