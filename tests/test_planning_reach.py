@@ -106,6 +106,18 @@ def test_grid_heuristic_goes_round_the_open_end_of_a_wall() -> None:
     aim = h.waypoint(start, 3.0)
     assert aim[1] > 1.6 and aim[0] < 3.2  # toward the open end, before the wall
     np.testing.assert_array_equal(h.waypoint(goal + 0.05, 3.0), goal)  # near the goal: the goal itself
+    # the aim from anywhere (inside the inflated margin too) is seen without crossing the wall
+    rng = np.random.default_rng(5)
+    s = np.linspace(0.0, 1.0, 400)[:, None]
+    for xy in rng.uniform([-1.0, -5.0], [8.0, 4.0], size=(40, 2)):
+        if footprint_distance(xy, wall)[0] == 0.0:
+            continue
+        aim = h.waypoint(xy, 3.0)
+        assert np.all(footprint_distance(xy + s * (aim - xy), wall) > 0.0), (xy, aim)
+        if xy[0] > 3.2:  # past the wall the goal is in plain sight
+            np.testing.assert_array_equal(aim, goal)
+    open_h = GridHeuristic(goal, (-2.0, -3.0, 7.0, 4.0), [], inflate=0.4, resolution=0.1)
+    np.testing.assert_array_equal(open_h.waypoint(start, 3.0), goal)  # open ground: straight at the goal
 
 
 def _hull_margin(points: np.ndarray, xy: np.ndarray) -> float:

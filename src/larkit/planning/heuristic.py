@@ -84,9 +84,13 @@ class GridHeuristic:
         X, Y = np.meshgrid(gx, gy)  # (ny, nx)
         pts = np.stack([X.ravel(), Y.ravel()], axis=1)
         weight = np.ones(pts.shape[0])
+        solid = np.zeros(pts.shape[0], dtype=bool)
         for o in obstacles:
-            weight[footprint_distance(pts, o) <= inflate] = blocked_cost
+            d = footprint_distance(pts, o)
+            weight[d <= inflate] = blocked_cost
+            solid |= d <= 0.5 * self.res  # the footprint itself, at least one cell across
         self.blocked = (weight > 1.0).reshape(self.ny, self.nx)
+        self.solid = solid.reshape(self.ny, self.nx)
         idx = np.arange(pts.shape[0]).reshape(self.ny, self.nx)
         rows, cols, vals = [], [], []
         for di, dj in ((0, 1), (1, 0), (1, 1), (1, -1)):
@@ -114,11 +118,33 @@ class GridHeuristic:
         centre = self.origin + self.res * np.array([i, j])
         return float(self.field[j, i] + math.hypot(*(np.asarray(xy) - centre)))
 
+    def _clear(self, a: np.ndarray, b: np.ndarray) -> bool:
+        """Whether the segment from ``a`` to ``b`` crosses no blocked cell (sampled at a
+        quarter cell); a start inside the inflated margin may leave it first, but never
+        through a footprint."""
+        n = max(2, math.ceil(4.0 * float(np.hypot(*(b - a))) / self.res) + 1)
+        pts = a + np.linspace(0.0, 1.0, n)[:, None] * (b - a)
+        ij = np.rint((pts - self.origin) / self.res).astype(int)
+        i = np.clip(ij[:, 0], 0, self.nx - 1)
+        j = np.clip(ij[:, 1], 0, self.ny - 1)
+        if np.any(self.solid[j, i]):
+            return False
+        hit = self.blocked[j, i]
+        free = np.flatnonzero(~hit)
+        return bool(free.size) and not bool(np.any(hit[free[0] :]))
+
     def waypoint(self, xy: np.ndarray, ahead: float) -> np.ndarray:
-        """A point about ``ahead`` m along the grid's shortest path from ``xy`` to the goal
-        (steepest descent of the field over the 8 neighbours), or the goal if nearer."""
+        """Where to aim from ``xy``: the goal if the straight line to it is clear;
+        otherwise the farthest point, within ``ahead`` m along the grid's shortest path
+        (steepest descent of the field over the 8 neighbours), that ``xy`` sees in a
+        straight line (the string pulled taut: the 8-connected path's zigzag would turn
+        the aim by up to 22.5 degrees)."""
+        xy = np.asarray(xy, dtype=np.float64)
+        if self._clear(xy, self.goal):
+            return self.goal.copy()
         i, j = self._cell(xy)
         travelled = 0.0
+        path = []
         while travelled < ahead and (i, j) != self._goal_cell:
             best, nxt = self.field[j, i], None
             for di in (-1, 0, 1):
@@ -130,6 +156,10 @@ class GridHeuristic:
                 break
             travelled += self.res * math.hypot(nxt[0] - i, nxt[1] - j)
             i, j = nxt
+            path.append(self.origin + self.res * np.array([float(i), float(j)]))
         if (i, j) == self._goal_cell:
-            return self.goal.copy()
-        return self.origin + self.res * np.array([float(i), float(j)])
+            path[-1:] = [self.goal.copy()]
+        for p in reversed(path):
+            if self._clear(xy, p):
+                return p
+        return path[0] if path else self.goal.copy()
