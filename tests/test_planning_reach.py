@@ -211,3 +211,14 @@ def test_bad_search_options_are_named(opts: dict, match: str) -> None:
 
     with pytest.raises(InputError, match=match):
         plan(get_robot("octahedron"), get_scene("flat"), options=PlanOptions(search=SearchOptions(**opts)))
+
+
+@pytest.mark.slow
+def test_a_lattice_robot_plans_across_the_flat_scene(tmp_path: Path) -> None:
+    """octet-2x2x1 over the built-in flat scene, 5 m: several rolls, every frame checked."""
+    lat = get_robot("octet-2x2x1")
+    scene = get_scene("flat")
+    res = plan(lat, scene, options=PlanOptions(search=SearchOptions(max_nodes=30)))
+    assert res.reached and res.distance_to_goal <= scene.goal_tolerance and res.rolls >= 3
+    summary = write_plan(res, tmp_path / "run", figure=False)
+    assert summary["check_ok"] and check_trajectory(load_trajectory(tmp_path / "run" / "trajectory.npz")).ok
