@@ -157,6 +157,29 @@ def test_table_files_hold_the_journal_rows(tmp_path: Path) -> None:
     assert again.load() == 2 and again.rows["b"]["status"] == "ok"
 
 
+def test_an_interrupt_between_journal_and_memory_leaves_the_table_equal_to_the_journal(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # The signal lands after a row's journal line is written, before the row is in memory.
+    table = ResultsTable(tmp_path, ["a", "b"], leading=["speed"])
+    table.record({"run": "a", "speed": 0.1, "status": "ok"})
+    real_fsync = os.fsync
+
+    def interrupted(fd: int) -> None:
+        real_fsync(fd)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(table, "_last_sync", -1e9)
+    monkeypatch.setattr(os, "fsync", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        table.record({"run": "b", "speed": 0.2, "status": "ok"})
+    monkeypatch.setattr(os, "fsync", real_fsync)
+    assert "b" not in table.rows  # the half-updated state the race leaves
+    table.catch_up()
+    with (tmp_path / "results.csv").open() as fh:
+        assert [r["run"] for r in csv.DictReader(fh)] == [r["run"] for r in read_journal(tmp_path)] == ["a", "b"]
+
+
 def test_figures_of_each_metric_against_each_swept_parameter(tmp_path: Path) -> None:
     from larkit.sweep.figures import plot_metrics
 

@@ -128,7 +128,7 @@ def run_sweep(settings: SweepSettings, say: Callable[[str], None] = print) -> di
                     with open_client(settings.workers, settings.scheduler) as client:
                         run_tasks(client, execute_run, tasks, on_attempt, retries=1)
             except KeyboardInterrupt:
-                table.flush()
+                table.catch_up()
                 say(f"larkit sweep: interrupted; finished results are in {out}; continue with --resume")
                 raise
     finally:

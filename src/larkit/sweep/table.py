@@ -123,6 +123,16 @@ class ResultsTable:
         self._last_flush = time.monotonic()
         self._flush_cost = self._last_flush - t0
 
+    def catch_up(self) -> None:
+        """After an interrupt: the journal is the record, so re-read it and rewrite the tables.
+
+        A signal can land between a row's journal line and its entry in ``rows``; the table
+        then follows the journal, not the half-updated memory.
+        """
+        self.close()
+        self.load()
+        self.flush()
+
     def close(self) -> None:
         if self._fh is not None:
             os.fsync(self._fh.fileno())
