@@ -40,6 +40,7 @@ from .contacts import contact_rows, contact_vertices, height_above_ground
 from .paths import WaypointPath
 from .recovery import Attempt, RecoveryState, after_step, attempts
 from .rolling import RollError, roll_until_supported, settle
+from .sound_recovery import ascent_velocity, ladder
 
 __all__ = ["CONTACT_LIFT", "COSTS", "LocomotionOptions", "StepRecord", "make_objective", "place_robot"]
 
@@ -224,6 +225,8 @@ class Controller:
         self._formation = make_objective("formation", robot, robot.positions, self.nominal)
         #: Length (m) of the failed actuator, fixed at the first frame at or after its failure.
         self.locked_length: float | None = None
+        #: The recovery ladder: with the guard on, the one with the sigma ascent (sound_recovery).
+        self.levels, self.holds = ladder(options.min_sigma is not None)
 
     def failed(self, t: float) -> bool:
         """Whether the fault (if any) is active at time ``t`` (s)."""
@@ -327,13 +330,21 @@ class Controller:
         t0 = time.perf_counter()
         contacts = contact_vertices(positions, self.terrain)
         failures: list[dict[str, Any]] = []
-        for attempt in attempts(rstate, self.options.recovery):
+        for attempt in attempts(rstate, self.options.recovery, self.levels):
             v = self.command(positions, waypoint, attempt.speed_scale) if attempt.hold_com else None
             A_eq, b_eq = self.equalities(positions, contacts, v, t)
+            if attempt.objective == "sigma":  # the guarded ladder's ascent (sound_recovery)
+                assert self.options.min_sigma is not None
+                from ..objectives import Tracking
+
+                vel = ascent_velocity(self.robot, positions, A_eq, self.options.speed, self.options.min_sigma)
+                objective: Any = Tracking(vel)
+            else:
+                objective = self.objective(attempt, positions)
             res = next_config(
                 self.robot,
                 positions,
-                self.objective(attempt, positions),
+                objective,
                 self.options.dt,
                 A_eq=A_eq,
                 b_eq=b_eq,
@@ -401,7 +412,7 @@ class Controller:
             commanded=commanded if rolled.rolled else None,
             roll_frames=roll_frames,
         )
-        return record, after_step(rstate, attempt), None
+        return record, after_step(rstate, attempt, self.holds), None
 
     def frame_sigmas(self, positions: np.ndarray) -> tuple[float, float]:
         """``(sigma_min(H), sigma_R)`` at a frame, ``H = [R; C]`` with the frame's own contacts."""

@@ -95,21 +95,22 @@ class RecoveryState:
     events: int = 0
 
 
-def attempts(state: RecoveryState, enabled: bool) -> tuple[Attempt, ...]:
-    """The attempts to try for the next step, in order."""
+def attempts(state: RecoveryState, enabled: bool, levels: tuple[Attempt, ...] = LEVELS) -> tuple[Attempt, ...]:
+    """The attempts to try for the next step, in order (``levels``: the ladder; the
+    guarded one is :data:`larkit.locomotion.sound_recovery.SOUND_LEVELS`)."""
     if not enabled:
-        return LEVELS[:1]
-    return LEVELS[state.level :]
+        return levels[:1]
+    return levels[state.level :]
 
 
-def after_step(state: RecoveryState, taken: Attempt) -> RecoveryState:
-    """The state after a feasible step taken with ``taken``."""
+def after_step(state: RecoveryState, taken: Attempt, holds: tuple[int, ...] = HOLD_STEPS) -> RecoveryState:
+    """The state after a feasible step taken with ``taken`` (``holds``: the ladder's hold steps)."""
     if taken.level > state.level:
-        return RecoveryState(taken.level, HOLD_STEPS[taken.level], state.events + 1)
+        return RecoveryState(taken.level, holds[taken.level], state.events + 1)
     if state.level == 0:
         return state
     left = state.left - 1
     if left > 0:
         return RecoveryState(state.level, left, state.events)
     level = state.level - 1
-    return RecoveryState(level, HOLD_STEPS[level], state.events)
+    return RecoveryState(level, holds[level], state.events)

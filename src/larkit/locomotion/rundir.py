@@ -78,7 +78,7 @@ def summarize(
         "roll_steps": _roll_steps(traj),
         "recoveries": int(x["ctl_events"][-1]),
         "recovery_steps": int(np.count_nonzero(x["step_level"] > 0)),
-        "steps_by_cost": _steps_by_cost(traj, run["options"]["cost"]),
+        "steps_by_cost": _steps_by_cost(traj, run["options"]["cost"], run["options"].get("min_sigma") is not None),
         "time_s": float(traj.time[-1]),
         "com_path_rms_error_m": float(np.sqrt(np.mean(err**2))),
         "com_path_max_error_m": float(np.max(err)),
@@ -107,10 +107,13 @@ def summarize(
     return summary
 
 
-def _steps_by_cost(traj: Any, cost: str) -> dict[str, int]:
+def _steps_by_cost(traj: Any, cost: str, guarded: bool = False) -> dict[str, int]:
     """How many commanded steps used each objective: recovery levels switch to the
-    formation cost and to the nominal shape (``recovery.LEVELS``)."""
-    from .recovery import LEVELS
+    formation cost and to the nominal shape (``recovery.LEVELS``; with the sound guard
+    ``sound_recovery.SOUND_LEVELS``, whose level 3 raises sigma)."""
+    from .sound_recovery import ladder
+
+    LEVELS = ladder(guarded)[0]
 
     level = np.asarray(traj.extra["step_level"])[1:]
     if _rolls_are_frames(traj):
