@@ -127,17 +127,18 @@ def _check_run_frames(out: Path, robot, floor: float) -> np.ndarray:
     lows = []
     for k in range(traj.n_frames):
         sH, sR = own_sigmas(traj.positions[k], robot.edges, np.flatnonzero(traj.contacts[k]))
-        # A frame followed by a roll frame is a pose the robot passes while it tips (the commanded
-        # step's end with the CoM outside the support, or a roll between two others): it holds no
-        # pose there, so the guard keeps the poses it stands in, every other frame (issue 14 made
-        # those transient poses frames of their own; docs/soundness.md).
+        # sigma(R) does not depend on the contacts, and a roll is a rigid motion: it holds at
+        # EVERY frame. sigma(H) is checked at every pose the robot stands in: a frame followed
+        # by a roll frame (the commanded step's end with the CoM outside the support, or a roll
+        # between two others) is a pose of a fall, not in static equilibrium, and H's contact
+        # rows there do not hold it (docs/soundness.md).
         tipping = k + 1 < traj.n_frames and bool(traj.rolled[k + 1])
+        assert sR >= floor, f"frame {k}: sigma(R) {sR:.4g} < {floor}"
         if not tipping:
-            assert sH >= floor and sR >= floor, f"frame {k}: sigma(H) {sH:.4g}, sigma(R) {sR:.4g} < {floor}"
+            assert sH >= floor, f"frame {k}: sigma(H) {sH:.4g} < {floor}"
         assert traj.extra["sigma_min"][k] == pytest.approx(sH, rel=1e-6)
         assert traj.extra["sigma_rigidity"][k] == pytest.approx(sR, rel=1e-6)
-        if not tipping:
-            lows.append(min(sH, sR))
+        lows.append(sR if tipping else min(sH, sR))
     return np.array(lows)
 
 
@@ -169,6 +170,19 @@ def test_pyramid34_min_rate_s_completes_under_the_default_guard_never_below_it(t
     s = run_locomotion(robot, lambda c: resolve_path("s-curve", c), opts, tmp_path / "s", figures=False)
     assert s["completed"] and s["check_ok"]
     _check_run_frames(tmp_path / "s", robot, DEFAULT_MIN_SIGMA)
+
+
+@pytest.mark.slow
+def test_pyramid34_formation_s_completes_under_the_guard_never_below_it(tmp_path):
+    """docs/soundness.md: with the ascent rung (locomotion/sound_recovery.py) the formation S,
+    which stalled at the floor without it, completes; every frame checked by its own SVD."""
+    robot = get_robot("pyramid34")
+    opts = LocomotionOptions(cost="formation", min_sigma=0.002)
+    s = run_locomotion(robot, lambda c: resolve_path("s-curve", c), opts, tmp_path / "s", figures=False)
+    assert s["completed"] and s["check_ok"]
+    assert s["steps_by_cost"].get("sigma", 0) > 0, "the run must have needed the ascent rung"
+    lows = _check_run_frames(tmp_path / "s", robot, 0.002)
+    assert lows.min() >= 0.002
 
 
 def test_guarded_morph_keeps_the_robots_own_rigidity(tmp_path):

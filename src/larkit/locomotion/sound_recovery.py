@@ -66,8 +66,9 @@ def ascent_direction(
     gradients ``g_i`` (:func:`larkit.step.sigma.sigma_min_gradient`) projected on the
     motions that keep the equalities (``A_eq d = 0``: contacts held, the centre of mass
     still, a locked actuator), ``d`` is the least-norm solution of ``g_i . d >= 1`` for
-    all ``i``: ``d = Q G_Q^T lam`` with ``lam >= 0`` from non-negative least squares on
-    ``G_Q G_Q^T lam = 1`` (``Q`` an orthonormal basis of the null space of ``A_eq``).
+    all ``i``: ``d = Q G_Q^T lam``, ``lam >= 0`` the solution of the dual
+    ``min 1/2 ||G_Q^T lam||^2 - 1^T lam`` (``Q`` an orthonormal basis of the null space of
+    ``A_eq``, ``G_Q = G Q``), solved as non-negative least squares.
 
     Parameters
     ----------
@@ -100,7 +101,10 @@ def ascent_direction(
     G = np.array([sigma_min_gradient(positions, edges, U[:, i], Vt[i]) for i in idx])
     Q = scipy.linalg.null_space(A_eq.toarray()) if A_eq.shape[0] else np.eye(N)
     GQ = G @ Q
-    lam, _ = nnls(GQ @ GQ.T, np.ones(len(idx)))
+    # the dual, min 1/2 ||GQ^T lam||^2 - 1^T lam over lam >= 0, as a non-negative least
+    # squares problem: with GQ w = 1, it is 1/2 ||GQ^T lam - w||^2 up to a constant
+    w = np.linalg.lstsq(GQ, np.ones(len(idx)), rcond=None)[0]
+    lam, _ = nnls(GQ.T, w)
     d = Q @ (GQ.T @ lam)
     norm = float(np.linalg.norm(d))
     return (d / norm if norm > 0 else np.zeros(N)), float(s[k])
