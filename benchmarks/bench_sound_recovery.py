@@ -102,7 +102,7 @@ def s_runs(costs: list[str], out: Path) -> None:
         d = out / cost
         s = larkit.locomote(
             "pyramid34", path="s-curve", cost=cost, min_sigma=TOL.sound_sigma, out=d, figures=False, progress=False
-        )
+        ).summary
         traj = load_trajectory(d / "trajectory.npz")
         sH, sR, tipH = [], [], []
         for k in range(traj.n_frames):

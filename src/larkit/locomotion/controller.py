@@ -78,8 +78,9 @@ class LocomotionOptions:
         and the robot's own rigidity (the (3n-6)-th singular value of R) at or above this
         at every frame (the motion step's ``keep_singular_value``; a step whose roll would
         land below it is rejected and the recovery ladder tries its next attempt); both are
-        recorded with every frame, at the frame with its own contacts. ``None``: off (the
-        paper). The CLI's default is ``DEFAULT_MIN_SIGMA``.
+        recorded with every frame, at the frame with its own contacts; the recovery ladder is
+        the guarded one, with a rung that raises sigma(R) (:mod:`.sound_recovery`). ``None``:
+        off (the paper). The CLI's default is ``DEFAULT_MIN_SIGMA``.
     force_limits : bool
         Keep every frame statically feasible (:mod:`larkit.constraints.forces`): the
         robot's force limits, the friction cone of ``mu``, contacts that push; a roll

@@ -20,8 +20,9 @@ level  objective                                 CoM speed    CoM rows     margi
 ====== ========================================= ============ ============ ========
 
 The rung is held for ``SOUND_HOLD_STEPS[3]`` steps: measured at the stall of the guarded
-formation S (frame 140), 20 ascent steps raise sigma(R) from 0.0020 to 0.045 with the
-centre of mass held (``benchmarks/bench_sound_recovery.py``). Every ascent step is a
+formation S (step 142, where the rung is first taken), 20 ascent steps raise sigma(R) from
+the floor 0.0020 to 0.040 with the centre of mass held, while 20 steps back toward the
+nominal shape leave it at 0.0020 (``benchmarks/bench_sound_recovery.py``). Every ascent step is a
 motion step of Algorithm 1 like any other: certified, and under the guard's own cuts.
 
 With the guard off none of this is used: the paper's ladder is unchanged.
