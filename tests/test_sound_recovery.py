@@ -46,32 +46,44 @@ def _held(n: int, vertices: list[int]) -> np.ndarray:
 
 
 @pytest.mark.parametrize("seed", range(5))
-def test_ascent_direction_is_the_least_norm_raise_of_every_low_singular_value(seed):
+@pytest.mark.parametrize("floor_scale", [1.0, 0.05])
+def test_ascent_direction_is_the_least_norm_raise_of_every_low_singular_value(seed, floor_scale):
+    """Against finite-difference gradients of numpy's singular values (of R and of H = [R; C])
+    and cvxpy's least-norm QP. ``floor_scale`` 1: the floor at sigma(R); 0.05: far below it."""
     rng = np.random.default_rng(seed)
     p, edges = _random_framework(rng)
     n = p.shape[0]
-    s = _svals(p, edges)
-    k = 3 * n - 7
-    if s[k] < 1e-4:
-        pytest.fail(f"seed {seed}: the random framework is not rigid enough to test (sigma_R {s[k]:.2g})")
-    floor = s[k]  # the cluster is every singular value below 3 x the smallest: several of them
-    cluster = [i for i in range(k + 1) if s[i] < TOL.sigma_cluster * floor]
-    # two held vertices and a centre-of-mass-like row: the equalities the ascent must keep
-    A = np.vstack([_held(n, [0, 1]), np.tile(np.eye(3)[:2], n) / n])
+    C = _held(n, [0, 1, 2])
+
+    def svals_R(q):
+        return _svals(q, edges)[: 3 * n - 6]
+
+    def svals_H(q):
+        return np.linalg.svd(np.vstack([dense_R(q, edges), C]), compute_uv=False)[: 3 * n]
+
+    sR, sH = svals_R(p), svals_H(p)
+    if min(sR[-1], sH[-1]) < 1e-4:
+        pytest.fail(f"seed {seed}: the random framework is not rigid enough to test")
+    floor = floor_scale * sR[-1]
+    cap = TOL.sigma_cluster * max(min(sR[-1], sH[-1]), floor)
+    low_R, low_H = np.flatnonzero(sR < cap), np.flatnonzero(sH < cap)
+    # three held vertices and a centre-of-mass-like row: the equalities the ascent must keep
+    A = np.vstack([C, np.tile(np.eye(3)[:2], n) / n])
     d, sig = ascent_direction(p, edges, sp.csr_matrix(dense_R(p, edges)), sp.csr_matrix(A), floor)
-    assert sig == pytest.approx(s[k], rel=1e-9)
+    assert sig == pytest.approx(sR[-1], rel=1e-9)
     assert np.linalg.norm(d) == pytest.approx(1.0)
     assert np.abs(A @ d).max() < 1e-10
 
     # second formulation: finite-difference gradients of numpy's singular values, cvxpy's QP
+    def low(q):
+        return np.concatenate([svals_R(q)[low_R], svals_H(q)[low_H]])
+
     h = 1e-6
-    G = np.zeros((len(cluster), p.size))
+    G = np.zeros((low_R.size + low_H.size, p.size))
     for c in range(p.size):
         e = np.zeros(p.size)
         e[c] = h
-        G[:, c] = (_svals(p + e.reshape(p.shape), edges)[cluster] - _svals(p - e.reshape(p.shape), edges)[cluster]) / (
-            2 * h
-        )
+        G[:, c] = (low(p + e.reshape(p.shape)) - low(p - e.reshape(p.shape))) / (2 * h)
     z = cp.Variable(p.size)
     prob = cp.Problem(cp.Minimize(cp.sum_squares(z)), [A @ z == 0, G @ z >= 1])
     prob.solve(solver=cp.CLARABEL)
@@ -79,8 +91,7 @@ def test_ascent_direction_is_the_least_norm_raise_of_every_low_singular_value(se
     expect = z.value / np.linalg.norm(z.value)
     assert np.allclose(d, expect, atol=1e-4), np.abs(d - expect).max()
     # and each low singular value does rise along it (own SVD)
-    rise = (_svals(p + 1e-5 * d.reshape(p.shape), edges) - s)[cluster]
-    assert np.all(rise > 0)
+    assert np.all(low(p + 1e-5 * d.reshape(p.shape)) > low(p))
 
 
 def test_ascent_direction_is_zero_when_the_equalities_leave_no_motion():

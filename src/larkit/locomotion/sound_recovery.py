@@ -59,15 +59,18 @@ def ladder(guarded: bool) -> tuple[tuple[Attempt, ...], tuple[int, ...]]:
 def ascent_direction(
     positions: np.ndarray, edges: np.ndarray, R: sp.csr_matrix, A_eq: sp.csr_matrix, floor: float
 ) -> tuple[np.ndarray, float]:
-    r"""A unit motion ``d`` ``(3n,)`` that raises every low singular value of R at once.
+    r"""A unit motion ``d`` ``(3n,)`` that raises every low singular value of R and H at once.
 
-    The low singular values are the (3n-6)-th of R and every one above it within
-    ``TOL.sigma_cluster`` times ``max(sigma_R, floor)``: where several cluster, raising the
-    smallest alone lowers the next (the reason the guard cuts them all). With their
-    gradients ``g_i`` (:func:`larkit.step.sigma.sigma_min_gradient`) projected on the
-    motions that keep the equalities (``A_eq d = 0``: contacts held, the centre of mass
-    still, a locked actuator), ``d`` is the least-norm solution of ``g_i . d >= 1`` for
-    all ``i``: ``d = Q G_Q^T lam``, ``lam >= 0`` the solution of the dual
+    The low singular values are those of R (up to its (3n-6)-th) and of ``H = [R; C]``
+    (``C`` the contact rows of ``A_eq``, rows holding one coordinate) below
+    ``TOL.sigma_cluster`` times ``max(min(sigma_R, sigma_H), floor)``: where several
+    cluster, raising the smallest alone lowers the next (the reason the guard cuts them
+    all), and at a high floor it is sigma(H) that binds (measured: the formation S at
+    ``--min-sigma 0.02``). With their gradients ``g_i``
+    (:func:`larkit.step.sigma.sigma_min_gradient`) projected on the motions that keep the
+    equalities (``A_eq d = 0``: contacts held, the centre of mass still, a locked
+    actuator), ``d`` is the least-norm solution of ``g_i . d >= 1`` for all ``i``:
+    ``d = Q G_Q^T lam``, ``lam >= 0`` the solution of the dual
     ``min 1/2 ||G_Q^T lam||^2 - 1^T lam`` (``Q`` an orthonormal basis of the null space of
     ``A_eq``, ``G_Q = G Q``), solved as non-negative least squares.
 
@@ -84,27 +87,38 @@ def ascent_direction(
     Returns
     -------
     d : ndarray (3n,)
-        Unit norm; zeros when no motion within the equalities raises sigma(R).
+        Unit norm; zeros when no motion within the equalities raises them.
     sigma_R : float
         The (3n-6)-th singular value of R at ``positions``.
     """
     from scipy.optimize import nnls
 
-    from ..step.sigma import sigma_min_gradient
+    from ..step.sigma import held_rows, sigma_min_gradient
 
     N = positions.size
-    U, s, Vt = scipy.linalg.svd(R.toarray(), full_matrices=False)
+    Rd = R.toarray()
+    U, s, Vt = scipy.linalg.svd(Rd, full_matrices=False)
     k = N - 7  # the (3n-6)-th singular value, from 0
     if R.shape[0] < N - 6:
         return np.zeros(N), 0.0
-    cap = TOL.sigma_cluster * max(float(s[k]), floor)
-    idx = [i for i in range(k, -1, -1) if s[i] < cap or i == k]
-    G = np.array([sigma_min_gradient(positions, edges, U[:, i], Vt[i]) for i in idx])
+    held = held_rows(A_eq, N)
+    pairs_H: list[tuple[float, np.ndarray, np.ndarray]] = []
+    lowest = float(s[k])
+    if held.shape[0] and Rd.shape[0] + held.shape[0] >= N:
+        UH, sH, VHt = scipy.linalg.svd(np.vstack([Rd, held.toarray()]), full_matrices=False)
+        pairs_H = [(float(sH[i]), UH[:, i], VHt[i]) for i in range(N - 1, -1, -1)]
+        lowest = min(lowest, float(sH[N - 1]))
+    cap = TOL.sigma_cluster * max(lowest, floor)
+    pairs = [(float(s[i]), U[:, i], Vt[i]) for i in range(k, -1, -1) if s[i] < cap]
+    pairs += [p for p in pairs_H if p[0] < cap]
+    if not pairs:  # only when both sigmas and the floor are 0
+        pairs = [(float(s[k]), U[:, k], Vt[k])]
+    G = np.array([sigma_min_gradient(positions, edges, u, v) for _, u, v in pairs])
     Q = scipy.linalg.null_space(A_eq.toarray()) if A_eq.shape[0] else np.eye(N)
     GQ = G @ Q
     # the dual, min 1/2 ||GQ^T lam||^2 - 1^T lam over lam >= 0, as a non-negative least
     # squares problem: with GQ w = 1, it is 1/2 ||GQ^T lam - w||^2 up to a constant
-    w = np.linalg.lstsq(GQ, np.ones(len(idx)), rcond=None)[0]
+    w = np.linalg.lstsq(GQ, np.ones(len(pairs)), rcond=None)[0]
     lam, _ = nnls(GQ.T, w)
     d = Q @ (GQ.T @ lam)
     norm = float(np.linalg.norm(d))
