@@ -8,13 +8,15 @@ configuration before it, ``HOLD`` steps are taken on one rung each, the centre o
 * the nominal shape (the paper's level 3, level 4 of the guarded ladder), what the
   ladder did before the ascent existed.
 
-It prints sigma(R) (its own numpy SVD of a dense R) after 1, 5, 10 and 20 steps.
+It prints sigma(R) and sigma(H) (its own numpy SVD of dense matrices) after 1, 5, 10 and 20 steps.
 
 Part 2, **the S with each cost** under the guard (``larkit.locomote``, recovery on, as the
 demo runs it): steps, rolls, recoveries, the steps by objective, the CoM path error, the
 lowest sigma(R) over every frame and sigma(H) over the poses the robot stands in (own
 SVD; frames followed by a roll frame are poses of a fall, docs/soundness.md), and whether
-``larkit check`` passed. Runs go to ``OUT`` (default ``/tmp/bench_sound_recovery``).
+the peak actuator force (``larkit.soundness.run_soundness``; W the robot's weight) and
+whether ``larkit check`` passed. ``--floor`` sets ``--min-sigma`` of these runs (default
+``TOL.sound_sigma``). Runs go to ``OUT`` (default ``/tmp/bench_sound_recovery``).
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/bench_sound_recovery.py \\
         [--costs formation,min-rate,sparse] [--out DIR]
@@ -29,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from larkit.kinematics import centre_of_mass
+from larkit.locomotion.contacts import contact_vertices
 from larkit.locomotion.controller import Controller, LocomotionOptions, place_robot
 from larkit.locomotion.paths import resolve_path
 from larkit.locomotion.recovery import RecoveryState
@@ -73,10 +76,10 @@ def stall() -> None:
         wp = ctl.next_waypoint(pos, wp)
         if taken >= 1000:
             raise SystemExit("the ascent rung was never taken in 1000 steps")
-    s0 = own_sigmas(pos, robot.edges, np.zeros(0, dtype=int))[1]
-    print(f"stall: the ascent rung first taken at step {taken + 1}; sigma(R) there {s0:.5f}")
+    sH0, sR0 = own_sigmas(pos, robot.edges, contact_vertices(pos, None))
+    print(f"stall: the ascent rung first taken at step {taken + 1}; sigma(R) / sigma(H) there {sR0:.5f} / {sH0:.5f}")
     print()
-    print(f"| rung (CoM held) | sigma(R) after 1 | 5 | 10 | {HOLD} steps |")
+    print(f"| rung (CoM held) | sigma(R) / sigma(H) after 1 | 5 | 10 | {HOLD} steps |")
     print("|---|---|---|---|---|")
     for name, level in (("raise sigma (guarded level 3)", 3), ("nominal shape (paper level 3)", 4)):
         p, tt, got = pos, t, {}
@@ -87,13 +90,15 @@ def stall() -> None:
                 break
             p, tt = rec.positions, rec.time
             if s in (1, 5, 10, HOLD):
-                got[s] = f"{own_sigmas(p, robot.edges, np.zeros(0, dtype=int))[1]:.5f}"
+                sH, sR = own_sigmas(p, robot.edges, np.flatnonzero(rec.contacts))
+                got[s] = f"{sR:.5f} / {sH:.5f}"
         print(f"| {name} | " + " | ".join(got.get(s, "-") for s in (1, 5, 10, HOLD)) + " |")
     print()
 
 
-def s_runs(costs: list[str], out: Path) -> None:
+def s_runs(costs: list[str], out: Path, floor: float) -> None:
     import larkit
+    from larkit.soundness import run_soundness
     from larkit.trajectory import load_trajectory
 
     robot = get_robot("pyramid34")
@@ -101,9 +106,10 @@ def s_runs(costs: list[str], out: Path) -> None:
     for cost in costs:
         d = out / cost
         s = larkit.locomote(
-            "pyramid34", path="s-curve", cost=cost, min_sigma=TOL.sound_sigma, out=d, figures=False, progress=False
+            "pyramid34", path="s-curve", cost=cost, min_sigma=floor, out=d, figures=False, progress=False
         ).summary
         traj = load_trajectory(d / "trajectory.npz")
+        sound = run_soundness(d / "trajectory.npz")
         sH, sR, tipH = [], [], []
         for k in range(traj.n_frames):
             a, b = own_sigmas(traj.positions[k], robot.edges, np.flatnonzero(traj.contacts[k]))
@@ -119,19 +125,21 @@ def s_runs(costs: list[str], out: Path) -> None:
                 s["recoveries"],
                 json.dumps(s["steps_by_cost"]).replace('"', ""),
                 f"{s['com_path_rms_error_m']:.3f}/{s['com_path_max_error_m']:.3f}",
-                f"{min(sR):.5f}",
-                f"{min(sH):.5f}",
-                f"{min(tipH):.5f}" if tipH else "-",
+                f"{min(sR):.6f}",
+                f"{min(sH):.6f}",
+                f"{min(tipH):.6f}" if tipH else "-",
+                f"{sound['peak_force_N']:.0f} ({sound['peak_force_per_weight']:.2f} W)",
                 s["check_ok"],
             )
         )
-    print(f"pyramid34 S, --min-sigma {TOL.sound_sigma:g}, recovery on (runs in {out})")
+    print(f"pyramid34 S, --min-sigma {floor:g}, recovery on (runs in {out})")
     print()
     print(
         "| cost | completes | steps | rolls | recoveries | steps by objective | CoM RMS/max (m) "
-        "| lowest sigma(R), all frames | lowest sigma(H), standing | lowest sigma(H), tipping | check ok |"
+        "| lowest sigma(R), all frames | lowest sigma(H), standing | lowest sigma(H), tipping "
+        "| peak force (run_soundness) | check ok |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         print("| " + " | ".join(str(c) for c in r) + " |")
 
@@ -141,11 +149,12 @@ def main() -> None:
     ap.add_argument("--costs", default="formation,min-rate,sparse")
     ap.add_argument("--out", type=Path, default=Path("/tmp/bench_sound_recovery"))
     ap.add_argument("--skip-stall", action="store_true")
+    ap.add_argument("--floor", type=float, default=TOL.sound_sigma, help="--min-sigma of the S runs")
     args = ap.parse_args()
     if not args.skip_stall:
         stall()
     if args.costs:
-        s_runs([c for c in args.costs.split(",") if c], args.out)
+        s_runs([c for c in args.costs.split(",") if c], args.out, args.floor)
 
 
 if __name__ == "__main__":
