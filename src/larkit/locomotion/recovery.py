@@ -27,6 +27,10 @@ The first level whose step is feasible is taken and held for :data:`HOLD_STEPS` 
 then the level decays one rung at a time back to 0. Without recovery only level 0 is
 tried and an infeasible step ends the run. The state is three integers, stored with every
 frame of the trajectory so a resumed run continues exactly.
+
+With the sound guard on (``min_sigma``) the controller climbs the guarded ladder of
+:mod:`larkit.locomotion.sound_recovery` instead: these levels with a rung that raises
+sigma inserted at 3 (the levels 3-5 above become 4-6).
 """
 
 from __future__ import annotations
