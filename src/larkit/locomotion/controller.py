@@ -40,6 +40,7 @@ from .contacts import contact_rows, contact_vertices, height_above_ground
 from .paths import WaypointPath
 from .recovery import Attempt, RecoveryState, after_step, attempts
 from .rolling import RollError, roll_until_supported, settle
+from .sound_recovery import ascent_velocity, ladder
 
 __all__ = ["CONTACT_LIFT", "COSTS", "LocomotionOptions", "StepRecord", "make_objective", "place_robot"]
 
@@ -77,8 +78,9 @@ class LocomotionOptions:
         and the robot's own rigidity (the (3n-6)-th singular value of R) at or above this
         at every frame (the motion step's ``keep_singular_value``; a step whose roll would
         land below it is rejected and the recovery ladder tries its next attempt); both are
-        recorded with every frame, at the frame with its own contacts. ``None``: off (the
-        paper). The CLI's default is ``DEFAULT_MIN_SIGMA``.
+        recorded with every frame, at the frame with its own contacts; the recovery ladder is
+        the guarded one, with a rung that raises sigma(R) (:mod:`.sound_recovery`). ``None``:
+        off (the paper). The CLI's default is ``DEFAULT_MIN_SIGMA``.
     force_limits : bool
         Keep every frame statically feasible (:mod:`larkit.constraints.forces`): the
         robot's force limits, the friction cone of ``mu``, contacts that push; a roll
@@ -224,6 +226,8 @@ class Controller:
         self._formation = make_objective("formation", robot, robot.positions, self.nominal)
         #: Length (m) of the failed actuator, fixed at the first frame at or after its failure.
         self.locked_length: float | None = None
+        #: The recovery ladder: with the guard on, the one with the sigma ascent (sound_recovery).
+        self.levels, self.holds = ladder(options.min_sigma is not None)
 
     def failed(self, t: float) -> bool:
         """Whether the fault (if any) is active at time ``t`` (s)."""
@@ -327,13 +331,21 @@ class Controller:
         t0 = time.perf_counter()
         contacts = contact_vertices(positions, self.terrain)
         failures: list[dict[str, Any]] = []
-        for attempt in attempts(rstate, self.options.recovery):
+        for attempt in attempts(rstate, self.options.recovery, self.levels):
             v = self.command(positions, waypoint, attempt.speed_scale) if attempt.hold_com else None
             A_eq, b_eq = self.equalities(positions, contacts, v, t)
+            if attempt.objective == "sigma":  # the guarded ladder's ascent (sound_recovery)
+                assert self.options.min_sigma is not None
+                from ..objectives import Tracking
+
+                vel = ascent_velocity(self.robot, positions, A_eq, self.options.speed, self.options.min_sigma)
+                objective: Any = Tracking(vel)
+            else:
+                objective = self.objective(attempt, positions)
             res = next_config(
                 self.robot,
                 positions,
-                self.objective(attempt, positions),
+                objective,
                 self.options.dt,
                 A_eq=A_eq,
                 b_eq=b_eq,
@@ -401,7 +413,7 @@ class Controller:
             commanded=commanded if rolled.rolled else None,
             roll_frames=roll_frames,
         )
-        return record, after_step(rstate, attempt), None
+        return record, after_step(rstate, attempt, self.holds), None
 
     def frame_sigmas(self, positions: np.ndarray) -> tuple[float, float]:
         """``(sigma_min(H), sigma_R)`` at a frame, ``H = [R; C]`` with the frame's own contacts."""

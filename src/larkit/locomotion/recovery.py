@@ -27,6 +27,10 @@ The first level whose step is feasible is taken and held for :data:`HOLD_STEPS` 
 then the level decays one rung at a time back to 0. Without recovery only level 0 is
 tried and an infeasible step ends the run. The state is three integers, stored with every
 frame of the trajectory so a resumed run continues exactly.
+
+With the sound guard on (``min_sigma``) the controller climbs the guarded ladder of
+:mod:`larkit.locomotion.sound_recovery` instead: these levels with a rung that raises
+sigma inserted at 3 (the levels 3-5 above become 4-6).
 """
 
 from __future__ import annotations
@@ -95,21 +99,22 @@ class RecoveryState:
     events: int = 0
 
 
-def attempts(state: RecoveryState, enabled: bool) -> tuple[Attempt, ...]:
-    """The attempts to try for the next step, in order."""
+def attempts(state: RecoveryState, enabled: bool, levels: tuple[Attempt, ...] = LEVELS) -> tuple[Attempt, ...]:
+    """The attempts to try for the next step, in order (``levels``: the ladder; the
+    guarded one is :data:`larkit.locomotion.sound_recovery.SOUND_LEVELS`)."""
     if not enabled:
-        return LEVELS[:1]
-    return LEVELS[state.level :]
+        return levels[:1]
+    return levels[state.level :]
 
 
-def after_step(state: RecoveryState, taken: Attempt) -> RecoveryState:
-    """The state after a feasible step taken with ``taken``."""
+def after_step(state: RecoveryState, taken: Attempt, holds: tuple[int, ...] = HOLD_STEPS) -> RecoveryState:
+    """The state after a feasible step taken with ``taken`` (``holds``: the ladder's hold steps)."""
     if taken.level > state.level:
-        return RecoveryState(taken.level, HOLD_STEPS[taken.level], state.events + 1)
+        return RecoveryState(taken.level, holds[taken.level], state.events + 1)
     if state.level == 0:
         return state
     left = state.left - 1
     if left > 0:
         return RecoveryState(state.level, left, state.events)
     level = state.level - 1
-    return RecoveryState(level, HOLD_STEPS[level], state.events)
+    return RecoveryState(level, holds[level], state.events)
