@@ -46,7 +46,15 @@ MODULES = (
     Module(
         "constraints",
         ("src/larkit/constraints/*.py",),
-        ("tests/test_constraints.py", "tests/test_segments.py", "tests/test_broadphase.py", "tests/test_sweep.py"),
+        (
+            "tests/test_constraints.py",
+            "tests/test_segments.py",
+            "tests/test_broadphase.py",
+            "tests/test_sweep.py",
+            "tests/test_obstacles.py",
+            "tests/test_force_constraints.py",
+            "tests/test_constraints_strength.py",
+        ),
     ),
     Module(
         "certification",
@@ -64,7 +72,7 @@ MODULES = (
     Module(
         "rolling-contacts",
         ("src/larkit/locomotion/rolling.py", "src/larkit/locomotion/contacts.py"),
-        ("tests/test_rolling.py", "tests/test_contacts.py"),
+        ("tests/test_rolling.py", "tests/test_contacts.py", "tests/test_rolling_strength.py"),
     ),
     Module("qp-schur", ("src/larkit/qp/schur.py",), ("tests/test_qp.py",)),
     # Branch statics: the package src/larkit/statics/ (its figure.py draws, the rest computes).
@@ -146,17 +154,16 @@ def run_module(module: Module, *, children: int, only: list[str] | None = None) 
         survivors = sorted(
             line.split(":")[0].strip() for line in res.stdout.splitlines() if line.strip().endswith(": survived")
         )
-        if only:  # every status, not only the survivors ("results --all")
-            res = subprocess.run(
-                [sys.executable, "-m", "mutmut", "results", "--all", "true"],
-                cwd=work,
-                env=env,
-                capture_output=True,
-                text=True,
-            )
-            status = dict(
-                (k.strip(), v.strip()) for k, _, v in (ln.rpartition(":") for ln in res.stdout.splitlines()) if k
-            )
+        # every status, not only the survivors ("results --all"): re-checks and per-file rows
+        res = subprocess.run(
+            [sys.executable, "-m", "mutmut", "results", "--all", "true"],
+            cwd=work,
+            env=env,
+            capture_output=True,
+            text=True,
+        )
+        status = dict((k.strip(), v.strip()) for k, _, v in (ln.rpartition(":") for ln in res.stdout.splitlines()) if k)
+        if only:
             chosen = {n: status[n] for n in sorted(status) if _match(n, only)}
             return {"module": module.name, "recheck": chosen}
     return {
@@ -165,8 +172,32 @@ def run_module(module: Module, *, children: int, only: list[str] | None = None) 
         "tests": tests,
         "stats": stats,
         "survivors": survivors,
+        "status": status,
         "wall_s": wall,
     }
+
+
+def file_rows(result: dict[str, object], equivalents: dict[str, str]) -> list[dict[str, object]]:
+    """One row per source file of a module, from every mutant's status (names carry the file's module path)."""
+    status = result.get("status")
+    if not isinstance(status, dict):
+        return []
+    groups: dict[str, dict[str, int]] = {}
+    for name, st in status.items():
+        mod = name.split(".x_")[0] if ".x_" in name else name.rsplit(".", 1)[0]
+        g = groups.setdefault(mod, {"mutants": 0, "killed": 0, "survived": 0, "equivalent": 0, "no_tests": 0})
+        g["mutants"] += 1
+        if st in ("killed", "timeout", "segfault"):
+            g["killed"] += 1
+        elif st == "survived":
+            g["equivalent" if name in equivalents else "survived"] += 1
+        elif st == "no tests":
+            g["no_tests"] += 1
+    rows = []
+    for mod, g in sorted(groups.items()):
+        caught = g["killed"] + g["equivalent"]
+        rows.append({"module": mod, **g, "score": caught / g["mutants"] if g["mutants"] else float("nan")})
+    return rows
 
 
 def score_row(result: dict[str, object], equivalents: dict[str, str]) -> dict[str, object]:
@@ -194,6 +225,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--module", action="append", choices=[m.name for m in MODULES], help="only these modules")
     ap.add_argument("--children", type=int, default=2, help="parallel mutant workers (default 2)")
     ap.add_argument("--list-survivors", action="store_true", help="print the unexplained survivors")
+    ap.add_argument("--by-file", action="store_true", help="also print one row per source file of each module")
     ap.add_argument("--json", type=Path, help="also write the results here")
     ap.add_argument(
         "--mutant",
@@ -223,6 +255,13 @@ def main(argv: list[str] | None = None) -> int:
             f"| {row['no_tests']} | {100 * float(row['score']):.1f} % | {float(row['wall_s']):.0f} |",
             flush=True,
         )
+        if args.by_file:
+            for fr in file_rows(result, equivalents):
+                print(
+                    f"|   {fr['module']} | {fr['mutants']} | {fr['killed']} | {fr['survived']} | {fr['equivalent']} "
+                    f"| {fr['no_tests']} | {100 * float(fr['score']):.1f} % | |",
+                    flush=True,
+                )
         if args.list_survivors:
             for s in result["survivors"]:  # type: ignore[union-attr]
                 if s not in equivalents:

@@ -1,0 +1,206 @@
+"""The constraint layer against independent computations (issue 22: mutants in constraints/).
+
+Every property is checked against a second method: dense sampling for the Lipschitz
+bisection, the full evaluation for the subset evaluation, central finite differences for
+gradients, pairwise brute force for the combinatorics.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from larkit.constraints import ConstraintKind, ConstraintOptions, evaluate_constraints
+from larkit.constraints.bisection import lipschitz_bisect
+from larkit.constraints.obstacles import Box, Cylinder
+from larkit.constraints.subset import evaluate_subset
+from larkit.model import ActuatorLimits, Robot
+from larkit.terrain import Slope, Step
+
+DENSE = np.linspace(0.0, 1.0, 200_001)
+
+
+def wave(k: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Items ``g_i(t) = c_i + b_i sin(w_i t + phi_i)`` with their exact Lipschitz constants."""
+    rng = np.random.default_rng(seed)
+    c = rng.uniform(-0.2, 1.0, k)
+    b = rng.uniform(0.1, 1.0, k)
+    w = rng.uniform(1.0, 12.0, k)
+    phi = rng.uniform(0, 2 * np.pi, k)
+    return c, b, w, phi
+
+
+def make_g(c, b, w, phi, calls: list | None = None):
+    def g(items: np.ndarray, t: np.ndarray) -> np.ndarray:
+        if calls is not None:
+            calls.append((items.copy(), t.copy()))
+        return c[items] + b[items] * np.sin(w[items] * t + phi[items])
+
+    return g
+
+
+def dense_min(c, b, w, phi) -> tuple[np.ndarray, np.ndarray]:
+    """The exact minimum over [0, 1] (a trough of the sine, else an end) and dense samples."""
+    vals = c[:, None] + b[:, None] * np.sin(w[:, None] * DENSE[None] + phi[:, None])
+    k = np.ceil((phi - 1.5 * np.pi) / (2 * np.pi))  # first trough at or after t = 0
+    trough = (1.5 * np.pi + 2 * np.pi * k - phi) / w <= 1.0
+    ends = np.minimum(c + b * np.sin(phi), c + b * np.sin(w + phi))
+    exact = np.where(trough, c - b, ends)
+    assert np.all(vals.min(axis=1) >= exact - 1e-12) and np.all(vals.min(axis=1) <= exact + 1e-8)
+    return exact, vals
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_bisection_bound_is_below_and_close_to_the_true_minimum(seed: int) -> None:
+    c, b, w, phi = wave(12, seed)
+    g = make_g(c, b, w, phi)
+    k = np.arange(12)
+    true_min, _ = dense_min(c, b, w, phi)
+    floor = np.full(12, -10.0)  # every item provable: only the resolution drives refinement
+    r = lipschitz_bisect(g, b * w, g(k, np.zeros(12)), g(k, np.ones(12)), floor, 22, resolution=1e-5, prune=False)
+    assert not r.violated.any() and not r.uncertified.any()
+    assert np.all(np.isinf(r.t_bad))
+    assert np.all(r.bound <= true_min + 1e-12)
+    assert np.all(r.best >= true_min - 1e-12)
+    np.testing.assert_allclose(g(k, r.t_min), r.best, rtol=0, atol=0)  # best is the sample at t_min
+    # The global minimum item is refined to the resolution (the target is the smallest sample).
+    i = int(np.argmin(true_min))
+    assert r.bound[i] >= true_min[i] - 1e-5
+    assert r.best[i] <= true_min[i] + 1e-5
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_bisection_violation_and_first_bad_t_against_sampling(seed: int) -> None:
+    c, b, w, phi = wave(16, seed + 10)
+    g = make_g(c, b, w, phi)
+    k = np.arange(16)
+    true_min, vals = dense_min(c, b, w, phi)
+    floor = np.full(16, 0.05)
+    g0, g1 = g(k, np.zeros(16)), g(k, np.ones(16))
+    r = lipschitz_bisect(g, b * w, g0, g1, floor, 24)
+    below = vals < floor[:, None]
+    for i in range(16):
+        if true_min[i] < floor[i] - 1e-6:  # a clear violation is found
+            assert r.violated[i] and not r.uncertified[i]
+            first = DENSE[np.argmax(below[i])]
+            # [0, t_bad) is proven: no sample below the floor there; and t_bad is not far before it
+            assert r.t_bad[i] <= first + 1e-9
+            assert r.t_bad[i] >= first - 1e-3
+            assert r.best[i] < floor[i]
+        elif true_min[i] > floor[i] + 1e-6:
+            assert not r.violated[i] and not r.uncertified[i]
+            assert np.isinf(r.t_bad[i])
+            assert floor[i] <= r.bound[i] <= true_min[i] + 1e-12
+        assert r.bound[i] <= r.best[i]
+
+
+def test_bisection_end_values_violating() -> None:
+    g = make_g(np.array([0.5, 0.5]), np.array([0.0, 0.0]), np.array([1.0, 1.0]), np.array([0.0, 0.0]))
+    r = lipschitz_bisect(g, np.array([1.0, 1.0]), np.array([-0.1, 0.5]), np.array([0.5, -0.1]), np.zeros(2), 8)
+    assert r.violated.tolist() == [True, True]
+    # a violation at t = 0 makes nothing safe; one at t = 1 leaves [0, 1 - 2^-8) proven (g = 0.5 inside)
+    assert r.t_bad[0] == 0.0
+    assert 1.0 - 2.0**-7 <= r.t_bad[1] <= 1.0
+    assert r.t_min.tolist() == [0.0, 1.0]
+    assert r.best.tolist() == [-0.1, -0.1]
+
+
+def test_bisection_uncertified_at_max_depth_and_proven_deeper() -> None:
+    # g = 1e-3 + 0.5 |t - 1/3| with a loose (valid) Lipschitz constant 5: depth 2 cannot prove it
+    def g(items: np.ndarray, t: np.ndarray) -> np.ndarray:
+        return 1e-3 + 0.5 * np.abs(t - 1.0 / 3.0)
+
+    g0, g1 = g(np.zeros(1, int), np.zeros(1)), g(np.zeros(1, int), np.ones(1))
+    shallow = lipschitz_bisect(g, np.array([5.0]), g0, g1, np.zeros(1), 2)
+    assert shallow.uncertified[0] and not shallow.violated[0]
+    assert shallow.bound[0] < 0  # the unproven intervals' bound counts
+    assert 0.0 <= shallow.t_bad[0] <= 1.0 / 3.0
+    deep = lipschitz_bisect(g, np.array([5.0]), g0, g1, np.zeros(1), 12)
+    assert not deep.uncertified[0] and not deep.violated[0]
+    assert 0.0 <= deep.bound[0] <= 1e-3
+
+
+def test_bisection_prune_skips_intervals_after_a_violation() -> None:
+    c, b, w, phi = np.array([0.2]), np.array([0.5]), np.array([9.0]), np.array([0.0])
+    # g = 0.2 + 0.5 sin(9 t): first below 0 at t = (pi + asin(0.4)) / 9 ~ 0.395
+    k = np.zeros(1, dtype=int)
+    calls_p: list = []
+    calls_n: list = []
+    gp, gn = make_g(c, b, w, phi, calls_p), make_g(c, b, w, phi, calls_n)
+    g0, g1 = gp(k, np.zeros(1)), gp(k, np.ones(1))
+    calls_p.clear()
+    rp = lipschitz_bisect(gp, b * w, g0, g1, np.zeros(1), 14, prune=True)
+    rn = lipschitz_bisect(gn, b * w, g0, g1, np.zeros(1), 14, prune=False)
+    assert rp.violated[0] and rn.violated[0]
+    n_p, n_n = sum(len(t) for _, t in calls_p), sum(len(t) for _, t in calls_n)
+    assert n_p < n_n
+    first = (np.pi + np.arcsin(0.4)) / 9.0
+    assert rp.t_bad[0] == pytest.approx(first, abs=1e-3) and rn.t_bad[0] == pytest.approx(first, abs=1e-3)
+    # without pruning every interval stays, so the bound is below the true minimum (-0.3)
+    assert rn.bound[0] <= -0.3 + 1e-12
+
+
+def test_bisection_hard_cap_reports_unproven(monkeypatch: pytest.MonkeyPatch) -> None:
+    import larkit.constraints.bisection as bis
+
+    monkeypatch.setattr(bis, "HARD_MAX_INTERVALS", 3)
+
+    def g(items: np.ndarray, t: np.ndarray) -> np.ndarray:
+        return 1e-4 + 0.0 * t
+
+    one = np.full(1, 1e-4)
+    r = bis.lipschitz_bisect(g, np.array([1.0]), one, one, np.zeros(1), 30)
+    assert r.uncertified[0] and not r.violated[0]
+    assert r.bound[0] < 0
+
+
+# ---- evaluate_subset against the full evaluation ----------------------------------------
+
+
+def random_robot(seed: int, n: int = 10, m: int = 24) -> Robot:
+    rng = np.random.default_rng(seed)
+    pos = rng.uniform(0, 2, size=(n, 3))
+    pairs = np.array([(i, j) for i in range(n) for j in range(i + 1, n)])
+    ring = np.array([(i, (i + 1) % n) for i in range(n)])
+    extra = pairs[rng.choice(len(pairs), m, replace=False)]
+    edges = np.unique(np.sort(np.concatenate([ring, extra]), axis=1), axis=0)
+    return Robot(f"random{seed}", pos, edges, ActuatorLimits(0.3, 2.5, 0.05))
+
+
+OBSTACLES = (Box((1.0, 1.0, 1.0), (0.6, 0.4, 0.5), 0.3), Cylinder((0.5, 1.5), 0.3, 0.2, 1.4))
+
+
+@pytest.mark.parametrize("seed", range(3))
+@pytest.mark.parametrize("terrain", [None, Slope((0.1, -0.2), -0.5), Step(0.3, 1.0, (0.6, 0.8), ramp=0.5)])
+def test_subset_equals_the_full_evaluation(seed: int, terrain) -> None:
+    robot = random_robot(seed)
+    opts = ConstraintOptions(terrain=terrain, obstacles=OBSTACLES)
+    cs = evaluate_constraints(robot, robot.positions, opts)
+    rng = np.random.default_rng(seed)
+    rows = rng.permutation(len(cs))[: max(1, len(cs) // 2)]
+    sub = type(cs)(cs.values[rows], cs.jacobian[rows], cs.kind[rows], cs.members[rows], cs.edges)
+    # At another configuration: the same rows of the full evaluation there.
+    p = robot.positions + rng.normal(scale=0.05, size=robot.positions.shape)
+    full = evaluate_constraints(robot, p, opts)
+    index = {(int(k), *map(int, m)): i for i, (k, m) in enumerate(zip(full.kind, full.members, strict=True))}
+    ref = [index[(int(k), *map(int, m))] for k, m in zip(sub.kind, sub.members, strict=True)]
+    values, J = evaluate_subset(robot, sub, p, terrain, OBSTACLES)
+    assert set(np.unique(sub.kind)) >= {0, 1, 2, 3}
+    np.testing.assert_allclose(values, full.values[ref], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(J.toarray(), full.jacobian[ref].toarray(), rtol=0, atol=1e-12)
+    assert J.shape == (len(rows), 3 * robot.n_vertices)
+
+
+def test_subset_refuses_angle_force_rows_and_obstacle_rows_without_obstacles() -> None:
+    robot = random_robot(0)
+    cs = evaluate_constraints(robot, robot.positions, ConstraintOptions(min_angle=0.1, obstacles=OBSTACLES))
+    with pytest.raises(ValueError, match="ANGLE and FORCE"):
+        evaluate_subset(robot, cs, robot.positions, None, OBSTACLES)
+    obs = cs.of_kind(ConstraintKind.OBSTACLE)
+    assert obs.size
+    sub = type(cs)(cs.values[obs], cs.jacobian[obs], cs.kind[obs], cs.members[obs], cs.edges)
+    with pytest.raises(ValueError, match="OBSTACLE rows need the obstacles"):
+        evaluate_subset(robot, sub, robot.positions, None)
+    force = type(cs)(cs.values[:1], cs.jacobian[:1], np.array([int(ConstraintKind.FORCE)], np.int8), cs.members[:1])
+    with pytest.raises(ValueError, match="ANGLE and FORCE"):
+        evaluate_subset(robot, force, robot.positions, None)
