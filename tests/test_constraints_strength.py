@@ -204,3 +204,132 @@ def test_subset_refuses_angle_force_rows_and_obstacle_rows_without_obstacles() -
     force = type(cs)(cs.values[:1], cs.jacobian[:1], np.array([int(ConstraintKind.FORCE)], np.int8), cs.members[:1])
     with pytest.raises(ValueError, match="ANGLE and FORCE"):
         evaluate_subset(robot, force, robot.positions, None)
+
+
+# ---- joint angles ------------------------------------------------------------------------
+
+
+def test_incident_pairs_equal_brute_force_enumeration() -> None:
+    from larkit.constraints.angles import incident_pairs
+
+    robot = random_robot(4, n=9, m=20)
+    e = robot.edges
+    want = sorted(
+        (v, a, b)
+        for v in range(robot.n_vertices)
+        for a in range(len(e))
+        for b in range(a + 1, len(e))
+        if v in e[a] and v in e[b]
+    )
+    got = incident_pairs(e)
+    assert got.dtype == np.int64 and got.shape == (len(want), 3)
+    assert [tuple(map(int, r)) for r in got] == want  # sorted by vertex, then edges
+    assert incident_pairs(np.zeros((0, 2), dtype=np.int64)).shape == (0, 3)
+
+
+def test_incident_pairs_cache_serves_each_graph_its_own_pairs() -> None:
+    from larkit.constraints import angles
+
+    graphs = [random_robot(s, n=6 + s % 3, m=6).edges for s in range(11)]  # more than the cache holds
+    for _ in range(2):
+        for e in graphs:
+            hit = angles._cached_incident_pairs(e)
+            np.testing.assert_array_equal(hit, angles.incident_pairs(e))
+            assert not hit.flags.writeable
+    assert len(angles._CACHE) <= 8
+    # the same edges in another array (other dtype) are the same graph
+    e = graphs[-1]
+    np.testing.assert_array_equal(angles._cached_incident_pairs(e.astype(np.int32)), angles.incident_pairs(e))
+
+
+def arccos_angle(u: np.ndarray, w: np.ndarray) -> float:
+    c = float(u @ w) / (np.linalg.norm(u) * np.linalg.norm(w))
+    return float(np.arccos(np.clip(c, -1.0, 1.0)))
+
+
+def test_joint_angles_against_arccos() -> None:
+    from larkit.constraints.angles import incident_pairs, joint_angles
+
+    robot = random_robot(5)
+    p, e = robot.positions, robot.edges
+    tri = incident_pairs(e)
+    got = joint_angles(p, e, tri)
+    for (v, a, b), th in zip(tri, got, strict=True):
+        oa = e[a, 1] if e[a, 0] == v else e[a, 0]
+        ob = e[b, 1] if e[b, 0] == v else e[b, 0]
+        assert th == pytest.approx(arccos_angle(p[oa] - p[v], p[ob] - p[v]), abs=1e-7)
+
+
+def angle_fd(pos: np.ndarray, edges: np.ndarray, min_angle: float, h: float = 1e-6) -> tuple[object, np.ndarray]:
+    from larkit.constraints.angles import angle_block
+
+    blk = angle_block(pos, edges, min_angle)
+    J = np.zeros((blk.values.size, pos.size))
+    for k in range(pos.size):
+        d = np.zeros(pos.size)
+        d[k] = h
+        plus = angle_block(pos + d.reshape(-1, 3), edges, min_angle).values
+        minus = angle_block(pos - d.reshape(-1, 3), edges, min_angle).values
+        J[:, k] = (plus - minus) / (2 * h)
+    return blk, J
+
+
+def dense_jac(blk, n: int) -> np.ndarray:
+    J = np.zeros((blk.values.size, 3 * n))
+    for i in range(blk.values.size):
+        np.add.at(J[i], blk.cols[i], blk.vals[i])
+    return J
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_angle_gradient_matches_finite_differences(seed: int) -> None:
+    robot = random_robot(seed + 20)
+    blk, J = angle_fd(robot.positions, robot.edges, 0.2)
+    np.testing.assert_allclose(dense_jac(blk, robot.n_vertices), J, atol=1e-6)
+    assert blk.members.dtype == np.int64 and blk.members.shape == (blk.values.size, 3)
+
+
+def test_angle_within_keeps_near_rows_with_their_gradients() -> None:
+    from larkit.constraints.angles import angle_block
+
+    robot = random_robot(7)
+    full = angle_block(robot.positions, robot.edges, 0.2)
+    within = float(np.median(full.values))
+    near = angle_block(robot.positions, robot.edges, 0.2, within)
+    keep = np.flatnonzero(full.values < within)
+    assert 0 < keep.size < full.values.size
+    np.testing.assert_array_equal(near.members, full.members[keep])
+    np.testing.assert_array_equal(near.cols, full.cols[keep])
+    np.testing.assert_allclose(near.vals, full.vals[keep], rtol=0, atol=0)
+    np.testing.assert_allclose(near.values, full.values[keep], rtol=0, atol=0)
+
+
+def test_angle_degenerate_joints() -> None:
+    """Closed (theta = 0): the gradient opens the angle in a direction normal to both;
+    straight (theta = pi): zero gradient; a zero-length actuator: theta = 0, zero gradient."""
+    from larkit.constraints.angles import angle_block
+
+    pos = np.array([[0, 0, 0], [1, 0, 0], [2, 0, 0], [-1.5, 0, 0], [0, 0, 0.0], [0.3, 0.4, 0.0]])
+    edges = np.array([[0, 1], [0, 2], [0, 3], [0, 4], [5, 0]])
+    blk = angle_block(pos, edges, 0.1)
+    J = dense_jac(blk, 6)
+    rows = {tuple(map(int, m[1:])): i for i, m in enumerate(blk.members)}
+    closed = rows[(0, 1)]
+    assert blk.values[closed] == pytest.approx(-0.1)
+    gu, gw = J[closed, 3:6], J[closed, 6:9]  # d theta / d p1, d p2
+    assert np.linalg.norm(gu) == pytest.approx(1.0) and np.linalg.norm(gw) == pytest.approx(0.5)
+    assert abs(gu[0]) < 1e-12 and abs(gw[0]) < 1e-12  # normal to the actuators
+    assert gu @ gw < 0  # opposite sides: moving both along the gradient opens the angle
+    np.testing.assert_allclose(J[closed, 0:3], -(gu + gw), atol=1e-15)
+    d = 1e-4 * J[closed] / np.linalg.norm(J[closed])
+    assert angle_block(pos + d.reshape(-1, 3), edges, 0.1).values[closed] > blk.values[closed] + 1e-5
+    straight = rows[(0, 2)]
+    assert blk.values[straight] == pytest.approx(np.pi - 0.1)
+    assert np.all(J[straight] == 0)
+    for other in (0, 1, 2):  # actuator 3 has zero length
+        i = rows[(other, 3)]
+        assert blk.values[i] == -0.1 and np.all(J[i] == 0)
+    # the edge stored as (5, 0): its other end is vertex 5
+    i = rows[(0, 4)]
+    assert blk.values[i] + 0.1 == pytest.approx(arccos_angle(pos[1], pos[5]), abs=1e-12)
+    assert set(blk.cols[i].tolist()) == set(range(0, 6)) | set(range(15, 18))
