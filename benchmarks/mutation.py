@@ -74,6 +74,20 @@ MODULES = (
         ("src/larkit/locomotion/rolling.py", "src/larkit/locomotion/contacts.py"),
         ("tests/test_rolling.py", "tests/test_contacts.py", "tests/test_rolling_strength.py"),
     ),
+    # The constraints split by the tests that cover each part (a mutant runs only the tests
+    # reaching its function; these lists keep the step-level tests of the whole module out).
+    Module(
+        "constraints-core",
+        tuple(
+            f"src/larkit/constraints/{f}.py" for f in ("segments", "ground", "lengths", "angles", "bisection", "subset")
+        ),
+        ("tests/test_constraints.py", "tests/test_segments.py", "tests/test_constraints_strength.py"),
+    ),
+    Module(
+        "constraints-obstacles",
+        ("src/larkit/constraints/obstacles.py",),
+        ("tests/test_obstacles.py", "tests/test_constraints.py", "tests/test_obstacles_strength.py"),
+    ),
     Module("qp-schur", ("src/larkit/qp/schur.py",), ("tests/test_qp.py",)),
     # Branch statics: the package src/larkit/statics/ (its figure.py draws, the rest computes).
     Module(
