@@ -202,3 +202,52 @@ def test_roll_errors_say_what(monkeypatch: pytest.MonkeyPatch) -> None:
         monkeypatch.setattr(rolling, "_landing", lambda *a, angle=angle: (angle, 0))
         with pytest.raises(RollError, match=r"^roll about vertices \(0, 1\): no vertex lands within half a turn$"):
             roll_until_supported(leaning(), np.ones(4))
+
+
+# ---- choose_pivot and the support polygon ---------------------------------------------------
+
+
+def test_pivot_at_a_shared_corner_is_the_edge_the_com_is_farther_beyond() -> None:
+    """Unit square, CoM beyond corner (1, 1): both edges through it are nearest; the pivot is
+    the one whose line the CoM is farther beyond (checked for both orders of the edges)."""
+    sq = np.array([[0.0, 0, 0], [1.0, 0, 0], [1.0, 1, 0], [0.0, 1, 0], [0.5, 0.5, 1.0]])
+    poly = support_polygon(sq, np.array([0, 1, 2, 3]))
+    for com, want in (((1.3, 1.1, 0.5), {1, 2}), ((1.1, 1.3, 0.5), {2, 3})):
+        pivot = rolling.choose_pivot(sq, np.array(com), poly)
+        assert set(pivot.vertices) == want
+        # a positive rotation lowers the CoM: its velocity axis x (com - point) points down
+        assert np.cross(pivot.axis, np.array(com) - pivot.point)[2] < 0
+
+
+def test_segment_support_pivots_about_the_end_beyond_which_the_com_lies() -> None:
+    p = np.array([[0.0, 0, 0], [1.0, 0, 0], [0.5, 0.0, 0.5]])
+    poly = support_polygon(p, np.array([0, 1]))
+    assert rolling.choose_pivot(p, np.array([-0.4, 0.1, 0.5]), poly).vertices == (0,)
+    assert rolling.choose_pivot(p, np.array([1.4, 0.1, 0.5]), poly).vertices == (1,)
+    assert set(rolling.choose_pivot(p, np.array([0.5, 0.3, 0.5]), poly).vertices) == {0, 1}
+
+
+def test_single_contact_pivot_at_unit_offset_and_above_the_contact() -> None:
+    p = np.array([[0.0, 0, 0], [1.0, 0, 1.0]])
+    poly = support_polygon(p, np.array([0]))
+    pivot = rolling.choose_pivot(p, np.array([1.0, 0.0, 1.0]), poly)  # horizontal offset exactly 1 m
+    assert pivot.vertices == (0,)
+    np.testing.assert_allclose(pivot.axis, [0.0, 1.0, 0.0], atol=0)  # z x (1, 0, 0)
+    with pytest.raises(RollError, match=r"^choose_pivot: the centre of mass is above contact vertex 0: no direction"):
+        rolling.choose_pivot(p, np.array([0.0, 0.0, 1.0]), poly)
+
+
+def test_support_polygon_edges_and_distances_of_degenerate_hulls() -> None:
+    pts = np.array([[0.0, 0, 0], [2.0, 0, 0], [1.0, 1, 0]])
+    point = support_polygon(pts, np.array([0]))
+    e = point.edges()
+    assert e.shape == (0, 2) and e.dtype == np.int64
+    seg = support_polygon(pts, np.array([0, 1]))
+    assert seg.edges().tolist() == [[0, 1]]
+    for xy in ((0.5, -0.3), (0.5, 0.3)):  # either side of a segment: outward is the distance (>= 0)
+        dist, t, outward = seg.edge_distances(np.array(xy))
+        assert outward[0] == pytest.approx(0.3) and dist[0] == pytest.approx(0.3) and t[0] == pytest.approx(0.25)
+    tri = support_polygon(pts, np.array([0, 1, 2]))
+    assert tri.contains(np.array([1.0, 0.0]), atol=0.0)  # on an edge counts, with no tolerance
+    assert tri.contains(np.array([0.0, 0.0]), atol=0.0)  # a corner too
+    assert not tri.contains(np.array([1.0, -1e-9]), atol=0.0)
