@@ -333,3 +333,101 @@ def test_angle_degenerate_joints() -> None:
     i = rows[(0, 4)]
     assert blk.values[i] + 0.1 == pytest.approx(arccos_angle(pos[1], pos[5]), abs=1e-12)
     assert set(blk.cols[i].tolist()) == set(range(0, 6)) | set(range(15, 18))
+
+
+# ---- lengths, ground, members and names ----------------------------------------------------
+
+
+def test_length_blocks_against_direct_norms_and_a_zero_length_actuator() -> None:
+    from larkit.constraints.lengths import length_blocks
+
+    rng = np.random.default_rng(3)
+    pos = rng.uniform(-1, 1, size=(5, 3))
+    pos[4] = pos[3]  # actuator (3, 4) has zero length
+    edges = np.array([[0, 1], [2, 0], [1, 3], [3, 4]])
+    lo, hi = length_blocks(pos, edges, 0.2, 1.5)
+    L = np.array([np.linalg.norm(pos[i] - pos[j]) for i, j in edges])
+    np.testing.assert_allclose(lo.values, L - 0.2, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(hi.values, 1.5 - L, rtol=0, atol=1e-15)
+    for blk, sign in ((lo, 1.0), (hi, -1.0)):
+        assert blk.members.tolist() == [[k, -1, -1] for k in range(4)]
+        assert blk.cols.tolist() == [[3 * i, 3 * i + 1, 3 * i + 2, 3 * j, 3 * j + 1, 3 * j + 2] for i, j in edges]
+        for k, (i, j) in enumerate(edges[:3]):
+            u = (pos[i] - pos[j]) / L[k]
+            np.testing.assert_allclose(blk.vals[k], sign * np.concatenate([u, -u]), rtol=0, atol=1e-15)
+        assert np.all(blk.vals[3] == 0)  # no direction is preferred
+    assert lo.members is not hi.members and lo.cols is not hi.cols  # separate rows for each block
+
+
+def test_ground_block_on_a_curved_terrain_against_finite_differences() -> None:
+    from larkit.constraints.ground import ground_block
+
+    step = Step(0.3, 1.0, (0.6, 0.8), ramp=0.5)
+    rng = np.random.default_rng(5)
+    pos = rng.uniform(0, 2, size=(7, 3))
+    for terrain in (None, Slope((0.1, -0.2), -0.5), step):
+        blk = ground_block(pos, terrain)
+        h = np.zeros(7) if terrain is None else terrain.height(pos[:, :2])
+        np.testing.assert_allclose(blk.values, pos[:, 2] - h, rtol=0, atol=1e-15)
+        assert blk.members.tolist() == [[v, -1, -1] for v in range(7)]
+        assert blk.cols.tolist() == [[3 * v, 3 * v + 1, 3 * v + 2] for v in range(7)]
+        for k in range(3):
+            d = np.zeros(3)
+            d[k] = 1e-6
+            fd = (ground_block(pos + d, terrain).values - ground_block(pos - d, terrain).values) / 2e-6
+            np.testing.assert_allclose(blk.vals[:, k], fd, atol=1e-8)
+    flat = ground_block(pos, None)
+    assert flat.values is not pos[:, 2] and not np.shares_memory(flat.values, pos)
+
+
+def test_every_kind_has_its_documented_members_and_name() -> None:
+    from larkit.constraints import ConstraintSet
+
+    robot = random_robot(1)
+    opts = ConstraintOptions(min_angle=0.1, obstacles=OBSTACLES)
+    cs = evaluate_constraints(robot, robot.positions, opts)
+    assert isinstance(cs, ConstraintSet) and len(cs) == cs.values.shape[0]
+    e = robot.edges
+
+    def name(k: int) -> str:
+        return f"{k} ({e[k, 0]}-{e[k, 1]})"
+
+    seen = set()
+    for i in range(len(cs)):
+        kind = ConstraintKind(int(cs.kind[i]))
+        a, b, c = (int(v) for v in cs.members[i])
+        seen.add(kind)
+        want = {
+            ConstraintKind.MIN_LENGTH: f"min length actuator {name(a)}",
+            ConstraintKind.MAX_LENGTH: f"max length actuator {name(a)}",
+            ConstraintKind.CLEARANCE: f"clearance actuators {name(a)} and {name(b)}",
+            ConstraintKind.GROUND: f"ground vertex {a}",
+            ConstraintKind.OBSTACLE: f"obstacle {b} actuator {name(a)}",
+            ConstraintKind.ANGLE: f"angle at vertex {a} between actuators {name(b)} and {name(c)}",
+        }[kind]
+        assert cs.describe(i) == want
+        if kind in (ConstraintKind.MIN_LENGTH, ConstraintKind.MAX_LENGTH, ConstraintKind.GROUND):
+            assert (b, c) == (-1, -1)
+        if kind in (ConstraintKind.CLEARANCE, ConstraintKind.OBSTACLE):
+            assert c == -1 and b >= 0
+        if kind is ConstraintKind.CLEARANCE:
+            assert not set(e[a]) & set(e[b]) and a < b
+    assert seen == set(ConstraintKind) - {ConstraintKind.FORCE}
+    bare = type(cs)(cs.values, cs.jacobian, cs.kind, cs.members)  # no edges: indices only
+    i = int(cs.of_kind(ConstraintKind.CLEARANCE)[0])
+    a, b = (int(v) for v in cs.members[i, :2])
+    assert bare.describe(i) == f"clearance actuators {a} and {b}"
+
+
+def test_violated_and_min_by_kind_against_the_values() -> None:
+    robot = random_robot(2)
+    cs = evaluate_constraints(robot, robot.positions, ConstraintOptions(obstacles=OBSTACLES))
+    for atol in (0.0, 0.05):
+        np.testing.assert_array_equal(cs.violated(atol), [i for i in range(len(cs)) if cs.values[i] < -atol])
+    assert cs.violated().size  # the random robot breaks some limits
+    mins = cs.min_by_kind()
+    assert set(mins) == {ConstraintKind(int(k)) for k in np.unique(cs.kind)}
+    for kind, (value, row) in mins.items():
+        rows = [i for i in range(len(cs)) if cs.kind[i] == int(kind)]
+        assert cs.kind[row] == int(kind) and value == min(cs.values[i] for i in rows) == cs.values[row]
+        np.testing.assert_array_equal(cs.of_kind(kind), rows)
