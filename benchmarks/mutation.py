@@ -137,7 +137,9 @@ def load_equivalents() -> dict[str, str]:
     return {str(k): str(v) for k, v in data.get("equivalent", {}).items()}
 
 
-def run_module(module: Module, *, children: int, only: list[str] | None = None) -> dict[str, object]:
+def run_module(
+    module: Module, *, children: int, only: list[str] | None = None, show: bool = False
+) -> dict[str, object]:
     sources, tests = _files(module.sources), [t for t in module.tests if (ROOT / t).exists()]
     if not sources or not tests:
         return {"module": module.name, "skipped": "no sources or no tests in this checkout"}
@@ -179,7 +181,15 @@ def run_module(module: Module, *, children: int, only: list[str] | None = None) 
         status = dict((k.strip(), v.strip()) for k, _, v in (ln.rpartition(":") for ln in res.stdout.splitlines()) if k)
         if only:
             chosen = {n: status[n] for n in sorted(status) if _match(n, only)}
-            return {"module": module.name, "recheck": chosen}
+            shown = {}
+            if show:  # each chosen mutant's diff (to re-check a listed equivalent after renumbering)
+                for n in chosen:
+                    out = subprocess.run(
+                        [sys.executable, "-m", "mutmut", "show", n], cwd=work, env=env, capture_output=True, text=True
+                    ).stdout
+                    diff = [ln for ln in out.splitlines() if ln[:1] in "+-" and ln[:3] not in ("+++", "---")]
+                    shown[n] = "\n".join(diff)
+            return {"module": module.name, "recheck": chosen, "shown": shown}
     return {
         "module": module.name,
         "sources": sources,
@@ -240,6 +250,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--children", type=int, default=2, help="parallel mutant workers (default 2)")
     ap.add_argument("--list-survivors", action="store_true", help="print the unexplained survivors")
     ap.add_argument("--by-file", action="store_true", help="also print one row per source file of each module")
+    ap.add_argument("--show", action="store_true", help="with --mutant: also print each mutant's diff")
     ap.add_argument("--json", type=Path, help="also write the results here")
     ap.add_argument(
         "--mutant",
@@ -253,11 +264,13 @@ def main(argv: list[str] | None = None) -> int:
     print("| module | mutants | killed | survived | equivalent | no tests | score | wall (s) |")
     print("|---|---|---|---|---|---|---|---|")
     for module in chosen:
-        result = run_module(module, children=args.children, only=args.mutant)
+        result = run_module(module, children=args.children, only=args.mutant, show=args.show)
         results.append(result)
         if "recheck" in result:
             for name, status in result["recheck"].items():  # type: ignore[union-attr]
                 print(f"    {name}: {status}")
+                for ln in str(result.get("shown", {}).get(name, "")).splitlines():  # type: ignore[union-attr]
+                    print(f"        {ln}")
             continue
         if "stats" not in result:
             print(f"| {module.name} | – | – | – | – | – | {result.get('skipped') or result.get('error')} | – |")

@@ -1,0 +1,92 @@
+"""Before/after mutation table per source file, from ``benchmarks/mutation.py --json`` outputs.
+
+``--before`` is a full run of a module (every mutant's status); each ``--recheck`` a run
+with ``--mutant`` of that run's survivors against the newer tests (statuses of those
+mutants only). A mutant's "after" status is its last re-check's, else its "before" one;
+survivors listed in ``tests/mutation_equivalents.toml`` count as equivalent. Prints a
+Markdown table (docs/testing.md)::
+
+    .venv/bin/python benchmarks/mutation_table.py --before out/mut-core-before.json \\
+        --recheck out/mut-core-recheck.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from mutation import load_equivalents
+
+CAUGHT = ("killed", "timeout", "segfault")
+
+
+def _file_of(name: str) -> str:
+    return name.split(".x_")[0] if ".x_" in name else name.rsplit(".", 1)[0]
+
+
+def _statuses(path: Path, key: str) -> dict[str, str]:
+    out: dict[str, str] = {}
+    for result in json.loads(path.read_text())["results"]:
+        out.update(result.get(key) or {})
+    return out
+
+
+def rows(before: dict[str, str], after: dict[str, str], equivalents: dict[str, str]) -> list[dict[str, object]]:
+    files = sorted({_file_of(n) for n in before})
+    out = []
+    for f in files:
+        names = [n for n in before if _file_of(n) == f]
+        b_killed = sum(before[n] in CAUGHT for n in names)
+        a = {n: after.get(n, before[n]) for n in names}
+        a_killed = sum(s in CAUGHT for s in a.values())
+        equiv = sum(s == "survived" and n in equivalents for n, s in a.items())
+        left = [n for n, s in a.items() if s not in CAUGHT and not (s == "survived" and n in equivalents)]
+        out.append(
+            {
+                "file": f,
+                "mutants": len(names),
+                "before_killed": b_killed,
+                "before_score": b_killed / len(names),
+                "after_killed": a_killed,
+                "equivalent": equiv,
+                "left": left,
+                "after_score": (a_killed + equiv) / len(names),
+            }
+        )
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--before", type=Path, action="append", required=True, help="a full run's --json output")
+    ap.add_argument("--recheck", type=Path, action="append", default=[], help="a --mutant run's --json output")
+    ap.add_argument("--list-left", action="store_true", help="print the mutants neither killed nor explained")
+    args = ap.parse_args(argv)
+    before: dict[str, str] = {}
+    for p in args.before:
+        before.update(_statuses(p, "status"))
+    after: dict[str, str] = {}
+    for p in args.recheck:
+        after.update(_statuses(p, "recheck"))
+    table = rows(before, after, load_equivalents())
+    head = ["file", "mutants", "before: killed", "before: score", "after: killed", "after: equivalent", "after: left"]
+    print("| " + " | ".join([*head, "after: score"]) + " |")
+    print("|---|---|---|---|---|---|---|---|")
+    for r in table:
+        print(
+            f"| `{r['file']}` | {r['mutants']} | {r['before_killed']} | {100 * float(r['before_score']):.1f} % "
+            f"| {r['after_killed']} | {r['equivalent']} | {len(r['left'])} | {100 * float(r['after_score']):.1f} % |"
+        )
+    if args.list_left:
+        for r in table:
+            for n in r["left"]:  # type: ignore[union-attr]
+                print(f"    left: {n} ({after.get(n, before[n])})")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
