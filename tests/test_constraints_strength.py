@@ -431,3 +431,65 @@ def test_violated_and_min_by_kind_against_the_values() -> None:
         rows = [i for i in range(len(cs)) if cs.kind[i] == int(kind)]
         assert cs.kind[row] == int(kind) and value == min(cs.values[i] for i in rows) == cs.values[row]
         np.testing.assert_array_equal(cs.of_kind(kind), rows)
+
+
+# ---- segment distance: closest points, normals, degenerate segments -------------------------
+
+
+def brute_segment_distance(p, q, r, w, k: int = 201) -> float:
+    g = np.linspace(0, 1, k)
+    P = p + g[:, None] * (q - p)
+    Q = r + g[:, None] * (w - r)
+    return float(np.sqrt(((P[:, None] - Q[None]) ** 2).sum(-1).min()))
+
+
+@pytest.mark.parametrize("seed", range(2))
+def test_segment_closest_points_normals_and_distance_against_brute_force(seed: int) -> None:
+    from larkit.constraints.segments import segment_distance
+
+    rng = np.random.default_rng(seed)
+    k = 40
+    p, q, r, w = (rng.uniform(-1, 1, size=(k, 3)) for _ in range(4))
+    q[:5] = p[:5]  # point against segment
+    w[5:10] = r[5:10]  # segment against point
+    w[10:15] = r[10:15] + 0.7 * (q[10:15] - p[10:15])  # parallel
+    sd = segment_distance(p, q, r, w)
+    for i in range(k):
+        assert sd.distance[i] <= brute_segment_distance(p[i], q[i], r[i], w[i]) + 1e-12
+        assert sd.distance[i] >= brute_segment_distance(p[i], q[i], r[i], w[i]) - 1.5e-2
+    assert np.all((sd.s >= 0) & (sd.s <= 1) & (sd.t >= 0) & (sd.t <= 1))
+    P = p + sd.s[:, None] * (q - p)
+    Q = r + sd.t[:, None] * (w - r)
+    np.testing.assert_allclose(np.linalg.norm(P - Q, axis=1), sd.distance, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(sd.normal, (P - Q) / sd.distance[:, None], rtol=0, atol=1e-12)
+    assert np.all(sd.s[:5] == 0) and np.all(sd.t[5:10] == 0)  # a point's parameter is 0
+    # integer input is the same geometry
+    ip = [np.round(10 * v).astype(np.int64) for v in (p, q, r, w)]
+    si, sf = segment_distance(*ip), segment_distance(*(v.astype(float) for v in ip))
+    np.testing.assert_array_equal(si.distance, sf.distance)
+
+
+def test_segment_normals_where_the_distance_is_zero() -> None:
+    from larkit.constraints.segments import _unit_perpendicular, segment_distance
+
+    def one(p, q, r, w):
+        return segment_distance(*(np.asarray(v, dtype=float)[None] for v in (p, q, r, w)))
+
+    cross = one([0, 0, 0], [2, 0, 0], [1, -1, 0], [1, 1, 0])  # crossing: along d1 x d2 = +z
+    assert cross.distance[0] == 0
+    np.testing.assert_allclose(cross.normal[0], [0, 0, 1], atol=1e-15)
+    flip = one([0, 0, 0], [2, 0, 0], [1, 1, 0], [1, -1, 0])
+    np.testing.assert_allclose(flip.normal[0], [0, 0, -1], atol=1e-15)
+    for p, q, r, w, along in (
+        ([0, 0, 0], [2, 0, 0], [1, 0, 0], [3, 0, 0], [1, 0, 0]),  # collinear overlap
+        ([0, 1, 0], [0, 1, 0], [0, 0, 0], [0, 3, 0], [0, 1, 0]),  # the first is a point on the second
+        ([0, 0, 0], [0, 0, 2], [0, 0, 1], [0, 0, 1], [0, 0, 1]),  # the second is a point on the first
+    ):
+        sd = one(p, q, r, w)
+        assert np.linalg.norm(sd.normal[0]) == pytest.approx(1.0, abs=1e-15)
+        assert sd.distance[0] == 0
+        assert abs(sd.normal[0] @ np.asarray(along, float)) < 1e-15  # normal to the segment
+    v = np.array([[3.0, 0, 0], [0, -2, 0], [0, 0, 5], [1, 2, 3], [0, 0, 0]])
+    u = _unit_perpendicular(v)
+    np.testing.assert_allclose(np.linalg.norm(u, axis=1), 1.0, atol=1e-15)
+    np.testing.assert_allclose(np.einsum("ij,ij->i", u, v), 0.0, atol=1e-15)
