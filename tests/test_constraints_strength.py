@@ -489,7 +489,8 @@ def test_segment_normals_where_the_distance_is_zero() -> None:
         assert np.linalg.norm(sd.normal[0]) == pytest.approx(1.0, abs=1e-15)
         assert sd.distance[0] == 0
         assert abs(sd.normal[0] @ np.asarray(along, float)) < 1e-15  # normal to the segment
-    v = np.array([[3.0, 0, 0], [0, -2, 0], [0, 0, 5], [1, 2, 3], [0, 0, 0]])
+    # rows whose smallest component is in different columns; (0, 0, 1) x e_x has norm exactly 1
+    v = np.array([[1.0, 1, 0], [0, 0, 5], [3, 0, 0], [0, -2, 0], [0, 0, 1], [1, 2, 3], [0, 0, 0]])
     u = _unit_perpendicular(v)
     np.testing.assert_allclose(np.linalg.norm(u, axis=1), 1.0, atol=1e-15)
     np.testing.assert_allclose(np.einsum("ij,ij->i", u, v), 0.0, atol=1e-15)
