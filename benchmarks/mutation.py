@@ -83,6 +83,12 @@ MODULES = (
         ),
         ("tests/test_constraints.py", "tests/test_segments.py", "tests/test_constraints_strength.py"),
     ),
+    # The smaller constraint files against the tests reaching them (a short run on a loaded machine).
+    Module(
+        "constraints-small",
+        tuple(f"src/larkit/constraints/{f}.py" for f in ("ground", "lengths", "bisection", "subset")),
+        ("tests/test_constraints.py", "tests/test_constraints_strength.py"),
+    ),
     Module(
         "constraints-obstacles",
         ("src/larkit/constraints/obstacles.py",),
