@@ -194,15 +194,15 @@ def test_subset_equals_the_full_evaluation(seed: int, terrain) -> None:
 def test_subset_refuses_angle_force_rows_and_obstacle_rows_without_obstacles() -> None:
     robot = random_robot(0)
     cs = evaluate_constraints(robot, robot.positions, ConstraintOptions(min_angle=0.1, obstacles=OBSTACLES))
-    with pytest.raises(ValueError, match="ANGLE and FORCE"):
+    with pytest.raises(ValueError, match=r"^evaluate_subset: ANGLE and FORCE rows are not supported$"):
         evaluate_subset(robot, cs, robot.positions, None, OBSTACLES)
     obs = cs.of_kind(ConstraintKind.OBSTACLE)
     assert obs.size
     sub = type(cs)(cs.values[obs], cs.jacobian[obs], cs.kind[obs], cs.members[obs], cs.edges)
-    with pytest.raises(ValueError, match="OBSTACLE rows need the obstacles"):
+    with pytest.raises(ValueError, match=r"^evaluate_subset: OBSTACLE rows need the obstacles$"):
         evaluate_subset(robot, sub, robot.positions, None)
     force = type(cs)(cs.values[:1], cs.jacobian[:1], np.array([int(ConstraintKind.FORCE)], np.int8), cs.members[:1])
-    with pytest.raises(ValueError, match="ANGLE and FORCE"):
+    with pytest.raises(ValueError, match=r"^evaluate_subset: ANGLE and FORCE rows are not supported$"):
         evaluate_subset(robot, force, robot.positions, None)
 
 
