@@ -251,3 +251,32 @@ def test_support_polygon_edges_and_distances_of_degenerate_hulls() -> None:
     assert tri.contains(np.array([1.0, 0.0]), atol=0.0)  # on an edge counts, with no tolerance
     assert tri.contains(np.array([0.0, 0.0]), atol=0.0)  # a corner too
     assert not tri.contains(np.array([1.0, -1e-9]), atol=0.0)
+
+
+def corners(points2: np.ndarray) -> list[int]:
+    pos = np.concatenate([points2, np.zeros((len(points2), 1))], axis=1)
+    return sorted(support_polygon(pos, np.arange(len(points2))).vertices.tolist())
+
+
+def test_hull_corners_are_invariant_under_translation_and_scaling() -> None:
+    """The collinearity test is relative (a cross product against tol * span^2): moving or
+    scaling the contacts never changes which of them are corners."""
+    thin = np.array([[0.0, 0.0], [1.0, 0.0], [0.5, 1e-10]])  # a real, thin triangle
+    flat = np.array([[0.0, 0.0], [1.0, 0.0], [0.5, 1e-14]])  # collinear within round-off
+    assert corners(thin) == [0, 1, 2] and corners(flat) == [0, 1]
+    for pts in (thin, flat):
+        want = corners(pts)
+        for shift in ((100.0, 0.0), (0.0, -40.0), (3.0, 7.0)):
+            assert corners(pts + np.array(shift)) == want
+        for scale in (1e3, 1e-3):
+            assert corners(pts * scale) == want
+
+
+def test_support_polygon_keeps_its_contacts_and_says_what_is_missing() -> None:
+    p = np.array([[0.0, 0, 0], [1.0, 0, 0], [0.5, 0.5, 0], [0.5, 1.0, 0], [0.5, 0.5, 1.0]])
+    contacts = np.array([0, 1, 2, 3])
+    poly = support_polygon(p, contacts)
+    np.testing.assert_array_equal(poly.contacts, contacts)  # every contact, interior ones too
+    assert sorted(poly.vertices.tolist()) == [0, 1, 3]
+    with pytest.raises(ValueError, match=r"^support_polygon: no vertex is in contact with the ground$"):
+        support_polygon(p, np.zeros(0, dtype=np.int64))
