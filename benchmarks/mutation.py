@@ -90,6 +90,11 @@ MODULES = (
         ("tests/test_constraints.py", "tests/test_constraints_strength.py"),
     ),
     Module(
+        "constraints-segments",
+        ("src/larkit/constraints/segments.py",),
+        ("tests/test_segments.py", "tests/test_constraints.py", "tests/test_constraints_strength.py"),
+    ),
+    Module(
         "constraints-obstacles",
         ("src/larkit/constraints/obstacles.py",),
         ("tests/test_obstacles.py", "tests/test_constraints.py", "tests/test_obstacles_strength.py"),
