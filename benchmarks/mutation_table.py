@@ -1,6 +1,7 @@
 """Before/after mutation table per source file, from ``benchmarks/mutation.py --json`` outputs.
 
-``--before`` is a full run of a module (every mutant's status); each ``--recheck`` a run
+``--before`` is a full run of a module (every mutant's status; a stopped run's
+``mutants/`` directory gives the mutants it reached, the score is over those); each ``--recheck`` a run
 with ``--mutant`` of that run's survivors against the newer tests (statuses of those
 mutants only). A mutant's "after" status is its last re-check's, else its "before" one;
 survivors listed in ``tests/mutation_equivalents.toml`` count as equivalent. Prints a
@@ -28,8 +29,19 @@ def _file_of(name: str) -> str:
     return name.split(".x_")[0] if ".x_" in name else name.rsplit(".", 1)[0]
 
 
+#: mutmut 3's exit codes in its ``.meta`` files (``None``: not run yet).
+_EXIT = {0: "survived", 1: "killed", 33: "no tests", 34: "skipped", 35: "suspicious", 36: "timeout", -24: "timeout"}
+
+
 def _statuses(path: Path, key: str) -> dict[str, str]:
+    """Statuses from a ``--json`` output, or from the ``.meta`` files of a scratch copy's
+    ``mutants/`` tree (a run stopped before its end: unrun mutants are "not checked")."""
     out: dict[str, str] = {}
+    if path.is_dir():
+        for meta in sorted(path.rglob("*.py.meta")):
+            for name, code in json.loads(meta.read_text())["exit_code_by_key"].items():
+                out[name] = "not checked" if code is None else _EXIT.get(code, "segfault" if code < 0 else "suspicious")
+        return out
     for result in json.loads(path.read_text())["results"]:
         out.update(result.get(key) or {})
     return out
@@ -44,16 +56,24 @@ def rows(before: dict[str, str], after: dict[str, str], equivalents: dict[str, s
         a = {n: after.get(n, before[n]) for n in names}
         a_killed = sum(s in CAUGHT for s in a.values())
         equiv = sum(s == "survived" and n in equivalents for n, s in a.items())
-        left = [n for n, s in a.items() if s not in CAUGHT and not (s == "survived" and n in equivalents)]
+        left = [
+            n
+            for n, s in a.items()
+            if s not in CAUGHT and s != "not checked" and not (s == "survived" and n in equivalents)
+        ]
+        b_run = sum(before[n] != "not checked" for n in names)
+        a_unrun = sum(st == "not checked" for st in a.values())
         out.append(
             {
                 "file": f,
                 "mutants": len(names),
+                "before_run": b_run,
                 "before_killed": b_killed,
-                "before_score": b_killed / len(names),
+                "before_score": b_killed / b_run if b_run else float("nan"),
                 "after_killed": a_killed,
                 "equivalent": equiv,
                 "left": left,
+                "after_not_run": a_unrun,
                 "after_score": (a_killed + equiv) / len(names),
             }
         )
@@ -62,7 +82,9 @@ def rows(before: dict[str, str], after: dict[str, str], equivalents: dict[str, s
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--before", type=Path, action="append", required=True, help="a full run's --json output")
+    ap.add_argument(
+        "--before", type=Path, action="append", required=True, help="a full run's --json output (or a mutants/ dir)"
+    )
     ap.add_argument("--recheck", type=Path, action="append", default=[], help="a --mutant run's --json output")
     ap.add_argument("--list-left", action="store_true", help="print the mutants neither killed nor explained")
     args = ap.parse_args(argv)
@@ -70,16 +92,18 @@ def main(argv: list[str] | None = None) -> int:
     for p in args.before:
         before.update(_statuses(p, "status"))
     after: dict[str, str] = {}
-    for p in args.recheck:
-        after.update(_statuses(p, "recheck"))
+    for p in args.recheck:  # a stopped re-check: only the mutants it reached
+        after.update({n: st for n, st in _statuses(p, "recheck").items() if st != "not checked"})
     table = rows(before, after, load_equivalents())
-    head = ["file", "mutants", "before: killed", "before: score", "after: killed", "after: equivalent", "after: left"]
-    print("| " + " | ".join([*head, "after: score"]) + " |")
-    print("|---|---|---|---|---|---|---|---|")
+    head = ["file", "mutants", "before: run", "before: killed", "before: score", "after: killed", "after: equivalent"]
+    print("| " + " | ".join([*head, "after: left", "after: not run", "after: score"]) + " |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for r in table:
         print(
-            f"| `{r['file']}` | {r['mutants']} | {r['before_killed']} | {100 * float(r['before_score']):.1f} % "
-            f"| {r['after_killed']} | {r['equivalent']} | {len(r['left'])} | {100 * float(r['after_score']):.1f} % |"
+            f"| `{r['file']}` | {r['mutants']} | {r['before_run']} | {r['before_killed']} "
+            f"| {100 * float(r['before_score']):.1f} % "
+            f"| {r['after_killed']} | {r['equivalent']} | {len(r['left'])} | {r['after_not_run']} "
+            f"| {100 * float(r['after_score']):.1f} % |"
         )
     if args.list_left:
         for r in table:

@@ -494,3 +494,69 @@ def test_segment_normals_where_the_distance_is_zero() -> None:
     u = _unit_perpendicular(v)
     np.testing.assert_allclose(np.linalg.norm(u, axis=1), 1.0, atol=1e-15)
     np.testing.assert_allclose(np.einsum("ij,ij->i", u, v), 0.0, atol=1e-15)
+
+
+def counting(fn):
+    calls: list[int] = []
+
+    def g(items: np.ndarray, t: np.ndarray) -> np.ndarray:
+        calls.append(t.size)
+        return fn(items, t)
+
+    return g, calls
+
+
+def test_bisection_exactly_at_the_floor_is_proven_not_violated() -> None:
+    """g = floor everywhere with l = 0: its bound equals the floor, which proves it ('>= floor')."""
+    g, calls = counting(lambda items, t: np.zeros(t.size))
+    r = lipschitz_bisect(g, np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2), 6)
+    assert not r.violated.any() and not r.uncertified.any()
+    assert np.all(np.isinf(r.t_bad)) and np.all(r.bound == 0.0)
+    assert sum(calls) == 0  # proven at depth 0
+
+
+def test_bisection_default_prunes_and_a_violation_at_the_start_needs_no_sample() -> None:
+    c, b, w, phi = np.array([0.2]), np.array([0.5]), np.array([9.0]), np.array([0.0])
+    k = np.zeros(1, dtype=int)
+    g_def, calls_def = counting(make_g(c, b, w, phi))
+    g_off, calls_off = counting(make_g(c, b, w, phi))
+    g0, g1 = make_g(c, b, w, phi)(k, np.zeros(1)), make_g(c, b, w, phi)(k, np.ones(1))
+    lipschitz_bisect(g_def, b * w, g0, g1, np.zeros(1), 12)
+    lipschitz_bisect(g_off, b * w, g0, g1, np.zeros(1), 12, prune=False)
+    assert sum(calls_def) < sum(calls_off)  # the default prunes
+    g, calls = counting(lambda items, t: np.full(t.size, 1.0))
+    r = lipschitz_bisect(g, np.ones(1), np.array([-0.1]), np.array([1.0]), np.zeros(1), 12)
+    assert r.violated[0] and r.t_bad[0] == 0.0
+    assert sum(calls) == 0  # nothing after the first violating sample (t = 0) is refined
+
+
+def test_bisection_resolution_only_tightens_within_its_band(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A resolution wider than every gap closes intervals as soon as they are proven (the same
+    samples as proof alone); past MAX_INTERVALS open intervals refinement is proof alone too."""
+    import larkit.constraints.bisection as bis
+
+    c, b, w, phi = wave(6, 40)
+    k = np.arange(6)
+    g0, g1 = make_g(c, b, w, phi)(k, np.zeros(6)), make_g(c, b, w, phi)(k, np.ones(6))
+    floor = np.full(6, -5.0)
+
+    def run(resolution: float) -> tuple[list[int], object]:
+        g, calls = counting(make_g(c, b, w, phi))
+        return calls, bis.lipschitz_bisect(g, b * w, g0, g1, floor, 16, resolution=resolution)
+
+    proof, _ = run(np.inf)
+    wide, _ = run(100.0)
+    tight, r_tight = run(1e-4)
+    assert wide == proof and sum(tight) > sum(proof)
+    monkeypatch.setattr(bis, "MAX_INTERVALS", 0)
+    capped, r_capped = run(1e-4)
+    assert capped == proof
+    assert np.all(r_capped.bound <= r_tight.bound + 1e-15)  # less refinement: a looser (still valid) bound
+
+
+def test_bisection_of_no_items() -> None:
+    g, calls = counting(lambda items, t: t)
+    e = np.zeros(0)
+    r = lipschitz_bisect(g, e, e, e, e, 8, resolution=1e-3)
+    assert r.bound.shape == r.best.shape == r.violated.shape == r.uncertified.shape == (0,)
+    assert sum(calls) == 0
