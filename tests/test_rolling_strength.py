@@ -67,7 +67,8 @@ def test_every_plane_landing_is_the_first_downward_crossing(normal, offset: floa
     pivot = random_pivot(rng, nv, offset)
     p = pivot.point + rng.uniform(-1, 1, size=(6, 3))
     s0 = p @ nv - offset
-    p += np.maximum(0.05 - s0, 0.0)[:, None] * nv / (nv @ nv)  # every vertex above the plane
+    p += np.maximum(0.05 - s0, 0.0)[:, None] * nv / (nv @ nv)  # vertices 0-3 above the plane
+    p[4:] -= (p[4:] @ nv - offset + [0.02, 0.3])[:, None] * nv / (nv @ nv)  # 4, 5 below (a contact's round-off, deeper)
     got = landing_angles_plane(p, pivot) if normal is None and offset == 0.0 else None
     got = landing_angles_plane(p, pivot, None if normal is None else nv, offset) if got is None else got
     assert np.all((got > 0) & (got < 2 * np.pi) | np.isinf(got))
