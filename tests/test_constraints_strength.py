@@ -560,3 +560,17 @@ def test_bisection_of_no_items() -> None:
     r = lipschitz_bisect(g, e, e, e, e, 8, resolution=1e-3)
     assert r.bound.shape == r.best.shape == r.violated.shape == r.uncertified.shape == (0,)
     assert sum(calls) == 0
+
+
+def test_bisection_sample_exactly_at_the_floor_and_unmet_resolution_are_not_failures() -> None:
+    # g = |t - 1/2| touches the floor 0 at the midpoint sample; with l = 2 nothing near it is proven
+    g, _ = counting(lambda items, t: np.abs(t - 0.5))
+    one = np.full(1, 0.5)
+    r = lipschitz_bisect(g, np.array([2.0]), one, one, np.zeros(1), 6)
+    assert not r.violated[0] and r.uncertified[0]  # touching is not violating; unproven near the touch
+    # a resolution that max_depth cannot reach leaves a proven item proven
+    c, b, w, phi = wave(4, 41)
+    k = np.arange(4)
+    g, _ = counting(make_g(c, b, w, phi))
+    r = lipschitz_bisect(g, b * w, g(k, np.zeros(4)), g(k, np.ones(4)), np.full(4, -5.0), 3, resolution=1e-9)
+    assert not r.uncertified.any() and not r.violated.any() and np.all(np.isinf(r.t_bad))
