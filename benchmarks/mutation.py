@@ -39,6 +39,7 @@ class Module:
     name: str
     sources: tuple[str, ...]  # globs under ROOT
     tests: tuple[str, ...]  # test files under ROOT
+    default: bool = True  # False: a part of another module, run only when named with --module
 
 
 #: The safety-critical modules of issue 22 and the tests that cover each.
@@ -82,22 +83,26 @@ MODULES = (
             f"src/larkit/constraints/{f}.py" for f in ("segments", "ground", "lengths", "angles", "bisection", "subset")
         ),
         ("tests/test_constraints.py", "tests/test_segments.py", "tests/test_constraints_strength.py"),
+        default=False,
     ),
     # The smaller constraint files against the tests reaching them (a short run on a loaded machine).
     Module(
         "constraints-small",
         tuple(f"src/larkit/constraints/{f}.py" for f in ("ground", "lengths", "bisection", "subset")),
         ("tests/test_constraints.py", "tests/test_constraints_strength.py"),
+        default=False,
     ),
     Module(
         "constraints-segments",
         ("src/larkit/constraints/segments.py",),
         ("tests/test_segments.py", "tests/test_constraints.py", "tests/test_constraints_strength.py"),
+        default=False,
     ),
     Module(
         "constraints-obstacles",
         ("src/larkit/constraints/obstacles.py",),
         ("tests/test_obstacles.py", "tests/test_constraints.py", "tests/test_obstacles_strength.py"),
+        default=False,
     ),
     Module("qp-schur", ("src/larkit/qp/schur.py",), ("tests/test_qp.py",)),
     # Branch statics: the package src/larkit/statics/ (its figure.py draws, the rest computes).
@@ -270,7 +275,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = ap.parse_args(argv)
     equivalents = load_equivalents()
-    chosen = [m for m in MODULES if not args.module or m.name in args.module]
+    chosen = [m for m in MODULES if (m.name in args.module if args.module else m.default)]
     rows, results = [], []
     print("| module | mutants | killed | survived | equivalent | no tests | score | wall (s) |")
     print("|---|---|---|---|---|---|---|---|")
