@@ -7,6 +7,8 @@ gradients, pairwise brute force for the combinatorics.
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -345,7 +347,9 @@ def test_length_blocks_against_direct_norms_and_a_zero_length_actuator() -> None
     pos = rng.uniform(-1, 1, size=(5, 3))
     pos[4] = pos[3]  # actuator (3, 4) has zero length
     edges = np.array([[0, 1], [2, 0], [1, 3], [3, 4]])
-    lo, hi = length_blocks(pos, edges, 0.2, 1.5)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the zero-length actuator divides 0 by 0 silently
+        lo, hi = length_blocks(pos, edges, 0.2, 1.5)
     L = np.array([np.linalg.norm(pos[i] - pos[j]) for i, j in edges])
     np.testing.assert_allclose(lo.values, L - 0.2, rtol=0, atol=1e-15)
     np.testing.assert_allclose(hi.values, 1.5 - L, rtol=0, atol=1e-15)
