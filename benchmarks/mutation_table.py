@@ -47,6 +47,10 @@ def _statuses(path: Path, key: str) -> dict[str, str]:
     return out
 
 
+def _pct(x: float) -> str:
+    return "–" if x != x else f"{100 * x:.1f} %"  # nan: nothing run
+
+
 def rows(before: dict[str, str], after: dict[str, str], equivalents: dict[str, str]) -> list[dict[str, object]]:
     files = sorted({_file_of(n) for n in before})
     out = []
@@ -101,9 +105,9 @@ def main(argv: list[str] | None = None) -> int:
     for r in table:
         print(
             f"| `{r['file']}` | {r['mutants']} | {r['before_run']} | {r['before_killed']} "
-            f"| {100 * float(r['before_score']):.1f} % "
+            f"| {_pct(float(r['before_score']))} "
             f"| {r['after_killed']} | {r['equivalent']} | {len(r['left'])} | {r['after_not_run']} "
-            f"| {100 * float(r['after_score']):.1f} % |"
+            f"| {_pct(float(r['after_score']))} |"
         )
     if args.list_left:
         for r in table:
