@@ -44,6 +44,15 @@ class Tolerances:
     #: and seeded perturbations of it: ``benchmarks/bench_sigma_threshold.py``); 0.002 is
     #: the round value above both.
     sound_sigma: float = 0.002
+    #: The guard's singular values come from the Gram matrix ``A^T A`` (``step/sigma_gram.py``),
+    #: whose eigenvalues carry an absolute error ~ eps ||A||^2 (~ 1e-14 for pyramid34's unit
+    #: rows): sigma to ~ 1e-14 / (2 sigma). Below ``sigma_gram_min`` that is no longer 1e-6
+    #: relative, so the dense SVD takes over; 20 times below the floor, so it never decides.
+    sigma_gram_min: float = 1e-4
+    #: Added to Weyl's bound ``||R' - R||_2`` when it proves a trial point's sigmas above the
+    #: floor without computing them: it covers the round-off of the sigmas it starts from
+    #: (~1e-11 at the floor, by the Gram error above), with room.
+    sigma_weyl_atol: float = 1e-9
     #: A QP row is reported active (``StepResult.active``) when its slack is within
     #: ``step_active * max(1, 1e3 margin)`` of zero: the QP tolerance is 1e-9, so 1e-7
     #: keeps rows at their bound to solver accuracy and no others.

@@ -405,11 +405,14 @@ class Controller:
 
     def frame_sigmas(self, positions: np.ndarray) -> tuple[float, float]:
         """``(sigma_min(H), sigma_R)`` at a frame, ``H = [R; C]`` with the frame's own contacts."""
-        from ..kinematics import rigidity_matrix
         from ..step.sigma import frame_sigmas
+        from ..step.structure import static_for
 
         held = contact_rows(self.robot.n_vertices, contact_vertices(positions, self.terrain))
-        return frame_sigmas(positions, rigidity_matrix(positions, self.robot.edges), held)
+        R = static_for(self.robot.edges, self.robot.n_vertices).rigidity(positions)  # = rigidity_matrix, cheaper
+        # the guard's cluster cap: the next step's start at this frame finds its cuts cached
+        cap = TOL.sigma_cluster * self.options.min_sigma if self.options.min_sigma is not None else 0.0
+        return frame_sigmas(positions, R, held, self.robot.edges, cap)
 
     def _land(
         self, start: np.ndarray, stepped: np.ndarray, contacts: np.ndarray, t: float

@@ -31,6 +31,7 @@ from .cuts import Candidates, Cuts, active_names, free_coordinates, take_rows, t
 from .infeasibility import confirm_infeasible
 from .rounds import StepQP
 from .sigma import held_rows, sigma_cuts, singular_value_floor
+from .sigma_gram import weyl_bound
 from .structure import static_for
 from .types import FactorCache, StepOptions, StepResult, check_step_args
 
@@ -103,6 +104,11 @@ def next_config(
     if constraints.forces is not None and constraints.forces.contacts is None:
         constraints = with_held_contacts(constraints, free)  # the statics pins what the step holds
     sig = sig_R = None
+    # A sigma far above its floor (outside the cluster cap) gets its cut lazily: added only
+    # when a QP solution breaks it. The optimum of a convex QP that meets a row is the
+    # optimum with the row, so this is the eager step's answer without the general QP
+    # backend that any inequality row costs (issue 21: the guard's price per step).
+    lazy: list[tuple[sp.csr_matrix, np.ndarray, str]] = []
     held = held_rows(A, 3 * n)
     floor = options.min_singular_value
     if floor is not None and options.keep_singular_value:
@@ -110,7 +116,10 @@ def next_config(
         # and re-cut at every trial point where either is below the floor
         sig, sig_R, sig_cuts = sigma_cuts(pos, robot.edges, R, held, floor)
         for J_s, c_s, label in sig_cuts:
-            cuts.add(J_s, c_s, 0.0, 1.0, [label])
+            if _lazy(label, sig, sig_R, TOL.sigma_cluster * floor):
+                lazy.append((J_s, c_s, label))
+            else:
+                cuts.add(J_s, c_s, 0.0, 1.0, [label])
     elif floor is not None:
         sig, _ = singular_value_floor(pos, robot.edges, R, A, floor, False, messages)
     qp = StepQP(data, A, b, G_rate, vmax, options, messages, timings)
@@ -142,6 +151,11 @@ def next_config(
             assert sol.v is not None and sol.slack is not None
             x_dot, slack = sol.v[: 3 * n], sol.slack
             p_new = pos + dt_cur * x_dot.reshape(n, 3)
+            if lazy and (broken := _broken(lazy, p_new)):
+                for J_s, c_s, label in broken:
+                    cuts.add(J_s, c_s, 0.0, 1.0, [label])
+                lazy = [cut for cut in lazy if all(cut is not b for b in broken)]
+                continue
             # 2. linearise the constraints near their bound, over a window the motion cannot outgrow
             need = max(motion_bounds(pos, p_new, constraints.terrain))
             if constraints.obstacles:  # obstacles stand still: a joint's own motion bounds the change
@@ -176,7 +190,12 @@ def next_config(
                     continue
             if floor is not None and options.keep_singular_value:
                 t0 = time.perf_counter()
-                _, _, low = sigma_cuts(p_new, robot.edges, static.rigidity(p_new), held, floor, "below")
+                R_new = static.rigidity(p_new)
+                low: list[tuple[sp.csr_matrix, np.ndarray, str]] = []
+                # Weyl: no sigma moved by more than ||R_new - R||_2; compute them only when
+                # that bound cannot prove both still above the floor
+                if not _far_above(sig, sig_R, weyl_bound(R, R_new), floor):
+                    _, _, low = sigma_cuts(p_new, robot.edges, R_new, held, floor, "below")
                 timings["constraints"] += time.perf_counter() - t0
                 if low:  # the linearisation overshot: cut again where it landed
                     for J_s, c_s, label in low:
@@ -210,6 +229,29 @@ def next_config(
     return _result(
         "infeasible", pos, R, None, dt, rounds, [], np.nan, messages, sig, timings, t_start, *failure, sig_R=sig_R
     )
+
+
+def _lazy(label: str, sig_H: float, sig_R: float, cap: float) -> bool:
+    """Whether the start's sigma cut ``label`` may wait for a solution that breaks it: its
+    sigma is outside the cluster cap (one cut only, far from the floor)."""
+    s = sig_R if label.startswith("rigidity") else sig_H
+    return bool(s >= cap)
+
+
+def _broken(
+    lazy: list[tuple[sp.csr_matrix, np.ndarray, str]], p_new: np.ndarray
+) -> list[tuple[sp.csr_matrix, np.ndarray, str]]:
+    """The lazy cuts ``J x' >= c`` that the trial point ``p_new`` (n, 3) breaks."""
+    x_new = p_new.reshape(-1)
+    return [cut for cut in lazy if float((cut[0] @ x_new)[0]) < float(cut[1][0]) - TOL.step_violation]
+
+
+def _far_above(sig_H: float | None, sig_R: float | None, moved: float, floor: float) -> bool:
+    """Both guarded sigmas provably at or above ``floor`` after moving by at most ``moved``
+    (sigma(H) is NaN without held rows: only sigma(R) is guarded then)."""
+    assert sig_R is not None
+    ok_H = sig_H is None or math.isnan(sig_H) or sig_H - moved >= floor
+    return ok_H and sig_R - moved >= floor
 
 
 def _result(

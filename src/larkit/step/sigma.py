@@ -169,17 +169,30 @@ def rigidity_sigma(positions: np.ndarray, R: sp.csr_matrix) -> tuple[float, np.n
     return s_, (Rv / s_ if s_ > 0 else Rv), v
 
 
-def frame_sigmas(positions: np.ndarray, R: sp.csr_matrix, held: sp.csr_matrix) -> tuple[float, float]:
-    """``(sigma_min(H), sigma_R)`` at one frame: ``H = [R; held]`` (its contact rows) and R's (3n-6)-th."""
+def frame_sigmas(
+    positions: np.ndarray,
+    R: sp.csr_matrix,
+    held: sp.csr_matrix,
+    edges: np.ndarray | None = None,
+    cap: float = 0.0,
+) -> tuple[float, float]:
+    """``(sigma_min(H), sigma_R)`` at one frame: ``H = [R; held]`` (its contact rows) and R's (3n-6)-th.
+
+    With ``edges`` (dense regime) through the cached Gram path of :mod:`.sigma_gram` with
+    the guard's cluster ``cap``, so that the next step's start at this frame reuses it.
+    """
+    if edges is not None and _dense_regime(R, held):
+        from .sigma_gram import low_triplets_both
+
+        pairs_H, pairs_R = low_triplets_both(positions, edges, R, held, cap)
+        return pairs_H[0][0], pairs_R[0][0]
     return sigma_min(sp.vstack([R, held], format="csr"))[0], rigidity_sigma(positions, R)[0]
 
 
-def _low_pairs(A: sp.csr_matrix, k_last: int, cap: float) -> list[tuple[float, np.ndarray, np.ndarray]]:
-    """Singular triplets ``(s_i, u_i, v_i)`` of A with index <= ``k_last`` (descending order)
-    and ``s_i < cap``, smallest first; always the ``k_last``-th. Dense SVD only."""
-    U, s, Vt = scipy.linalg.svd(A.toarray(), full_matrices=False)
-    idx = [i for i in range(k_last, -1, -1) if s[i] < cap or i == k_last]
-    return [(float(s[i]), U[:, i], Vt[i]) for i in idx]
+def _dense_regime(R: sp.csr_matrix, held: sp.csr_matrix) -> bool:
+    """Dense singular values apply: ``3n <= DENSE_SVD_MAX``, H and R tall enough for their sigmas."""
+    m, N = R.shape
+    return N <= DENSE_SVD_MAX and m + held.shape[0] >= N and m >= N - 6
 
 
 def sigma_cuts(
@@ -202,14 +215,13 @@ def sigma_cuts(
     sigma(R) is guarded and ``sigma_H`` is NaN.
     """
     x = positions.reshape(-1)
-    N = x.size
-    H = sp.vstack([R, held], format="csr")
     cap = TOL.sigma_cluster * floor
-    if N <= DENSE_SVD_MAX and H.shape[0] >= N and R.shape[0] >= N - 6:
-        pairs_H = _low_pairs(H, N - 1, cap)
-        pairs_R = _low_pairs(R, N - 7, cap)
+    if _dense_regime(R, held):
+        from .sigma_gram import low_triplets_both
+
+        pairs_H, pairs_R = low_triplets_both(positions, edges, R, held, cap)
     else:
-        pairs_H = [sigma_min(H)]
+        pairs_H = [sigma_min(sp.vstack([R, held], format="csr"))]
         pairs_R = [rigidity_sigma(positions, R)]
     sH, sR = pairs_H[0][0], pairs_R[0][0]
     out = []
