@@ -22,18 +22,21 @@ from make_trajectory_fixtures import CASES, array_digest  # noqa: E402
 
 EXPECTED = json.loads((FIXTURES / "trajectories.json").read_text())
 
+#: The paper-faithful cases: the sound guard off (the default since issue 21).
+OFF = {"min_sigma": 0}
+
 #: The same runs as keyword arguments of the API (written by hand from CASES, not derived from the CLI).
 KWARGS = {
-    "loco-formation": ("pyramid34", {"cost": "formation", "max_steps": 40}),
-    "loco-min-rate": ("pyramid34", {"cost": "min-rate", "max_steps": 80}),
-    "loco-min-rate-norecovery": ("pyramid34", {"cost": "min-rate", "max_steps": 80, "recovery": False}),
-    "loco-sparse": ("pyramid34", {"cost": "sparse", "max_steps": 60}),
-    "loco-slope": ("pyramid34", {"terrain": "slope:5", "max_steps": 30}),
+    "loco-formation": ("pyramid34", {"cost": "formation", "max_steps": 40, **OFF}),
+    "loco-min-rate": ("pyramid34", {"cost": "min-rate", "max_steps": 80, **OFF}),
+    "loco-min-rate-norecovery": ("pyramid34", {"cost": "min-rate", "max_steps": 80, "recovery": False, **OFF}),
+    "loco-sparse": ("pyramid34", {"cost": "sparse", "max_steps": 60, **OFF}),
+    "loco-slope": ("pyramid34", {"terrain": "slope:5", "max_steps": 30, **OFF}),
     "loco-fault-sigma": ("octet-1x1x1", {"max_steps": 25, "fail_actuator": "3@0.5", "min_sigma": 0.01}),
-    "morph-cube-paper": ("pyramid34", {"target": "cube", "iterations": 25, "points": 300}),
+    "morph-cube-paper": ("pyramid34", {"target": "cube", "iterations": 25, "points": 300, **OFF}),
     "morph-lshape-aligned-scaled": (
         "pyramid34",
-        {"target": "l-shape", "placement": "aligned", "descent": "scaled", "iterations": 25, "points": 300},
+        {"target": "l-shape", "placement": "aligned", "descent": "scaled", "iterations": 25, "points": 300, **OFF},
     ),
 }
 #: The quick ones run by default; the rest under -m slow.

@@ -21,6 +21,7 @@ import numpy as np
 
 from .errors import InputError
 from .model import Robot
+from .tolerances import TOL
 
 __all__ = ["Run", "locomote", "morph", "resume"]
 
@@ -90,8 +91,8 @@ def locomote(
     terrain: Any = "flat",
     fail_actuator: int | str | None = None,
     fail_time: float = 0.0,
-    min_sigma: float | None = None,
-    force_limits: bool = False,
+    min_sigma: float | None = TOL.sound_sigma,
+    force_limits: bool | None = None,
     mu: float = 0.5,
     contact_model: str = "pinned",
     out: str | Path | None = None,
@@ -125,10 +126,14 @@ def locomote(
     fail_actuator : int, str or None
         An actuator that locks at its length from ``fail_time`` (s) on; ``"K@T"`` as the CLI.
     min_sigma : float or None
-        Keep the smallest singular value of ``H = [R; C]`` above this.
-    force_limits : bool
+        The sound guard (docs/soundness.md): keep the smallest singular value of ``H = [R;
+        C]`` and the robot's own rigidity (R's (3n-6)-th) at or above this at every frame.
+        Default ``TOL.sound_sigma`` (0.002, the sound default); 0 or None: off, the paper's
+        controller.
+    force_limits : bool or None
         Keep every frame statically feasible (docs/statics.md): the robot's force limits,
-        the friction cone of ``mu``, contacts that push (the CLI's ``--force-limits``).
+        the friction cone of ``mu``, contacts that push. None (default): on exactly when
+        the robot has force parameters; False: off (the CLI's ``--no-force-limits``).
     mu : float
         Friction coefficient between the joints and the ground.
     contact_model : str
@@ -197,8 +202,8 @@ def morph(
     descent: str = "gradient",
     points: int = 2000,
     seed: int = 0,
-    min_sigma: float | None = None,
-    force_limits: bool = False,
+    min_sigma: float | None = TOL.sound_sigma,
+    force_limits: bool | None = None,
     mu: float = 0.5,
     contact_model: str = "pinned",
     out: str | Path | None = None,
@@ -231,7 +236,8 @@ def morph(
         Points sampled from a mesh target, and the sampling seed.
     min_sigma : float or None
         The sound guard: keep the robot's own rigidity (the (3n-6)-th singular value of R)
-        at or above this at every frame (docs/soundness.md); None: off (the paper).
+        at or above this at every frame (docs/soundness.md). Default ``TOL.sound_sigma``;
+        0 or None: off (the paper).
     force_limits, mu, contact_model
         As :func:`locomote`; a morph with force limits holds its ground contacts (the
         statics' no-slip assumption).

@@ -20,7 +20,6 @@ from typing import Any
 from .errors import InputError
 from .runio import sigterm_as_interrupt
 from .sweep.engine import Attempt, open_client, run_tasks
-from .tolerances import TOL
 
 __all__ = ["DemoSettings", "Experiment", "plan_experiments", "run_demo"]
 
@@ -70,17 +69,19 @@ def plan_experiments(settings: DemoSettings) -> list[Experiment]:
     plan: list[Experiment] = []
     for cost in COSTS:
         # 'paper' and 'recovery' are the paper-faithful runs (guard off, --min-sigma 0);
-        # 'sound' adds the sound guard at its measured floor (issue 21, docs/soundness.md)
+        # 'sound' runs under the sound defaults (no guard option given: the guard at its
+        # measured floor TOL.sound_sigma, issue 21, docs/soundness.md)
         for method in ("paper", "recovery", "sound"):
             d = out / "locomotion" / f"{cost}-{method}"
             args = ["locomote", settings.robot, "--path", "s-curve", "--cost", cost, "--out", str(d), "--quiet"]
             if method == "paper":
                 args.append("--no-recovery")
-            args += ["--min-sigma", f"{TOL.sound_sigma:g}" if method == "sound" else "0"]
+            if method != "sound":
+                args += ["--min-sigma", "0"]
             plan.append(Experiment(f"locomotion/{cost}-{method}", "locomotion", cost, method, (*args, *loco_limit), d))
     # Statics (docs/statics.md): the formation S on pyramid34 with force parameters, its forces
     # measured (method "forces") and then kept within the limits by the step ("force-limits").
-    for method, flags in (("forces", []), ("force-limits", ["--force-limits"])):
+    for method, flags in (("forces", ["--no-force-limits"]), ("force-limits", ["--force-limits"])):
         d = out / "forces" / f"formation-{method}"
         args = ["locomote", FORCE_ROBOT, "--path", "s-curve", "--cost", "formation", *flags, "--out", str(d), "--quiet"]
         args += ["--min-sigma", "0"]  # as measured in docs/statics.md: the sound guard off
@@ -146,6 +147,8 @@ def _run_one(exp: Experiment, settings: DemoSettings) -> dict[str, Any]:
             result["soundness"] = run_soundness(traj)
         except Exception as exc:
             result["soundness"] = {"error": f"{exc.__class__.__name__}: {exc}"}
+    if exp.kind == "locomotion" and exp.method in S_METHODS and traj.exists():
+        result["physics"] = _physics(traj, exp.out / "simulate", state == "done")
     if exp.method.startswith("force") and traj.exists():  # the force history and its figure
         _larkit(["forces", str(traj), "--out", str(exp.out)], exp.out / "forces.log")
     result["renders"] = {}
@@ -212,6 +215,28 @@ def run_demo(settings: DemoSettings, progress: Callable[[str], None] = print) ->
     paths = write_report(out, results, PAPER, complete=True)
     progress(f"larkit demo: done in {results['wall_time_s']:.0f} s; report: {paths[0]}")
     return results
+
+
+#: The S runs that get a physics verdict of their own (MuJoCo replay at speed factor 1).
+S_METHODS = ("paper", "recovery", "sound")
+
+
+def _physics(traj: Path, out: Path, reuse: bool) -> dict[str, Any]:
+    """The run's MuJoCo replay at F = 1 (``larkit.sim.simulate``, default options): its
+    verdict, why, and the replay's wall time; a finished replay's ``physics.json`` is reused."""
+    keys = ("verdict", "reason", "com_error_max_m", "rolls_planned", "rolls_simulated", "wall_time_s")
+    done = out / "physics.json"
+    try:
+        if reuse and done.exists():
+            res = json.loads(done.read_text())
+        else:
+            from .sim.run import SimulateOptions, simulate
+            from .trajectory import load_trajectory
+
+            res = simulate(load_trajectory(traj), out, SimulateOptions(figure=False))
+        return {k: res.get(k) for k in keys}
+    except Exception as exc:  # physics is reported, never ends the demo
+        return {"verdict": "not run", "reason": f"{exc.__class__.__name__}: {exc}"}
 
 
 #: Speed factors replayed in MuJoCo in the demo (a subset: benchmarks/bench_sim.py runs 0.5 to 32).

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from .runio import write_text_atomic
+from .tolerances import TOL
 
 __all__ = ["REPORT_SECTIONS", "write_report"]
 
@@ -170,6 +171,8 @@ def _sections(
         if r.get("error"):
             blocks.append(("p", f"{r['key']}: {r['error']}"))
     sections.append(("Locomotion", blocks))
+    if loco:
+        sections.append(("Both pictures: paper-faithful and under the sound defaults", _both_tables(results)))
     forced = [r for r in exps if str(r.get("method", "")).startswith("force")]
     if forced:
         sections.append(("Forces", _forces_blocks(forced, out)))
@@ -209,11 +212,6 @@ def _sections(
                 "converged",
                 "worst violation",
                 "wall (s)",
-                "sigma guard",
-                "lowest sigma(H)",
-                "lowest sigma(R)",
-                "peak force (N)",
-                "friction demand",
                 "paper",
             ],
             table,
@@ -283,6 +281,28 @@ def _sections(
         )
     )
     return sections
+
+
+def _both_tables(results: dict[str, Any]) -> list:
+    """The README's two locomotion tables (issue 21), from the same rows (``larkit.results_table``)."""
+    from .results_table import LOCO_HEADER, PAPER_METHODS, SOUND_METHODS, loco_table
+
+    try:
+        paper_rows, sound_rows = loco_table(results, PAPER_METHODS), loco_table(results, SOUND_METHODS)
+    except (KeyError, TypeError, ValueError):  # a run still going or broken: its table waits
+        return [("p", "The tables follow when every S run has its summary.")]
+    return [
+        (
+            "p",
+            "Each S run's soundness (larkit.soundness: the lowest sigma(H) and sigma(R) over the poses the robot "
+            "stands in, own SVD per frame; the peak actuator force and the friction demand from larkit.statics, "
+            "pinned contacts) and its physics verdict (MuJoCo replay at speed factor 1). First the paper-faithful "
+            "runs, with the sound guard off (--min-sigma 0), then the runs under the sound defaults "
+            f"(sigma >= {TOL.sound_sigma:g}, docs/soundness.md).",
+        ),
+        ("table", LOCO_HEADER, paper_rows),
+        ("table", LOCO_HEADER, sound_rows or [["(no run under the sound defaults)", *["–"] * 9]]),
+    ]
 
 
 def _speed_blocks(speed: dict[str, Any]) -> list:

@@ -7,6 +7,9 @@ paper-faithful ones (``--min-sigma 0``):
 * ``sigma_h_min``: the smallest singular value of ``H = [R; C]`` over the frames, each with
   its own recorded contacts;
 * ``sigma_r_min``: the smallest (3n-6)-th singular value of R, the robot's own rigidity;
+* ``sigma_h_min_held``, ``sigma_r_min_held``: the same over the poses the robot stands in,
+  leaving out the frames it tips from (a frame followed by a roll frame: the guard records
+  those but does not keep them, docs/soundness.md);
 * with :mod:`larkit.statics` (when installed in this tree): the peak actuator force (N,
   largest |axial force| over the frames, pinned contacts) and its ratio to the robot's
   weight, the friction demand ``max |f_t| / f_n`` over the contacts and frames (to
@@ -32,6 +35,8 @@ def run_soundness(traj_path: str | Path, *, every: int = 1) -> dict[str, Any]:
     -------
     dict
         ``sigma_h_min``, ``sigma_r_min``, ``sigma_frame`` (the frame of the lower one);
+        ``sigma_h_min_held``, ``sigma_r_min_held`` (the poses stood in, without the frames
+        it tips from);
         ``peak_force_N``, ``peak_force_per_weight``, ``friction_demand`` (the largest
         ``max |f_t| / f_n`` over the frames whose contacts all push: the friction
         coefficient the run needs) and ``pulling_frames`` (frames where a pinned contact
@@ -55,10 +60,14 @@ def run_soundness(traj_path: str | Path, *, every: int = 1) -> dict[str, Any]:
         contacts.append(c)
         sh[i], sr[i] = frame_sigmas(p, rigidity_matrix(p, robot.edges), contact_rows(n, c))
     low = np.minimum(sh, sr)
+    rolled = np.asarray(traj.rolled, dtype=bool) if traj.rolled is not None else np.zeros(T, dtype=bool)
+    held = np.array([not (k + 1 < T and rolled[k + 1]) for k in frames])  # not a pose it tips from
     out: dict[str, Any] = {
         "frames": len(frames),
         "sigma_h_min": float(sh.min()),
         "sigma_r_min": float(sr.min()),
+        "sigma_h_min_held": float(sh[held].min()) if held.any() else None,
+        "sigma_r_min_held": float(sr[held].min()) if held.any() else None,
         "sigma_frame": int(frames[int(np.argmin(low))]),
         "peak_force_N": None,
         "peak_force_per_weight": None,

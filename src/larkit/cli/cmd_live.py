@@ -10,6 +10,8 @@ import argparse
 import secrets
 import threading
 
+from ..tolerances import TOL
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
@@ -35,6 +37,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--cost", choices=("formation", "min-rate", "sparse"), default="formation")
     p.add_argument("--speed", type=float, default=0.2, help="centre-of-mass speed, m/s (default 0.2)")
     p.add_argument("--dt", type=float, default=0.1, help="time step of a step, s (default 0.1)")
+    p.add_argument(
+        "--min-sigma",
+        type=float,
+        metavar="S",
+        default=TOL.sound_sigma,
+        help=f"sound guard in every mode (default {TOL.sound_sigma:g}, docs/soundness.md); 0: off",
+    )
     p.add_argument("--record-dir", default="live-recordings", help="where recordings go (default live-recordings)")
     p.set_defaults(func=run_live)
 
@@ -58,7 +67,7 @@ def run_live(args: argparse.Namespace) -> int:
             raise InputError(f"--{name.replace('_', '-')}: expected a port 0..65535, got {v}")
     robot = resolve_robot(args.robot)
     terrain = parse_terrain(args.terrain, robot.positions)
-    engine = Engine(robot, terrain, Settings(cost=args.cost, speed=args.speed, dt=args.dt))
+    engine = Engine(robot, terrain, Settings(cost=args.cost, speed=args.speed, dt=args.dt, min_sigma=args.min_sigma))
     loop = LiveLoop(engine, args.rate, args.record_dir)
     local = is_local_host(args.host)
     token = None if local else secrets.token_urlsafe(16)

@@ -15,8 +15,7 @@ from typing import Any
 from ..errors import InputError
 from ..tolerances import TOL
 
-#: The sound guard's measured floor (issue 21, ``TOL.sound_sigma``), offered, not yet the
-#: default: under it the formation S stalls and a step costs ~7x (docs/soundness.md).
+#: The sound guard's measured floor and default (issue 21, ``TOL.sound_sigma``, docs/soundness.md).
 DEFAULT_MIN_SIGMA = TOL.sound_sigma
 
 __all__ = ["DEFAULTS", "format_summary", "parse_fault", "parse_terrain", "register", "run_locomote"]
@@ -32,8 +31,8 @@ DEFAULTS: dict[str, Any] = {
     "terrain": "flat",
     "fail_actuator": None,
     "no_recovery": False,
-    "min_sigma": None,
-    "force_limits": False,
+    "min_sigma": DEFAULT_MIN_SIGMA,
+    "force_limits": None,  # on exactly for a robot with force parameters
     "mu": 0.5,
     "contact_model": "pinned",
 }
@@ -63,8 +62,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         type=float,
         metavar="S",
         help="sound guard: keep sigma_min(H = [R; C]) and the robot's own rigidity (R's (3n-6)-th singular value) "
-        f"at or above S at every frame, rolls included (e.g. {DEFAULT_MIN_SIGMA:g}: below it pyramid34's static forces "
-        "pass 10x its weight, docs/soundness.md); default and 0: off, the paper's controller; recorded per frame",
+        f"at or above S at every frame, rolls included (default {DEFAULT_MIN_SIGMA:g}: below it pyramid34's static "
+        "forces pass 10x its weight, docs/soundness.md); 0: off, the paper's controller; recorded per frame",
     )
     add_force_options(p)
     p.add_argument("--out", metavar="DIR", help="run directory (default locomote-ROBOT-COST)")
@@ -86,7 +85,14 @@ def add_force_options(p: argparse.ArgumentParser) -> None:
         "--force-limits",
         action="store_true",
         default=None,
-        help="keep every frame statically feasible: actuator force limits, friction cone, contacts that push",
+        help="keep every frame statically feasible: actuator force limits, friction cone, contacts that push "
+        "(default: on for a robot with force parameters, docs/statics.md)",
+    )
+    p.add_argument(
+        "--no-force-limits",
+        dest="force_limits",
+        action="store_false",
+        help="the force limits off, also for a robot with force parameters",
     )
     p.add_argument("--mu", type=float, help="friction coefficient joint-ground (default 0.5)")
     p.add_argument(
@@ -134,8 +140,7 @@ def run_locomote(args: argparse.Namespace) -> int:
         v = {k: (getattr(args, k) if getattr(args, k) is not None else d) for k, d in DEFAULTS.items()}
         out = Path(args.out or f"locomote-{robot.name}-{v['cost']}")
         recovery = not v.pop("no_recovery")
-        v["force_limits"] = bool(v["force_limits"])
-        if v["min_sigma"] == 0:  # --min-sigma 0: the guard off, as by default
+        if v["min_sigma"] == 0:  # --min-sigma 0: the guard off, the paper's controller
             v["min_sigma"] = None
         run = locomote(robot, **v, recovery=recovery, out=out, progress=progress, figures=not args.no_figures)
     assert run.out is not None
@@ -170,7 +175,8 @@ def format_summary(s: dict[str, Any], out: Path) -> str:
             f"{num(s.get('sigma_rigidity_lowest'), '.3g')})"
             if s.get("min_sigma") is not None
             else "sigma off (--min-sigma 0, the paper's controller)"
-        ),
+        )
+        + ("; force limits on" if s.get("force_limits") else ""),
     ]
     if s["stop_reason"] == "infeasible":
         st = s["stop"]

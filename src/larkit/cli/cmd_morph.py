@@ -74,7 +74,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         type=float,
         metavar="S",
         help="sound guard: keep the robot's own rigidity (R's (3n-6)-th singular value) at or above S at every "
-        f"frame (e.g. {TOL.sound_sigma:g}, docs/soundness.md); default and 0: off, the paper's morph",
+        f"frame (default {TOL.sound_sigma:g}, docs/soundness.md); 0: off, the paper's morph",
     )
     from .cmd_locomote import add_force_options
 
@@ -106,8 +106,8 @@ def run_morph_cmd(args: argparse.Namespace) -> int:
         robot = as_robot(args.robot)
         kw: dict[str, Any] = {k: getattr(args, k) for k in _RUN_OPTIONS if getattr(args, k) is not None}
         kw.pop("out", None)
-        if kw.get("min_sigma") == 0:  # --min-sigma 0: the guard off, as by default
-            del kw["min_sigma"]
+        if kw.get("min_sigma") == 0:  # --min-sigma 0: the guard off, the paper's morph
+            kw["min_sigma"] = None
         name = Path(args.target).stem if Path(args.target).suffix else args.target
         out = Path(args.out or f"morph-{robot.name}-{name}")
         run = morph(robot, **kw, out=out, progress=progress, figures=not args.no_figures)

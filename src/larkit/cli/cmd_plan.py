@@ -11,9 +11,11 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 
 from ..errors import InputError
+from ..tolerances import TOL
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -31,6 +33,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--time-budget", type=float, default=math.inf, metavar="S", help="seconds before giving up")
     p.add_argument("--weight", type=float, default=1.5, help="A* weight w >= 1 of f = g + w h (default 1.5)")
     p.add_argument("--seed", type=int, default=0, help="seed of the edge order (default 0)")
+    p.add_argument(
+        "--min-sigma",
+        type=float,
+        metavar="S",
+        default=TOL.sound_sigma,
+        help="sound guard: every step and landing keeps sigma_min(H = [R; C]) and the robot's own rigidity at or "
+        f"above S (default {TOL.sound_sigma:g}, docs/soundness.md); 0: off",
+    )
     p.add_argument("--quiet", action="store_true", help="no report on stdout")
     p.set_defaults(func=run_plan)
     q = sub.add_parser("scenes", help="list the built-in planning scenes")
@@ -51,6 +61,7 @@ def _goal(text: str | None) -> tuple[float, float] | None:
 
 
 def run_plan(args: argparse.Namespace) -> int:
+    from ..guards import resolve_min_sigma
     from ..planning import PlanOptions, SearchOptions, plan
     from ..planning.output import write_plan
     from ..robot_io import resolve_robot
@@ -65,10 +76,12 @@ def run_plan(args: argparse.Namespace) -> int:
         raise InputError(f"--time-budget: must be > 0 s, got {args.time_budget}")
     if not (math.isfinite(args.weight) and args.weight >= 1):
         raise InputError(f"--weight: must be a number >= 1, got {args.weight}")
+    min_sigma = resolve_min_sigma(args.min_sigma, "--min-sigma")
     opts = PlanOptions(
         search=SearchOptions(
             weight=args.weight, max_nodes=args.max_nodes, time_budget_s=args.time_budget, seed=args.seed
-        )
+        ),
+        locomotion=replace(PlanOptions().locomotion, min_sigma=min_sigma),
     )
     out = Path(args.out or f"plan-{robot.name}-{scene.name}".replace("/", "_"))
     result = plan(robot, scene, goal=goal, options=opts)

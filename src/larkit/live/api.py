@@ -77,11 +77,17 @@ def _routes(loop: LiveLoop) -> dict[str, Any]:
         return {"actuator": list(e.actuator) if e.actuator else None}
 
     def settings(b: dict[str, Any]) -> Any:
-        unknown = set(b) - {"cost", "speed", "dt", "recovery"}
+        unknown = set(b) - {"cost", "speed", "dt", "recovery", "min_sigma"}
         if unknown:
-            raise _BadRequest(f"unknown setting {sorted(unknown)[0]!r} (cost, speed, dt, recovery)")
+            raise _BadRequest(f"unknown setting {sorted(unknown)[0]!r} (cost, speed, dt, recovery, min_sigma)")
         s = e.settings
-        new = Settings(b.get("cost", s.cost), b.get("speed", s.speed), b.get("dt", s.dt), b.get("recovery", s.recovery))
+        new = Settings(
+            b.get("cost", s.cost),
+            b.get("speed", s.speed),
+            b.get("dt", s.dt),
+            b.get("recovery", s.recovery),
+            b.get("min_sigma", s.min_sigma),
+        )
         loop.command("settings", lambda: e.set_settings(new), dict(b))
         return {"settings": loop.state(positions=False)["settings"]}
 

@@ -29,6 +29,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..errors import InputError
+from ..guards import resolve_min_sigma
 from ..kinematics import centre_of_mass, lengths
 from ..locomotion.controller import CONTACT_LIFT, COSTS, Controller, LocomotionOptions, make_objective, place_robot
 from ..locomotion.paths import WaypointPath
@@ -61,12 +62,22 @@ class Settings:
         Time step of Algorithm 1 (s of robot time per step).
     recovery : bool
         Use the recovery ladder of :mod:`larkit.locomotion.recovery` in drive.
+    min_sigma : float or None
+        The sound guard in every mode (docs/soundness.md): drive keeps sigma(H) and sigma(R)
+        at or above it, landings included; morph keeps sigma(R); a single actuator's step
+        keeps both. Default ``TOL.sound_sigma``; 0 or None: off.
     """
 
     cost: str = "formation"
     speed: float = 0.2
     dt: float = 0.1
     recovery: bool = True
+    min_sigma: float | None = TOL.sound_sigma
+
+    @property
+    def floor(self) -> float | None:
+        """The guard's floor, None when off (``min_sigma`` 0 or None)."""
+        return self.min_sigma or None
 
     def check(self) -> Settings:
         if self.cost not in COSTS:
@@ -79,6 +90,7 @@ class Settings:
             raise InputError(f"dt: must be at most 1 s for a live loop, got {self.dt!r}")
         if not isinstance(self.recovery, bool):
             raise InputError(f"recovery: must be true or false, got {self.recovery!r}")
+        resolve_min_sigma(self.min_sigma)
         return self
 
 
@@ -212,6 +224,8 @@ class Engine:
     def set_settings(self, settings: Settings) -> None:
         self.settings = settings.check()
         self._controller = None
+        if self._morpher is not None:  # the morph's guard follows the settings too
+            self.set_target(self.target)
 
     def set_target(self, spec: TargetSpec) -> None:
         """Load (once per name) and place a morph target; raises InputError naming what is wrong."""
@@ -236,7 +250,8 @@ class Engine:
         rot = np.array([[cz, -sz, 0.0], [sz, cz, 0.0], [0.0, 0.0, 1.0]])
         mid = raw.mean(axis=0)
         q = place_target((raw - mid) @ rot.T + mid, self.positions, scale=scale, centre=centre)
-        self._morpher = Morpher(self.robot, q, self.faces, MorphOptions(dt=self.settings.dt), metrics=False)
+        opts = MorphOptions(dt=self.settings.dt, min_sigma=self.settings.floor)
+        self._morpher = Morpher(self.robot, q, self.faces, opts, metrics=False)
         self._target_points = q
         self._morph_iter = 0
         self.target = replace(spec, name=name)
@@ -297,7 +312,7 @@ class Engine:
     def _ctl(self) -> Controller:
         s = self.settings
         if self._controller is None:
-            opts = LocomotionOptions(cost=s.cost, dt=s.dt, speed=s.speed, recovery=s.recovery)
+            opts = LocomotionOptions(cost=s.cost, dt=s.dt, speed=s.speed, recovery=s.recovery, min_sigma=s.floor)
             path = WaypointPath("live", self.goal[None, :].copy(), self.goal.copy())
             self._controller = Controller(self.robot, path, opts, self.terrain)
         return self._controller
@@ -362,7 +377,7 @@ class Engine:
         from ..constraints import ConstraintOptions
         from ..locomotion.contacts import contact_rows, contact_vertices
         from ..locomotion.rolling import RollError, roll_until_supported
-        from ..step import next_config
+        from ..step import StepOptions, next_config
 
         if self.actuator is None:
             return self._hold(t0, "holding")
@@ -384,6 +399,7 @@ class Engine:
         A_eq = sp.vstack([contact_rows(n, contacts), row], format="csr")
         b_eq = np.concatenate([np.zeros(3 * len(contacts)), [rate]])
         objective = make_objective(self.settings.cost, self.robot, pos, self._nominal)
+        floor = self.settings.floor
         res = next_config(
             self.robot,
             pos,
@@ -392,6 +408,7 @@ class Engine:
             A_eq=A_eq,
             b_eq=b_eq,
             constraints=ConstraintOptions(ground=True, terrain=self.terrain),  # type: ignore[arg-type]
+            options=StepOptions(min_singular_value=floor, keep_singular_value=floor is not None),
         )
         if not res.ok:
             return self._hold(t0, f"infeasible: {res.reason or res.message}")
@@ -402,6 +419,14 @@ class Engine:
         except RollError as exc:
             return self._hold(t0, f"infeasible: {exc}")
         new = _lift(rolled.positions, self.terrain) if rolled.rolled else new
+        if floor is not None:  # the landing, with its own contacts (a roll changes them)
+            sH, sR = self._ctl().frame_sigmas(new)
+            if sH < floor or sR < floor:
+                return self._hold(
+                    t0,
+                    f"infeasible: --min-sigma {floor:g}: the step would land at sigma(H) = {sH:.3g}, "
+                    f"sigma(R) = {sR:.3g}, below the floor",
+                )
         return Frame(
             True,
             new,

@@ -281,6 +281,7 @@ class LiveLoop:
                 "speed": e.settings.speed,
                 "dt": e.settings.dt,
                 "recovery": e.settings.recovery,
+                "min_sigma": e.settings.floor,
             },
             "recording": None if self._recording is None else str(self._recording.folder),
         }

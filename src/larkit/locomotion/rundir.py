@@ -18,6 +18,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..frames import Frame, Stop
+from ..guards import guards_summary
 from ..model import Robot
 from .controller import Controller, LocomotionOptions
 from .loop import STATE_KEYS, LoopState, owed_rolls, start_frame, steps
@@ -87,7 +88,7 @@ def summarize(
         "min_sigma": run["options"].get("min_sigma"),
         "sigma_min_lowest": float(np.min(x["sigma_min"])) if "sigma_min" in x else None,
         "sigma_rigidity_lowest": float(np.min(x["sigma_rigidity"])) if "sigma_rigidity" in x else None,
-        "guards": {"sigma": run["options"].get("min_sigma")},
+        "guards": guards_summary(run["options"]),
         "max_constraint_violation": None,
         "check_ok": None,
         "step_time_median_ms": float(np.median(step_times) * 1e3) if step_times else None,

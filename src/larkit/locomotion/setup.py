@@ -17,6 +17,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..frames import Frame, Stop
+from ..guards import DEFAULT_MIN_SIGMA, resolve_force_limits, resolve_min_sigma
 from ..model import Robot
 from .controller import Controller, LocomotionOptions, place_robot
 from .paths import BUILTIN_PATHS, WaypointPath, resolve_path
@@ -118,8 +119,8 @@ def prepare(
     terrain: Any = "flat",
     fail_actuator: int | str | None = None,
     fail_time: float = 0.0,
-    min_sigma: float | None = None,
-    force_limits: bool = False,
+    min_sigma: float | None = DEFAULT_MIN_SIGMA,
+    force_limits: bool | None = None,
     mu: float = 0.5,
     contact_model: str = "pinned",
 ) -> Setup:
@@ -128,7 +129,8 @@ def prepare(
     ``cost`` may also be an objective of your own (an object with a ``name`` and a
     ``qp_data(robot, positions, R)`` method, :class:`larkit.objectives.Objective`): the
     run uses it where a named cost would be used (the recovery ladder still falls back
-    to the formation cost).
+    to the formation cost). ``min_sigma`` 0 or None: the guard off; ``force_limits`` None:
+    on exactly when the robot has force parameters (the sound defaults, :mod:`larkit.guards`).
 
     Raises
     ------
@@ -141,6 +143,8 @@ def prepare(
     from .loop import sigma_at
 
     robot = as_robot(robot)
+    min_sigma = resolve_min_sigma(min_sigma, "--min-sigma")
+    force_limits = resolve_force_limits(force_limits, robot)
     objective = None
     if not isinstance(cost, str):
         from ..objectives import Objective
@@ -182,7 +186,7 @@ def prepare(
     if options.min_sigma is not None and (sigma0 := sigma_at(ctl, start)) < options.min_sigma:
         raise InputError(
             f"--min-sigma {options.min_sigma:g}: the start's smallest singular value of H is already "
-            f"{sigma0:.4g}; give a value below it"
+            f"{sigma0:.4g}; give a value below it (0: the sound guard off)"
         )
     return Setup(robot, placed, options, terrain, start, ctl)
 

@@ -20,6 +20,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..frames import Frame, Stop
+from ..guards import guards_summary
 from ..model import Robot
 from .morph import Morpher, MorphOptions, iterate
 from .setup import PLACEMENTS, Setup, prepare, prepare_target, start_frame
@@ -67,7 +68,7 @@ def _summary(
         "step_time_median_ms": float(np.median(step_ms)) if step_ms else None,
         "wall_time_s": wall,
         "options": run["options"],
-        "guards": {"sigma": run["options"].get("min_sigma")},
+        "guards": guards_summary(run["options"]),
         "files": dict(FILES),
     }
     opts = run["options"]

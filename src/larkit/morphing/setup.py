@@ -95,13 +95,17 @@ def prepare(
     """Check every input of a morph and place its target (see :func:`larkit.morph`).
 
     ``options`` are :class:`~larkit.morphing.morph.MorphOptions` fields (``iterations``,
-    ``dt``, ``kappa``, ``kappa_final``, ...); ``descent="scaled"`` sets ``scaled``.
+    ``dt``, ``kappa``, ``kappa_final``, ...); ``descent="scaled"`` sets ``scaled``. The
+    sound defaults (:mod:`larkit.guards`): ``min_sigma`` absent is ``TOL.sound_sigma``, 0
+    or None off; ``force_limits`` absent or None is on exactly for a robot with force
+    parameters.
 
     Raises
     ------
     InputError
         A bad option or target; an infeasible or uncontrollable start.
     """
+    from ..guards import DEFAULT_MIN_SIGMA, resolve_force_limits, resolve_min_sigma
     from ..locomotion.setup import as_robot
     from ..preflight import require_controllable, require_feasible_start
     from .morph import MorphOptions
@@ -113,6 +117,11 @@ def prepare(
     unknown = sorted(set(options) - names)
     if unknown:
         raise InputError(f"{unknown[0]}: not an option of a morph (options: {', '.join(sorted(names))})")
+    options = {
+        **options,
+        "min_sigma": resolve_min_sigma(options.get("min_sigma", DEFAULT_MIN_SIGMA), "--min-sigma"),
+        "force_limits": resolve_force_limits(options.get("force_limits"), robot),
+    }
     opts = MorphOptions(**{k: v for k, v in options.items() if v is not None}, scaled=descent == "scaled").check()
     if not isinstance(points, int) or isinstance(points, bool) or points < 4:
         raise InputError(f"--points: must be at least 4, got {points}")

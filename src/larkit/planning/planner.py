@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -27,8 +27,11 @@ from .search import SearchOptions, SearchResult, search
 __all__ = ["PlanOptions", "PlanResult", "place_in_scene", "plan"]
 
 
-#: The motion steps of an edge: 4 cm per step, no recovery ladder.
-_EDGE_STEPS = LocomotionOptions(cost="formation", dt=0.1, speed=0.4, waypoint_tol=0.02, recovery=False)
+#: The motion steps of an edge: 4 cm per step, no recovery ladder, the sound guard at its
+#: default floor (issue 21: every step and every landing keeps sigma(H), sigma(R) >= it).
+_EDGE_STEPS = LocomotionOptions(
+    cost="formation", dt=0.1, speed=0.4, waypoint_tol=0.02, recovery=False, min_sigma=TOL.sound_sigma
+)
 
 
 @dataclass(frozen=True)
@@ -43,7 +46,9 @@ class PlanOptions:
         Step size, speed and cost of the motion steps along each edge. Recovery is off:
         an edge whose next step is infeasible (an obstacle in the way) is abandoned at
         once, and the search tries another edge, rather than the recovery ladder
-        spending several solves a step going nowhere.
+        spending several solves a step going nowhere. Its ``min_sigma`` is the sound
+        guard (default ``TOL.sound_sigma``; None: off): an edge whose step or landing
+        would go below it is rejected like an infeasible one.
     """
 
     search: SearchOptions = SearchOptions()  # noqa: RUF009 (frozen: safe default)
@@ -84,6 +89,7 @@ class PlanResult:
     rolled: np.ndarray
     supports: list[dict[str, Any]]
     search: SearchResult
+    guards: dict[str, Any] = field(default_factory=dict)
 
     @property
     def com(self) -> np.ndarray:
@@ -122,6 +128,7 @@ class PlanResult:
             "plan_time_s": s.plan_time_s,
             "path_length_m": self.path_length,
             "straight_line_m": float(np.hypot(*(self.com[0, :2] - self.goal))),
+            "guards": dict(self.guards),
         }
 
 
@@ -246,4 +253,5 @@ def plan(
         np.array(rolled),
         supports,
         res,
+        {"sigma": options.locomotion.min_sigma, "force_limits": False},
     )

@@ -165,7 +165,11 @@ def drive(
                 A_eq=A_eq,
                 b_eq=b_eq,
                 constraints=ctl.constraints,
-                options=StepOptions(margin=attempt.margin),
+                options=StepOptions(
+                    margin=attempt.margin,
+                    min_singular_value=ctl.options.min_sigma,
+                    keep_singular_value=ctl.options.min_sigma is not None,
+                ),
             )
             if res.ok:
                 break
@@ -182,6 +186,10 @@ def drive(
         except RollError as exc:
             out.status, out.why = "roll_blocked", str(exc)
             return out
+        # the guard keeps the poses the robot stands in; one it tips from is a pose of the roll
+        if not rolled.rolled and (why := _below_floor(ctl, new, "the step")) is not None:
+            out.status, out.why = "infeasible", why
+            return out
         com_new = centre_of_mass(new, robot.masses)[:2]
         out.path_length += float(np.hypot(*(com_new - com0)))
         com0 = com_new
@@ -194,6 +202,10 @@ def drive(
                 return out
             landed = rolled.positions.copy()
             landed[:, 2] += CONTACT_LIFT - float(np.min(height_above_ground(landed, ctl.terrain)))
+            if (why := _below_floor(ctl, landed, "the roll")) is not None:
+                out.frames.pop()
+                out.status, out.why = "infeasible", why
+                return out
             out.frames.append(Frame(landed, 0.0, np.zeros(robot.n_edges), True))
             com_new = centre_of_mass(landed, robot.masses)[:2]
             out.path_length += float(np.hypot(*(com_new - com0)))
@@ -210,6 +222,17 @@ def drive(
         pos = new
     out.why = f"no roll within {max_steps} steps"
     return out
+
+
+def _below_floor(ctl: Controller, pose: np.ndarray, what: str) -> str | None:
+    """Why ``pose`` (n, 3) breaks the sound guard (sigma(H) with its own contacts, sigma(R)), or None."""
+    floor = ctl.options.min_sigma
+    if floor is None:
+        return None
+    sH, sR = ctl.frame_sigmas(pose)
+    if sH >= floor and sR >= floor:
+        return None
+    return f"--min-sigma {floor:g}: {what} would land at sigma(H) = {sH:.3g}, sigma(R) = {sR:.3g}, below the floor"
 
 
 def make_controller(robot: Robot, terrain, obstacles: tuple[Obstacle, ...], options: LocomotionOptions) -> Controller:
