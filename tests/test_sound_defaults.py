@@ -70,6 +70,14 @@ def test_locomote_cli_is_guarded_by_default_and_off_with_zero(tmp_path: Path):
             assert min(own) >= TOL.sound_sigma
 
 
+def test_locomote_cli_no_force_limits_turns_the_default_off(tmp_path: Path):
+    out = tmp_path / "r"
+    argv = ["locomote", "pyramid34-forces", "--max-steps", "1", "--no-figures", "--quiet", "--out", str(out)]
+    main([*argv, "--no-force-limits"])
+    assert json.loads((out / "summary.json").read_text())["guards"]["force_limits"] is False
+    assert json.loads((out / "run.json").read_text())["options"]["force_limits"] is False
+
+
 def test_locomote_api_force_limits_on_for_a_robot_with_force_parameters():
     run = larkit.locomote("pyramid34-forces", max_steps=1, check=False)
     assert run.summary["guards"] == {"sigma": TOL.sound_sigma, "force_limits": True}
