@@ -77,11 +77,19 @@ def test_results_table_has_every_run(quick_demo: Path) -> None:
         if r["kind"] == "locomotion":
             snd = r["soundness"]
             assert snd["sigma_h_min"] > 0 and snd["sigma_r_min"] > 0, r["key"]
-            if r["method"] == "sound":
+            if r["method"] == "sound":  # the poses it stands in (not those it tips from) keep the floor
                 floor = r["summary"]["min_sigma"]
-                assert floor > 0 and min(snd["sigma_h_min"], snd["sigma_r_min"]) >= floor, r["key"]
+                assert floor > 0 and min(snd["sigma_h_min_held"], snd["sigma_r_min_held"]) >= floor, r["key"]
+                assert r["summary"]["guards"]["sigma"] == floor
             else:
                 assert r["summary"]["min_sigma"] is None, r["key"]
+            if r["method"] in ("paper", "recovery", "sound"):  # each S run has its own MuJoCo verdict
+                assert r["physics"]["verdict"] in ("follows", "diverges"), (r["key"], r["physics"])
+    # The report shows both tables: the paper-faithful runs and those under the sound defaults.
+    i = md.index("## Both pictures")
+    both = md[i : md.index("## ", i + 3)]
+    for cost in COSTS:
+        assert f"{cost}" in both and "sound defaults" in both
 
 
 def test_sigterm_then_resume_finishes_the_demo(tmp_path: Path) -> None:

@@ -17,9 +17,13 @@ from .tolerances import TOL
 
 __all__ = ["REPORT_SECTIONS", "write_report"]
 
+#: The section with the two locomotion tables (issue 21).
+BOTH_PICTURES = "Both pictures: paper-faithful and under the sound defaults"
+
 REPORT_SECTIONS = (
     "Robot",
     "Locomotion",
+    BOTH_PICTURES,
     "Forces",
     "Shape morphing",
     "How fast can this plan be run?",
@@ -171,8 +175,7 @@ def _sections(
         if r.get("error"):
             blocks.append(("p", f"{r['key']}: {r['error']}"))
     sections.append(("Locomotion", blocks))
-    if loco:
-        sections.append(("Both pictures: paper-faithful and under the sound defaults", _both_tables(results)))
+    sections.append((BOTH_PICTURES, _both_tables(results)))
     forced = [r for r in exps if str(r.get("method", "")).startswith("force")]
     if forced:
         sections.append(("Forces", _forces_blocks(forced, out)))
