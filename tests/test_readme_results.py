@@ -63,3 +63,23 @@ def test_a_fresh_demo_reproduces_the_readme_table(tmp_path: Path) -> None:
     assert proc.returncode == 0, proc.stdout + proc.stderr
     fresh = json.loads((out / "results.json").read_text(encoding="utf-8"))
     assert readme_block(fresh) == readme_block(json.loads(RESULTS.read_text(encoding="utf-8")))
+
+
+def test_both_tables_follow_the_data() -> None:
+    """Issue 21: the paper-faithful rows and the sound-default rows are separate tables; the
+    sigma, force and physics columns come from each run's soundness and physics entries."""
+    results = json.loads(RESULTS.read_text(encoding="utf-8"))
+    block = readme_block(results)
+    paper_at = block.index("Paper-faithful runs")
+    sound_at = block.index("Under the sound defaults (")
+    assert paper_at < sound_at
+    assert ", sound defaults |" not in block[paper_at:sound_at] and ", sound defaults |" in block[sound_at:]
+    changed = json.loads(json.dumps(results))
+    for r in changed["experiments"]:
+        if r["kind"] == "locomotion" and r["method"] == "sound":
+            r["physics"] = {"verdict": "follows"}
+            r["soundness"]["sigma_h_min_held"] = 0.0123
+            r["soundness"]["sigma_r_min_held"] = 0.0456
+    new = readme_block(changed)
+    assert "| follows |" in new and "0.012 / 0.046" in new and "over the poses the robot stands in" in new
+    assert "not in this results file" in block and "not in this results file" not in new

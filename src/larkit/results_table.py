@@ -138,6 +138,13 @@ def readme_block(results: dict[str, Any]) -> str:
         snd_of = {(r["variant"], r["method"]): r.get("soundness") or {} for r in loco}
     except (KeyError, TypeError, ValueError) as exc:
         raise InputError(f"results.json: cannot build the README table ({type(exc).__name__}: {exc})") from None
+    replayed = any(r.get("physics") for r in loco)
+    weights = [
+        snd["peak_force_N"] / snd["peak_force_per_weight"]
+        for snd in snd_of.values()
+        if snd.get("peak_force_N") and snd.get("peak_force_per_weight")
+    ]
+    weight_txt = f"{weights[0]:.1f} N" if weights else "n/a"
     stuck = [f"{c} at step {s['steps']}" for (c, m), s in by_kind.items() if m == "paper" and not s["completed"]]
     rec = [s for (c, m), s in by_kind.items() if m == "recovery"]
     formation_share = [
@@ -163,16 +170,23 @@ def readme_block(results: dict[str, Any]) -> str:
             for c in sound
             if (snd_of[(c, "sound")].get("sigma_h_min") or 0.0) < (snd_of[(c, "sound")].get("sigma_h_min_held") or 0.0)
         ]
+        held = any("sigma_h_min_held" in snd for snd in snd_of.values())
+        over = "the poses the robot stands in" if held else "every frame"
         sound_txt = (
             f"Under the sound defaults these complete the S: {', '.join(done) or 'none'}; these do not: "
-            f"{', '.join(not_done) or 'none'} (why: docs/soundness.md). The sigmas are the lowest over the poses the "
-            "robot stands in (larkit.soundness, its own SVD per frame)"
+            f"{', '.join(not_done) or 'none'} (why: docs/soundness.md). The sigmas are the lowest over {over} "
+            "(larkit.soundness, its own SVD per frame)"
             + (
                 f"; the frames it tips from, which the guard records but does not keep, go lower: {', '.join(tipping)}."
                 if tipping
                 else "."
             )
         )
+        if not held:
+            sound_txt += (
+                " The guard keeps the poses the robot stands in; a lowest sigma below the floor in a guarded row is "
+                "at a frame it tips from (docs/soundness.md)."
+            )
     guard_txt = (
         f"Under the sound defaults (`larkit locomote` as it runs unless told otherwise: sigma(H) and the robot's "
         f"own sigma(R) kept at or above {floor:g} at every pose it stands in, rolls included; docs/soundness.md):"
@@ -192,9 +206,12 @@ def readme_block(results: dict[str, Any]) -> str:
         "the recovery ladder switches to the formation cost (and, when stuck, to the nominal shape) "
         f"for part of the way: formation steps are {', '.join(formation_share) or 'none'} of the steps. "
         f"{sound_txt} Peak force: the largest |axial force| over the frames (larkit.statics, pinned contacts; "
-        "the weight is 333.5 N); friction demand: the largest max |f_t| / f_n over the frames whose contacts all "
-        "push, the friction coefficient the run needs; MuJoCo: the replay's verdict at speed factor 1 "
-        "(`larkit simulate`, docs/dynamics.md). "
+        f"x weight: over the robot's weight, {weight_txt}); friction demand: the largest max |f_t| / f_n over "
+        "the frames whose contacts all push, the friction coefficient the run needs; MuJoCo: the replay's "
+        "verdict at speed factor 1 "
+        "(`larkit simulate`, docs/dynamics.md)"
+        + ("" if replayed else ", not in this results file (made before the demo replayed each S run)")
+        + ". "
         f"{'Every run passes' if checked else 'Not every run passes'} `larkit check`: every frame and every "
         "transition between frames (straight-line steps: lengths, exact segment clearance, ground, joint angles "
         "and rates from positions; rolls: lengths unchanged, rigid, a vertex lands, nothing below the ground); "
