@@ -55,18 +55,23 @@ MODULES = (
         # (~60 s of CPU per surviving mutant on this machine): the two files below test it.
         ("tests/test_between_steps.py", "tests/test_certify_strength.py"),
     ),
-    # check_between.py and test_check_between.py arrive with branch reliab (absent files are skipped).
+    # check_common.py and check_obstacles.py hold the checker's pair search and obstacle check.
     Module(
         "checker",
-        ("src/larkit/check.py", "src/larkit/check_between.py"),
-        ("tests/test_check.py", "tests/test_check_between.py"),
+        (
+            "src/larkit/check.py",
+            "src/larkit/check_between.py",
+            "src/larkit/check_common.py",
+            "src/larkit/check_obstacles.py",
+        ),
+        ("tests/test_check.py", "tests/test_check_between.py", "tests/test_check_strength.py"),
     ),
     Module(
         "rolling-contacts",
         ("src/larkit/locomotion/rolling.py", "src/larkit/locomotion/contacts.py"),
         ("tests/test_rolling.py", "tests/test_contacts.py"),
     ),
-    Module("qp-schur", ("src/larkit/qp/schur.py",), ("tests/test_qp.py",)),
+    Module("qp-schur", ("src/larkit/qp/schur.py",), ("tests/test_qp.py", "tests/test_qp_strength.py")),
     # Branch statics: the package src/larkit/statics/ (its figure.py draws, the rest computes).
     Module(
         "statics",

@@ -1,0 +1,351 @@
+"""The independent checker's strength (issue 22): properties its mutants broke.
+
+Every expected value comes from an independent computation: the constraint layer's own
+routes (``larkit.constraints``: segment distances, obstacle distances), dense sampling of
+the straight motion, brute force over every pair, or a hand-built frame with a known
+violation. Never from the checker's own output.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from larkit.check import CheckReport, check_trajectory
+from larkit.check_common import ClassResult, point_segment_distance, segment_pair_distance
+from larkit.check_obstacles import obstacle_check, point_distance
+from larkit.constraints import segment_distance
+from larkit.constraints.obstacles import Box, Cylinder, segment_obstacle_distance
+from larkit.errors import InputError
+from larkit.scene import scene_from_spec
+from larkit.trajectory import Trajectory
+
+
+def traj(frames, edges, *, dt: float = 0.1, terrain=None, scene=None, **kw) -> Trajectory:
+    P = np.asarray(frames, dtype=float)
+    return Trajectory(
+        positions=P,
+        edges=np.asarray(edges, dtype=np.int64),
+        time=dt * np.arange(len(P)),
+        min_length=kw.pop("min_length", 0.1),
+        max_length=kw.pop("max_length", 5.0),
+        diameter=kw.pop("diameter", 0.05),
+        terrain=None if terrain is None else json.dumps(terrain),
+        scene=None if scene is None else json.dumps(scene),
+        **kw,
+    )
+
+
+# --- obstacles (check_obstacles.py) ------------------------------------------------------------
+
+
+def _random_obstacles(rng: np.random.Generator) -> list:
+    return [
+        Box(tuple(rng.normal(size=3) * 0.3), tuple(0.2 + rng.random(3)), float(rng.uniform(-3, 3))),
+        Box(tuple(rng.normal(size=3) * 0.3), tuple(0.2 + rng.random(3)), 0.0),
+        Cylinder(tuple(rng.normal(size=2) * 0.3), float(0.1 + rng.random()), -0.4, float(0.1 + rng.random())),
+    ]
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_point_distance_agrees_with_the_constraint_layer(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    p = rng.normal(size=(400, 3)) * 1.2
+    for ob in _random_obstacles(rng):
+        ref = segment_obstacle_distance(p, p, ob).distance  # a zero-length segment: a point
+        np.testing.assert_allclose(point_distance(p, ob), ref, atol=1e-12)
+        # and on a (2, 200, 3) batch: the same numbers, shape kept
+        np.testing.assert_allclose(point_distance(p.reshape(2, 200, 3), ob), ref.reshape(2, 200), atol=1e-12)
+
+
+def test_point_distance_hand_cases() -> None:
+    # a box 2 x 4 x 6 at the origin turned by 90 degrees: its x extent is 4, its y extent 2
+    box = Box((0.0, 0.0, 0.0), (2.0, 4.0, 6.0), math.pi / 2)
+    pts = np.array([[3.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.0, 0.0, 4.0], [0.0, 0.0, 0.0], [3.0, 2.0, 3.0]])
+    np.testing.assert_allclose(point_distance(pts, box), [1.0, 1.0, 1.0, 0.0, math.sqrt(2.0)], atol=1e-12)
+    cyl = Cylinder((1.0, 0.0), 0.5, 0.0, 2.0)
+    pts = np.array([[2.0, 0.0, 1.0], [1.0, 0.0, 3.0], [1.0, 0.0, -0.5], [1.0, 0.2, 1.0], [1.0, 1.5, 3.0]])
+    np.testing.assert_allclose(point_distance(pts, cyl), [0.5, 1.0, 0.5, 0.0, math.sqrt(2.0)], atol=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_obstacle_check_bounds_and_refines_the_exact_distance(seed: int) -> None:
+    """``g`` is never above the exact segment-obstacle distance minus the radius, is within
+    half the sample spacing of it, and equals it where the pair comes near."""
+    rng = np.random.default_rng(seed)
+    obstacles = _random_obstacles(rng)
+    T, n = 3, 6
+    P = rng.normal(size=(T, n, 3)) * 0.9
+    edges = np.array([[0, 1], [1, 2], [2, 3], [3, 4], [4, 5], [5, 0], [0, 3]])
+    diam = 0.04
+    g, members = obstacle_check(P, edges, diam, tuple(obstacles))
+    m, o = edges.shape[0], len(obstacles)
+    assert g.shape == (T, m * o) and members.shape == (m * o, 2)
+    near = 0
+    for e in range(m):
+        for j, ob in enumerate(obstacles):
+            assert tuple(members[e * o + j]) == (e, j)
+            exact = segment_obstacle_distance(P[:, edges[e, 0]], P[:, edges[e, 1]], ob).distance - diam / 2
+            half_gap = 0.5 * np.linalg.norm(P[:, edges[e, 1]] - P[:, edges[e, 0]], axis=1) / 32
+            col = g[:, e * o + j]
+            assert np.all(col <= exact + 1e-9)
+            assert np.all(col >= exact - half_gap - 1e-9)
+            close = exact < 1e-3  # the refined pairs (within 1 mm plus a sample gap) come out exact
+            near += int(close.sum())
+            np.testing.assert_allclose(col[close], exact[close], atol=1e-8)
+    assert near > 0  # the seeds put some actuators into or near an obstacle
+
+
+def test_obstacle_check_minimum_between_samples_is_found() -> None:
+    """An actuator whose closest point to a box corner lies between two samples: the
+    refinement reports the exact distance, not the sampled one."""
+    box = Box((0.0, 0.0, 0.0), (1.0, 1.0, 1.0), 0.0)
+    # a segment parallel to y, 0.1 m beyond the box's x = 0.5 face, spanning y in [-2, 2.3]
+    a, b = np.array([0.6, -2.0, 0.0]), np.array([0.6, 2.3, 0.0])
+    P = np.array([[a, b]])
+    g, _ = obstacle_check(P, np.array([[0, 1]]), 0.02, (box,))
+    assert g[0, 0] == pytest.approx(0.1 - 0.01, abs=1e-9)
+    # not near (0.2 m over the top face, samples 5.1/32 m apart): the certified lower bound,
+    # the smallest sample (0.2 m, on the face) minus half the sample spacing
+    P2 = np.array([[[-3.0, 0.0, 0.7], [2.1, 0.0, 0.7]]])
+    g2, _ = obstacle_check(P2, np.array([[0, 1]]), 0.0, (box,))
+    assert g2[0, 0] == pytest.approx(0.2 - 0.5 * 5.1 / 32, abs=1e-12)
+    # far away: the same bound, with the radius taken off
+    P3 = np.array([[[5.0, -1.0, 0.0], [5.0, 1.0, 0.0]]])
+    g3, _ = obstacle_check(P3, np.array([[0, 1]]), 0.1, (box,))
+    assert g3[0, 0] == pytest.approx(4.5 - 0.5 * 2.0 / 32 - 0.05, abs=1e-12)
+
+
+def test_obstacle_check_without_obstacles_or_actuators() -> None:
+    P = np.zeros((2, 2, 3))
+    g, mem = obstacle_check(P, np.array([[0, 1]]), 0.05, ())
+    assert g.shape == (2, 0) and mem.shape == (0, 2)
+    g, mem = obstacle_check(P, np.zeros((0, 2), dtype=np.int64), 0.05, (Box((0, 0, 0), (1, 1, 1)),))
+    assert g.shape == (2, 0) and mem.shape == (0, 2)
+
+
+def test_checker_finds_an_actuator_through_an_obstacle_where_it_is() -> None:
+    scene = {
+        "name": "t",
+        "terrain": {"type": "flat"},
+        "obstacles": [
+            {"type": "box", "center": [5.0, 5.0, 0.5], "size": [0.2, 0.2, 1.0]},
+            {"type": "cylinder", "center": [2.0, 0.0], "radius": 0.1, "height": 1.0},
+        ],
+    }
+    obs = scene_from_spec(json.dumps(scene)).obstacles
+    # actuators 0 (0-1) and 1 (2-3); frame 1 moves actuator 1 through the cylinder
+    f0 = [[0, 0, 0.5], [1, 0, 0.5], [0, 1, 0.5], [1, 1, 0.5]]
+    f1 = [[0, 0, 0.5], [1, 0, 0.5], [1.5, 0, 0.5], [2.5, 0, 0.5]]
+    rep = check_trajectory(traj([f0, f1], [[0, 1], [2, 3]], scene=scene, diameter=0.04), between=False)
+    r = rep["obstacle"]
+    exact = segment_obstacle_distance(np.array([1.5, 0, 0.5]), np.array([2.5, 0, 0.5]), obs[1]).distance[0]
+    assert exact == 0.0
+    assert not r.ok and r.frame == 1 and r.members == (1, 1) and r.worst == pytest.approx(-0.02, abs=1e-9)
+    assert r.n_violations == 1
+    assert r.where == "actuator 1 (2-3) and obstacle 1"
+    assert not rep.ok
+    # a scene without obstacles adds no obstacle class
+    rep2 = check_trajectory(traj([f0, f0], [[0, 1], [2, 3]], scene={"name": "t"}), between=False)
+    assert "obstacle" not in {c.name for c in rep2.results}
+
+
+# --- the frame checks (check.py) ----------------------------------------------------------------
+
+
+def _lattice(seed: int, T: int = 4, amp: float = 0.06):
+    from larkit.robots import get_robot
+
+    robot = get_robot("pyramid34")
+    rng = np.random.default_rng(seed)
+    P = robot.positions[None] + amp * rng.normal(size=(T, *robot.positions.shape))
+    P[..., 2] += 0.02 - robot.positions[:, 2].min()  # some joints below z = 0
+    return robot, P
+
+
+def _brute_clearance(P: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """Every disjoint pair's distance in every frame ``(T, pairs)``, by the constraint layer."""
+    m = edges.shape[0]
+    pairs = [(a, b) for a in range(m) for b in range(a + 1, m) if not set(edges[a]) & set(edges[b])]
+    out = np.empty((P.shape[0], len(pairs)))
+    for f in range(P.shape[0]):
+        ea, eb = edges[[p[0] for p in pairs]], edges[[p[1] for p in pairs]]
+        out[f] = segment_distance(P[f, ea[:, 0]], P[f, ea[:, 1]], P[f, eb[:, 0]], P[f, eb[:, 1]]).distance
+    return out, pairs
+
+
+@pytest.mark.parametrize("seed", range(3))
+@pytest.mark.parametrize(("batch", "diam"), [(400_000, 0.6), (1, 0.6), (400_000, 0.01)])
+def test_every_class_against_brute_force(seed: int, batch: int, diam: float, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Worst value, its frame and members, and the number of violations of every frame
+    class, against brute force over every frame and member (batches of one frame too)."""
+    import larkit.check as check_mod
+
+    monkeypatch.setattr(check_mod, "_BATCH", batch)
+    robot, P = _lattice(seed)
+    e = robot.edges
+    lim = robot.limits
+    atol = 1e-6  # diam 0.6 m: many pairs violate; 0.01 m: none, the closest pair is found
+    rates = np.random.default_rng(seed).normal(size=(P.shape[0], e.shape[0]))
+    tr = Trajectory(P, e, 0.1 * np.arange(len(P)), 1.0, 1.2, diam, length_rates=rates, rate_limit=1.0, min_angle=0.9)
+    rep = check_trajectory(tr, atol, between=False)
+    L = np.linalg.norm(P[:, e[:, 0]] - P[:, e[:, 1]], axis=2)
+    d, pairs = _brute_clearance(P, e)
+    cases = {
+        "min_length": (L - 1.0, [(k,) for k in range(e.shape[0])]),
+        "max_length": (1.2 - L, [(k,) for k in range(e.shape[0])]),
+        "clearance": (d - diam, pairs),
+        "ground": (P[..., 2], [(v,) for v in range(P.shape[1])]),
+        "rate_limit": (1.0 - np.abs(rates), [(k,) for k in range(e.shape[0])]),
+    }
+    # angles: every pair of actuators at a joint, by arccos of the unit vectors
+    ang, tri = [], []
+    for v in range(P.shape[1]):
+        inc = [k for k in range(e.shape[0]) if v in e[k]]
+        for x, ka in enumerate(inc):
+            for kb in inc[x + 1 :]:
+                oa, ob = e[ka][e[ka] != v][0], e[kb][e[kb] != v][0]
+                u, w = P[:, oa] - P[:, v], P[:, ob] - P[:, v]
+                c = np.sum(u * w, axis=1) / np.linalg.norm(u, axis=1) / np.linalg.norm(w, axis=1)
+                ang.append(np.arccos(np.clip(c, -1, 1)) - 0.9)
+                tri.append((v, ka, kb))
+    cases["angle"] = (np.stack(ang, axis=1), tri)
+    assert {r.name for r in rep.results} == set(cases)
+    for name, (g, members) in cases.items():
+        r = rep[name]
+        f, k = np.unravel_index(np.argmin(g), g.shape)
+        assert r.worst == pytest.approx(g[f, k], abs=1e-9), name
+        assert r.frame == f and r.members == tuple(members[k]), name
+        assert r.n_violations == int(np.sum(g < -atol)), name
+        assert r.ok == (g.min() >= -atol), name
+        if name != "clearance" or diam > 0.1:
+            assert r.n_violations > 0, name  # each class is violated somewhere: the counts are tested
+    assert rep["angle"].unit == "rad" and rep["rate_limit"].unit == "m/s" and rep["clearance"].unit == "m"
+    assert not rep.ok
+    del lim
+
+
+def test_thresholds_at_the_tolerance() -> None:
+    """``g >= -atol`` is satisfied, ``g < -atol`` is not; at exactly zero tolerance too."""
+    f = [[0, 0, 0.2], [1.0, 0, 0.2]]
+    for atol, length, ok in [(1e-6, 1.0 + 5e-7, True), (1e-6, 1.0 + 2e-6, False), (0.0, 1.0, True)]:
+        rep = check_trajectory(traj([f], [[0, 1]], max_length=1.0, min_length=0.1), atol)
+        assert rep["max_length"].ok, (atol, length)
+        g = [[0, 0, 0.2], [length, 0, 0.2]]
+        r = check_trajectory(traj([g], [[0, 1]], max_length=1.0), atol)["max_length"]
+        assert r.ok == ok and r.n_violations == (0 if ok else 1)
+        assert r.worst == pytest.approx(1.0 - length, abs=1e-15)
+
+
+@pytest.mark.parametrize("atol", [-1e-9, math.nan, math.inf])
+def test_a_bad_tolerance_is_an_input_error(atol: float) -> None:
+    with pytest.raises(InputError, match="atol: must be a finite number >= 0"):
+        check_trajectory(traj([[[0, 0, 0], [1, 0, 0]]], [[0, 1]]), atol)
+
+
+def test_ground_on_recorded_terrain_and_switched_off() -> None:
+    # a slope rising 0.2 m per metre along +x: 0.2 m high at x = 1
+    slope = {"type": "slope", "gradient": [0.2, 0.0], "z0": 0.0}
+    f = [[0.0, 0, 0.05], [1.0, 0, 0.05]]
+    rep = check_trajectory(traj([f, f], [[0, 1]], terrain=slope))
+    h = 0.2
+    r = rep["ground"]
+    assert r.worst == pytest.approx(0.05 - h, abs=1e-12) and r.members == (1,) and r.where == "vertex 1"
+    assert r.n_violations == 2 and not rep.ok
+    off = traj([f, f], [[0, 1]], terrain=slope, extra={"ground": np.array([False])})
+    rep_off = check_trajectory(off)
+    names = {c.name for c in rep_off.results}
+    assert "ground" not in names and "ground_between" not in names
+    assert "ground not checked: the run did not enforce it" in rep_off.notes
+    on = traj([f, f], [[0, 1]], terrain=slope, extra={"ground": np.array([True])})
+    assert check_trajectory(on)["ground"].worst == pytest.approx(0.05 - h, abs=1e-12)
+
+
+def test_report_fields_table_and_dict() -> None:
+    f0 = [[0, 0, 0.2], [1.0, 0, 0.2], [0, 1, 0.2], [1, 1, 0.2]]
+    f1 = [[0, 0, 0.2], [1.0, 0, 0.2], [0, 1, -0.1], [1, 1, 0.2]]
+    tr = traj([f0, f1], [[0, 1], [2, 3]], complete=False)
+    rep = check_trajectory(tr)
+    assert isinstance(rep, CheckReport) and rep.n_frames == 2 and rep.atol == 1e-6 and not rep.complete
+    with pytest.raises(KeyError):
+        rep["no such class"]
+    d = rep.to_dict()
+    assert d["ok"] is False and d["n_frames"] == 2 and d["atol"] == 1e-6 and d["complete"] is False
+    assert d["notes"] == rep.notes and d["source"] == ""
+    by = {c["name"]: c for c in d["constraints"]}
+    assert [c["name"] for c in d["constraints"]] == [r.name for r in rep.results]
+    g = by["ground"]
+    assert g == {
+        "name": "ground",
+        "ok": False,
+        "worst": pytest.approx(-0.1),
+        "unit": "m",
+        "frame": 1,
+        "members": [2],
+        "where": "vertex 2",
+        "n_violations": 1,
+    }
+    assert by["clearance"]["where"] == "actuators 0 (0-1) and 1 (2-3)"
+    assert by["min_length"]["where"] == "actuator 0 (0-1)" or by["min_length"]["where"] == "actuator 1 (2-3)"
+    text = rep.format_table()
+    lines = text.splitlines()
+    assert lines[0] == "trajectory: 2 frames (incomplete run)"
+    assert lines[1].split() == ["constraint", "worst", "g", "frame", "status", "where"]
+    ground_line = next(ln for ln in lines if ln.split()[0] == "ground")
+    assert "VIOLATED (1)" in ground_line and "vertex 2" in ground_line and "-0.1 m" in ground_line
+    ok_line = next(ln for ln in lines if ln.split()[0] == "max_length")
+    assert " ok " in ok_line
+    assert lines[-1] == "  INFEASIBLE (tolerance 1e-06)"
+    good = check_trajectory(traj([f0, f0], [[0, 1], [2, 3]]))
+    assert good.ok and good.format_table().splitlines()[-1] == "  feasible (tolerance 1e-06)"
+    assert good.format_table().splitlines()[0] == "trajectory: 2 frames"
+    # a class with nothing to check: worst inf, written as null
+    single = check_trajectory(traj([f0[:2]], [[0, 1]]))
+    c = single["clearance"]
+    assert c.ok and c.worst == math.inf and c.n_violations == 0 and c.members == ()
+    assert c.where == "no pair of actuators without a shared joint"
+    assert {x["name"]: x for x in single.to_dict()["constraints"]}["clearance"]["worst"] is None
+
+
+def test_report_notes_are_in_the_table_and_the_module_is_callable() -> None:
+    import larkit
+    import larkit.check as check_mod
+
+    f = [[0.0, 0, 0.05], [1.0, 0, 0.05]]
+    off = traj([f], [[0, 1]], extra={"ground": np.array([False])})
+    rep = check_mod(off, 0.5)
+    assert isinstance(rep, CheckReport) and rep.atol == 0.5
+    assert "  note: ground not checked: the run did not enforce it" in rep.format_table().splitlines()
+    assert larkit.check(off).atol == 1e-6
+
+
+def test_class_result_defaults() -> None:
+    r = ClassResult("x", 1.0, 0, (), "", True, 0)
+    assert r.unit == "m"
+
+
+def test_point_segment_distance_hand_cases() -> None:
+    a = np.array([[0.0, 0, 0]] * 4)
+    b = np.array([[2.0, 0, 0]] * 3 + [[0.0, 0, 0]])  # the last segment is a point
+    x = np.array([[1.0, 1, 0], [-1.0, 0, 0], [3.0, 0, 4], [0.0, 3, 4]])
+    np.testing.assert_allclose(point_segment_distance(x, a, b), [1.0, 1.0, math.sqrt(17), 5.0], atol=1e-15)
+
+
+def test_segment_pair_distance_interior_and_degenerate_cases() -> None:
+    # crossing skew lines 0.3 apart, closest points interior to both
+    p, q = np.array([[-1.0, 0, 0]]), np.array([[1.0, 0, 0]])
+    r, w = np.array([[0.2, -1, 0.3]]), np.array([[0.2, 1, 0.3]])
+    assert segment_pair_distance(p, q, r, w)[0] == pytest.approx(0.3, abs=1e-15)
+    # nearly parallel (det tiny relative to a c): the endpoint distances decide
+    r2, w2 = np.array([[-1.0, 0.5, 0]]), np.array([[1.0, 0.5 + 1e-9, 0]])
+    assert segment_pair_distance(p, q, r2, w2)[0] == pytest.approx(0.5, abs=1e-8)
+    # closest points at an end of one segment (s = 1 exactly): the endpoint distance
+    r3, w3 = np.array([[1.0, -1, 0.4]]), np.array([[1.0, 1, 0.4]])
+    assert segment_pair_distance(p, q, r3, w3)[0] == pytest.approx(0.4, abs=1e-15)
+    rng = np.random.default_rng(11)
+    P = rng.normal(size=(4, 500, 3))
+    ref = segment_distance(*P).distance
+    np.testing.assert_allclose(segment_pair_distance(*P), ref, atol=1e-12)
