@@ -349,3 +349,152 @@ def test_segment_pair_distance_interior_and_degenerate_cases() -> None:
     P = rng.normal(size=(4, 500, 3))
     ref = segment_distance(*P).distance
     np.testing.assert_allclose(segment_pair_distance(*P), ref, atol=1e-12)
+
+
+# --- the large robots' pair search (check_common._near_pairs) -------------------------------------
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_near_pairs_keeps_every_close_pair_and_only_nearly_close_ones(seed: int) -> None:
+    """Every disjoint pair closer than ``radius`` is returned (brute force over all pairs,
+    by the constraint layer's segment distance); every returned pair is within ``radius +
+    h`` (h = half the median length, the sample spacing); pairs are disjoint, a < b, unique."""
+    from larkit.check_common import _near_pairs
+
+    rng = np.random.default_rng(seed)
+    n, m = 30, 60
+    pos = rng.random((n, 3)) * 3.0
+    edges = np.unique(np.sort(rng.integers(0, n, size=(3 * m, 2)), axis=1), axis=0)
+    edges = edges[edges[:, 0] != edges[:, 1]][:m]
+    L = np.linalg.norm(pos[edges[:, 1]] - pos[edges[:, 0]], axis=1)
+    h = float(np.median(L)) / 2
+    for radius in (0.05, 0.3):
+        got = _near_pairs(pos, edges, radius)
+        assert got.ndim == 2 and got.shape[1] == 2
+        keys = got[:, 0] * m + got[:, 1]
+        assert np.all(got[:, 0] < got[:, 1]) and np.all(np.diff(keys) > 0)  # a < b, sorted, unique
+        assert not any(set(edges[a]) & set(edges[b]) for a, b in got.tolist())
+        a, b = np.triu_indices(m, 1)
+        disjoint = np.array([not set(edges[i]) & set(edges[j]) for i, j in zip(a, b, strict=True)])
+        a, b = a[disjoint], b[disjoint]
+        d = segment_distance(pos[edges[a, 0]], pos[edges[a, 1]], pos[edges[b, 0]], pos[edges[b, 1]]).distance
+        must = set(zip(a[d < radius].tolist(), b[d < radius].tolist(), strict=True))
+        may = set(zip(a[d <= radius + h].tolist(), b[d <= radius + h].tolist(), strict=True))
+        got_set = set(map(tuple, got.tolist()))
+        assert must <= got_set <= may
+        assert len(must) > 0 and len(may) > len(must)  # the seeds exercise both bounds
+
+
+def test_near_pairs_with_a_zero_length_actuator() -> None:
+    """A point-like actuator (length 0) is sampled once and still found."""
+    from larkit.check_common import _near_pairs
+
+    pos = np.array([[0, 0, 0], [1, 0, 0], [0.5, 0.01, 0], [0.5, 0.01, 0], [3, 3, 3], [4, 3, 3]], dtype=float)
+    edges = np.array([[0, 1], [2, 3], [4, 5]])
+    got = _near_pairs(pos, edges, 0.02)
+    assert got.tolist() == [[0, 1]]
+
+
+# --- between frames (check_between.py) -----------------------------------------------------------
+
+OCTA_E = np.array([[0, 1], [0, 2], [0, 3], [0, 4], [5, 1], [5, 2], [5, 3], [5, 4], [1, 2], [2, 3], [3, 4], [4, 1]])
+OCTA = np.array([[0, 0, 1.0], [1, 0, 0.5], [0, 1, 0.5], [-1, 0, 0.5], [0, -1, 0.5], [0, 0, 0.0]])
+
+
+def _dense(P: np.ndarray, S: int = 2001) -> np.ndarray:
+    """Frames sampled densely along each straight step: ``(T-1, S, n, 3)``."""
+    s = np.linspace(0.0, 1.0, S)[None, :, None, None]
+    return P[:-1, None] + s * (P[1:] - P[:-1])[:, None]
+
+
+def _check_rows(r: ClassResult, g: np.ndarray, members: list, atol: float, slack: float) -> None:
+    """``g`` ``(T-1, S, k)`` densely sampled values: worst within ``slack`` below the dense
+    minimum and at most ``atol`` above it; frame and members of the worst row; the count of
+    rows (transition, member) violated."""
+    per_row = g.min(axis=1)  # (T-1, k)
+    f, k = np.unravel_index(np.argmin(per_row), per_row.shape)
+    assert per_row[f, k] - slack <= r.worst <= per_row[f, k] + atol, r
+    assert r.frame == f and r.members == tuple(members[k]), r
+    assert r.n_violations == int(np.sum(per_row < -atol)), r
+    assert r.ok == (r.worst >= -atol)
+
+
+@pytest.mark.parametrize("seed", range(3))
+@pytest.mark.parametrize("large", [False, True])
+def test_between_frames_against_dense_sampling(seed: int, large: bool, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A random octahedron motion over a stepped floor: every class between frames against
+    dense sampling of the straight steps (2001 points a step), with frame, members and
+    violation counts; ``large`` takes the large-robot pair search."""
+    import larkit.check_common as common
+
+    if large:
+        monkeypatch.setattr(common, "_ALL_PAIRS_MAX", 5)
+    rng = np.random.default_rng(seed)
+    T = 4
+    P = OCTA[None] + 0.35 * rng.normal(size=(T, 6, 3))
+    P[..., 2] += 0.05
+    step = {"type": "step", "height_m": 0.08, "position": 0.1, "ramp": 0.3}
+    from larkit.terrain import terrain_from_spec
+
+    ter = terrain_from_spec(json.dumps(step))
+    diam, atol, min_len, min_angle = 0.25, 1e-6, 0.9, 0.5
+    tr = traj(P, OCTA_E, terrain=step, diameter=diam, min_length=min_len, max_length=9.0, min_angle=min_angle)
+    tr = Trajectory(**{**tr.__dict__, "rate_limit": 4.0})
+    rep = check_trajectory(tr, atol)
+    Q = _dense(P)  # (T-1, S, n, 3)
+    e = OCTA_E
+    d = Q[:, :, e[:, 0]] - Q[:, :, e[:, 1]]
+    L = np.linalg.norm(d, axis=3)
+    _check_rows(rep["min_length_between"], L - min_len, [(k,) for k in range(len(e))], atol, 1e-9)
+    # clearance: every disjoint pair, by the constraint layer's segment distance
+    pairs = [(a, b) for a in range(len(e)) for b in range(a + 1, len(e)) if not set(e[a]) & set(e[b])]
+    X = Q.reshape(-1, 6, 3)
+    dist = np.stack(
+        [segment_distance(X[:, e[a, 0]], X[:, e[a, 1]], X[:, e[b, 0]], X[:, e[b, 1]]).distance for a, b in pairs],
+        axis=1,
+    ).reshape(T - 1, -1, len(pairs))
+    _check_rows(rep["clearance_between"], dist - diam, pairs, atol, 2e-3)
+    # ground over the step's ramp
+    hz = np.asarray(ter.height(Q[..., :2].reshape(-1, 2))).reshape(Q.shape[:3])
+    _check_rows(rep["ground_between"], Q[..., 2] - hz, [(v,) for v in range(6)], atol, 2e-3)
+    # joint angles by arccos
+    tri = [(v, ka, kb) for v in range(6) for ka in range(12) for kb in range(ka + 1, 12) if v in e[ka] and v in e[kb]]
+    angs = []
+    for v, ka, kb in tri:
+        oa, ob = e[ka][e[ka] != v][0], e[kb][e[kb] != v][0]
+        u, w = Q[:, :, oa] - Q[:, :, v], Q[:, :, ob] - Q[:, :, v]
+        c = np.sum(u * w, axis=2) / np.linalg.norm(u, axis=2) / np.linalg.norm(w, axis=2)
+        angs.append(np.arccos(np.clip(c, -1, 1)) - min_angle)
+    _check_rows(rep["angle_between"], np.stack(angs, axis=2), tri, atol, 5e-3)
+    # rates from finite differences of the lengths along each step (dt = 0.1 s)
+    rate = np.abs(np.diff(L, axis=1)) / (1 / 2000) / 0.1
+    r = rep["rate_from_positions"]
+    per = 4.0 - rate.max(axis=1)
+    f, k = np.unravel_index(np.argmin(per), per.shape)
+    assert r.worst == pytest.approx(per[f, k], abs=2e-2) and (r.frame, r.members) == (f, (k,))
+    assert r.n_violations == int(np.sum(per < 0))
+    # the seeds violate every class somewhere
+    for name in ("min_length_between", "clearance_between", "angle_between", "rate_from_positions"):
+        assert rep[name].n_violations > 0, name
+    assert rep["ground_between"].worst < 0.05
+
+
+def test_near_miss_between_frames_is_certified_clear() -> None:
+    """An actuator passing 0.1 m over another (diameter 0.05): certified clear, with the
+    exact closest distance at s = 0.5 once the bound comes near."""
+    A = [[0, 0, 1], [1, 0, 1]]
+    f0 = [*A, [-0.5, 0.5, 1.1], [-0.5, -0.5, 1.1]]
+    f1 = [*A, [1.5, 0.5, 1.1], [1.5, -0.5, 1.1]]
+    r = check_trajectory(traj([f0, f1], [[0, 1], [2, 3]]))["clearance_between"]
+    assert r.ok and r.n_violations == 0
+    assert r.worst == pytest.approx(0.1 - 0.05, abs=1e-6) and r.members == (0, 1) and r.frame == 0
+    # far apart (4 m above): the documented lower bound from the midpoints c and half
+    # lengths h, lb = (|c_a - c_b| - h_a - h_b at both ends - lip) / 2 - diameter, with lip
+    # the largest end motion relative to the mean (0.5 m) of each actuator: 0.5 + 0.5
+    f2 = [*A, [-0.5, 0.5, 5.0], [-0.5, -0.5, 5.0]]
+    f3 = [*A, [0.5, 0.5, 5.0], [0.5, -0.5, 5.0]]
+    far = check_trajectory(traj([f2, f3], [[0, 1], [2, 3]]))["clearance_between"]
+    lb = 0.5 * ((math.sqrt(17.0) - 1.0) + (4.0 - 1.0) - 1.0) - 0.05
+    assert far.ok and far.worst == pytest.approx(lb, abs=1e-12) and far.members == (0, 1) and far.frame == 0
+    assert far.worst < 4.0 - 0.05  # below the exact distance
+    assert "a lower bound; no pair comes close" in far.where
