@@ -498,3 +498,37 @@ def test_near_miss_between_frames_is_certified_clear() -> None:
     assert far.ok and far.worst == pytest.approx(lb, abs=1e-12) and far.members == (0, 1) and far.frame == 0
     assert far.worst < 4.0 - 0.05  # below the exact distance
     assert "a lower bound; no pair comes close" in far.where
+
+
+def _empty(r: ClassResult, name: str, unit: str = "m") -> None:
+    assert (r.name, r.worst, r.ok, r.n_violations, r.members, r.frame, r.unit) == (name, math.inf, True, 0, (), 0, unit)
+
+
+def test_classes_with_nothing_to_check_between_frames() -> None:
+    """Each class between frames is reported, named and empty (worst inf, ok) when it has
+    no transition of its kind: only rolls, no pair of actuators, no joint angle."""
+    # one actuator, two straight steps: no pair, no angle, flat ground (the frames decide)
+    f = [[0, 0, 0.2], [1, 0, 0.2]]
+    rep = check_trajectory(traj([f, f, f], [[0, 1]], min_angle=0.3, rate_limit=1.0, format_version=2))
+    _empty(rep["clearance_between"], "clearance_between")
+    _empty(rep["angle_between"], "angle_between", "rad")
+    _empty(rep["ground_between"], "ground_between")
+    assert rep["ground_between"].where == "no transition of this kind"
+    for name in ("roll_lengths", "roll_rigid", "roll_lands"):  # format 2 without a roll
+        _empty(rep[name], name)
+    assert rep["rate_from_positions"].worst == 1.0 and rep["rate_from_positions"].unit == "m/s"
+    # a trajectory of rolls only (format 2): no straight step
+    TET = np.array([[0, 0, 0.0], [1, 0, 0], [0.5, 0.8, 0], [0.5, 0.3, 0.8]])
+    TET[2, 2] = 0.3
+    c, s = math.cos(-0.3), math.sin(-0.3)
+    R = np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+    rolled = TET @ R.T
+    E = [[0, 1], [0, 2], [0, 3], [1, 2], [1, 3], [2, 3]]
+    t = traj([TET, rolled], E, rolled=np.array([False, True]), min_angle=0.2, rate_limit=1.0, max_length=3.0)
+    rep2 = check_trajectory(t)
+    for name in ("min_length_between", "clearance_between"):
+        _empty(rep2[name], name)
+    _empty(rep2["angle_between"], "angle_between", "rad")
+    _empty(rep2["rate_from_positions"], "rate_from_positions", "m/s")
+    assert rep2["roll_lengths"].ok and rep2["roll_rigid"].ok and rep2["roll_rigid"].frame == 0
+    assert rep2["ground_between"].worst == pytest.approx(0.0, abs=1e-9)  # joints 0, 1 on the pivot line
