@@ -532,3 +532,71 @@ def test_classes_with_nothing_to_check_between_frames() -> None:
     _empty(rep2["rate_from_positions"], "rate_from_positions", "m/s")
     assert rep2["roll_lengths"].ok and rep2["roll_rigid"].ok and rep2["roll_rigid"].frame == 0
     assert rep2["ground_between"].worst == pytest.approx(0.0, abs=1e-9)  # joints 0, 1 on the pivot line
+
+
+def _angle_dip(L: float, s_star: float, depth: float, min_angle: float = 0.3):
+    """Joint 0 with actuators to joint 1 (fixed, along +x, length L) and to joint 2, which
+    moves on a straight line at height ``depth`` over the x axis: the angle is smallest
+    (``atan(depth / L)``) at ``s = s_star``; both ends open wide."""
+    base = [[0, 0, 1.0], [L, 0, 1.0]]
+    # joint 2 runs from (L, -a, 1 + depth) to (L, b, 1 + depth), passing y = 0 at s_star
+    a, b = 2.0 * L * s_star, 2.0 * L * (1 - s_star)
+    f0, f1 = [*base, [L, -a, 1.0 + depth]], [*base, [L, b, 1.0 + depth]]
+    return traj([f0, f1], [[0, 1], [0, 2]], min_angle=min_angle, max_length=50.0, min_length=0.01)
+
+
+@pytest.mark.parametrize("L", [0.2, 5.0])
+@pytest.mark.parametrize("s_star", [1 / 3, 0.6180339887])
+def test_an_angle_closing_between_dyadic_samples(L: float, s_star: float) -> None:
+    """The angle's minimum sits at a non-dyadic ``s`` between samples, for short and long
+    actuators (the rate bound divides by the length): found and valued exactly when it
+    violates, certified when it does not (by hand: ``atan(depth / L)``)."""
+    for depth, violated in ((0.1 * L * math.tan(0.3), True), (L * math.tan(0.3 + 2e-3), False)):
+        rep = check_trajectory(_angle_dip(L, s_star, depth))
+        assert rep["angle"].ok  # both frames open wide
+        r = rep["angle_between"]
+        exact = math.atan(depth / L) - 0.3
+        assert r.ok == (not violated), (depth, r)
+        if violated:
+            assert r.worst == pytest.approx(exact, abs=1e-6) and r.members == (0, 0, 1)
+            assert f"s={s_star:.3f}" in r.where
+        else:
+            assert exact - 1e-6 <= r.worst <= exact + 1e-6 or r.worst >= -1e-6
+
+
+def test_degenerate_motions_are_checked_without_warnings() -> None:
+    """An actuator shrinking through zero length, a joint angle between a zero-length
+    actuator and another, a zero-duration step: the checker reports them as violations
+    (one-line results, no numpy RuntimeWarning on stderr)."""
+    import warnings
+
+    f0 = [[0, 0, 0.5], [1, 0, 0.5], [0, 0, 0.5], [2, 0, 0.5]]
+    f1 = [[0, 0, 0.5], [-1, 0, 0.5], [0, 0, 0.5], [2, 1, 0.5]]  # 0-1 passes through length 0
+    t = traj([f0, f1, f1], [[0, 1], [0, 2], [0, 3]], min_angle=0.2, rate_limit=1.0, dt=0.0, min_length=0.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        rep = check_trajectory(t)
+    assert rep["min_length_between"].worst == pytest.approx(0.0, abs=1e-12)
+    assert not rep["angle"].ok  # actuator 1 (0-2) has zero length: its angles are 0
+    assert rep["angle_between"].worst == pytest.approx(-0.2)  # the angle 0 of a zero-length actuator, sampled
+    assert rep["rate_from_positions"].worst == -math.inf  # motion in zero time
+
+
+def test_an_infinite_rate_bound_is_undecided_not_bisected() -> None:
+    """``lip = inf`` rows: -inf (reported as the violation they may be) unless a sample
+    already violates; finite rows beside them are unaffected. Counted evaluations: an
+    infinite row is evaluated at its two ends only."""
+    from larkit.check_between import lipschitz_minimum
+
+    calls = []
+
+    def g(r: np.ndarray, s: np.ndarray) -> np.ndarray:
+        calls.append(r.size)
+        base = np.array([0.5, -0.5, 0.5])[r]
+        return base + 0.1 * np.sin(7 * s)
+
+    value, _ = lipschitz_minimum(g, np.array([np.inf, np.inf, 0.7]), 1e-6)
+    # row 2: 0.5 + 0.1 sin(7 s) (minimum 0.4) is certified at once, (0.5 + 0.566 - 0.7) / 2 >= 0:
+    # its value is the smallest sample, 0.5 at s = 0, an upper bound of a certified minimum
+    assert value[0] == -math.inf and value[1] == pytest.approx(-0.5) and value[2] == 0.5
+    assert sum(calls) < 200

@@ -63,15 +63,18 @@ def lipschitz_minimum(
     ``ga``, ``gb`` the minimum is at least ``(ga + gb - lip (b - a)) / 2``; an interval
     is halved, up to ``max_depth`` times, while its bound is below ``-atol`` and more than
     ``atol`` below the row's smallest sample so far (branch and bound: the reported value
-    is then within ``atol`` of the true minimum).
+    is then within ``atol`` of the true minimum). A row with ``lip = inf`` is not halved
+    (its bound is ``-inf`` unless a sample is below ``-atol``): halving 24 times would cost
+    2^24 evaluations a row and certify nothing.
 
     Returns
     -------
     value : ndarray (k,)
-        The smallest sampled value (within ``atol`` above the true minimum) where the
-        lower bound is certified ``>= -atol`` or a sample is itself below ``-atol`` (a
-        violation found); elsewhere the certified lower bound (undecided within ``atol``:
-        reported as the violation it may be).
+        The smallest sampled value where the lower bound is certified ``>= -atol`` (then
+        an upper bound of a minimum certified ``>= -atol``, not necessarily close to it)
+        or a sample is itself below ``-atol`` (a violation found; then within ``atol``
+        above the true minimum); elsewhere the certified lower bound (undecided within
+        ``atol``: reported as the violation it may be).
     s_worst : ndarray (k,)
         Parameter of each row's smallest sample.
     """
@@ -84,7 +87,8 @@ def lipschitz_minimum(
     bound = np.full(k, np.inf)
     for depth in range(max_depth + 1):
         lb = np.minimum(0.5 * (ga + gb - lip[rows] * (b - a)), np.minimum(ga, gb))
-        done = (lb >= -atol) | (lb >= best[rows] - atol) | (depth == max_depth)
+        # lip = inf (an actuator through zero length) bounds nothing: halving cannot help
+        done = (lb >= -atol) | (lb >= best[rows] - atol) | (depth == max_depth) | np.isneginf(lb)
         np.minimum.at(bound, rows[done], lb[done])
         if np.all(done):
             break
@@ -404,7 +408,7 @@ def _angles_between(
     w0, dw = P[k, ob] - P[k, v], (P[k + 1, ob] - P[k + 1, v]) - (P[k, ob] - P[k, v])
     with np.errstate(divide="ignore", invalid="ignore"):
         lip = np.linalg.norm(du, axis=1) / Lmin[col, ka] + np.linalg.norm(dw, axis=1) / Lmin[col, kb]
-    lip = np.nan_to_num(lip, nan=np.inf)
+    lip = np.nan_to_num(lip, nan=np.inf, posinf=np.inf)  # not the largest float: inf stops the bisection
 
     def g(r: np.ndarray, s: np.ndarray) -> np.ndarray:
         u, w = u0[r] + s[:, None] * du[r], w0[r] + s[:, None] * dw[r]
