@@ -174,6 +174,32 @@ def run_module(module: Module, *, children: int, only: list[str] | None = None) 
     }
 
 
+def meta_result(module: Module, mutants_dir: Path, only: list[str] | None = None) -> dict[str, object]:
+    """A run's results read from mutmut's own per-mutant records (``mutants/**/*.meta``),
+    finished or not: for a run stopped before its end (a copy of its ``mutants/``
+    directory), the mutants not yet checked are counted apart, never as killed. ``only``
+    (fnmatch patterns) restricts the count to those mutants."""
+    from mutmut.__main__ import status_by_exit_code
+
+    status: dict[str, str] = {}
+    for meta in sorted(mutants_dir.rglob("*.meta")):
+        for name, code in json.loads(meta.read_text())["exit_code_by_key"].items():
+            if only is None or _match(name, only):
+                status[name] = status_by_exit_code[code]
+    count = {k: sum(1 for v in status.values() if v == k) for k in set(status.values())}
+    stats = {
+        "total": len(status) - count.get("not checked", 0),
+        "killed": count.get("killed", 0),
+        "survived": count.get("survived", 0),
+        "timeout": count.get("timeout", 0),
+        "segfault": count.get("segfault", 0),
+        "no_tests": count.get("no tests", 0),
+        "not_checked": count.get("not checked", 0),
+    }
+    survivors = sorted(n for n, v in status.items() if v == "survived")
+    return {"module": module.name, "stats": stats, "survivors": survivors, "wall_s": float("nan"), "meta": True}
+
+
 def score_row(result: dict[str, object], equivalents: dict[str, str]) -> dict[str, object]:
     stats = result["stats"]
     assert isinstance(stats, dict)
@@ -205,6 +231,11 @@ def main(argv: list[str] | None = None) -> int:
         action="append",
         help="re-check only these mutants (names or fnmatch patterns, with one --module): print each one's status",
     )
+    ap.add_argument(
+        "--from-meta",
+        type=Path,
+        help="with one --module: the table of a (possibly stopped) run from a copy of its mutants/ directory",
+    )
     args = ap.parse_args(argv)
     equivalents = load_equivalents()
     chosen = [m for m in MODULES if not args.module or m.name in args.module]
@@ -212,7 +243,11 @@ def main(argv: list[str] | None = None) -> int:
     print("| module | mutants | killed | survived | equivalent | no tests | score | wall (s) |")
     print("|---|---|---|---|---|---|---|---|")
     for module in chosen:
-        result = run_module(module, children=args.children, only=args.mutant)
+        if args.from_meta:
+            result = meta_result(module, args.from_meta, args.mutant)
+            print(f"    (from {args.from_meta}: {result['stats']['not_checked']} mutants not checked, not counted)")  # type: ignore[index]
+        else:
+            result = run_module(module, children=args.children, only=args.mutant)
         results.append(result)
         if "recheck" in result:
             for name, status in result["recheck"].items():  # type: ignore[union-attr]

@@ -270,7 +270,7 @@ def test_report_fields_table_and_dict() -> None:
     tr = traj([f0, f1], [[0, 1], [2, 3]], complete=False)
     rep = check_trajectory(tr)
     assert isinstance(rep, CheckReport) and rep.n_frames == 2 and rep.atol == 1e-6 and not rep.complete
-    with pytest.raises(KeyError):
+    with pytest.raises(KeyError, match="no such class"):
         rep["no such class"]
     d = rep.to_dict()
     assert d["ok"] is False and d["n_frames"] == 2 and d["atol"] == 1e-6 and d["complete"] is False
@@ -600,3 +600,27 @@ def test_an_infinite_rate_bound_is_undecided_not_bisected() -> None:
     # its value is the smallest sample, 0.5 at s = 0, an upper bound of a certified minimum
     assert value[0] == -math.inf and value[1] == pytest.approx(-0.5) and value[2] == 0.5
     assert sum(calls) < 200
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_kabsch_recovers_a_rotation_and_flags_a_reflection(seed: int) -> None:
+    """A random rotation (QR of a Gaussian matrix, sign-fixed to det +1) and translation
+    are recovered to round-off; a mirrored copy gives det < 0 and still a proper rotation."""
+    from larkit.check_between import _kabsch
+
+    rng = np.random.default_rng(seed)
+    Q, Rr = np.linalg.qr(rng.normal(size=(3, 3)))
+    Q = Q * np.sign(np.diag(Rr))
+    if np.linalg.det(Q) < 0:
+        Q[:, 0] = -Q[:, 0]
+    t = rng.normal(size=3)
+    A = rng.normal(size=(7, 3)) + 3.0  # away from the origin: centring matters
+    B = A @ Q.T + t
+    R, tt, det = _kabsch(A, B)
+    np.testing.assert_allclose(R, Q, atol=1e-12)
+    np.testing.assert_allclose(tt, t, atol=1e-12)
+    assert det > 0 and np.linalg.det(R) == pytest.approx(1.0, abs=1e-12)
+    M = B * np.array([1.0, 1.0, -1.0])  # a reflection of B
+    R2, _, det2 = _kabsch(A, M)
+    assert det2 < 0 and np.linalg.det(R2) == pytest.approx(1.0, abs=1e-12)
+    np.testing.assert_allclose(R2 @ R2.T, np.eye(3), atol=1e-12)

@@ -137,3 +137,39 @@ def test_factor_cache_counts_every_reuse_and_keeps_the_fresh_factor() -> None:
     qp3 = SchurQP(base.P, base.q, base.A, base.b, cache=stall)
     assert stall.stats["factorisations"] == 2 and stall.stats["reuses"] == 2
     np.testing.assert_allclose(qp3.x0, qp2.x0, atol=1e-9)
+
+
+def test_cg_iterations_are_counted_and_start_from_the_old_factor(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The cache's ``cg_iterations`` is the number of CG iterations run (counted here by a
+    wrapper round scipy's cg, an independent counter); with the old factor of the very same
+    matrix, CG starts at the old factor's solution, which is exact: zero iterations."""
+    import scipy.sparse.linalg as spla
+
+    real_cg = spla.cg
+    counted = [0]
+
+    def counting_cg(*args, callback=None, **kw):
+        def cb(xk):
+            counted[0] += 1
+            if callback is not None:
+                callback(xk)
+
+        return real_cg(*args, callback=cb, **kw)
+
+    monkeypatch.setattr(schur_mod.spla, "cg", counting_cg)
+    base = random_qp(5, N=600, p=3, r=10, bounds=False)
+    same = FactorCache()
+    SchurQP(base.P, base.q, base.A, base.b, cache=same)
+    SchurQP(base.P, base.q, base.A, base.b, cache=same)
+    assert same.stats["reuses"] == 1 and same.stats["cg_iterations"] == 0 == counted[0]
+    near = FactorCache()
+    rng = np.random.default_rng(2)
+    P = base.P.tolil()
+    P.setdiag(base.P.diagonal() * (1 + 1e-3 * rng.random(base.n)))
+    SchurQP(P.tocsr(), base.q, base.A, base.b, cache=near)
+    qp = SchurQP(base.P, base.q, base.A, base.b, cache=near)
+    assert near.stats["cg_iterations"] == counted[0] > 0
+    before = counted[0]
+    out = qp.solve(base.G, base.h)  # more solves through the same CG path
+    assert out is not None
+    assert near.stats["cg_iterations"] == counted[0] >= before
