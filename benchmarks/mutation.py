@@ -72,11 +72,12 @@ MODULES = (
         ("tests/test_rolling.py", "tests/test_contacts.py"),
     ),
     Module("qp-schur", ("src/larkit/qp/schur.py",), ("tests/test_qp.py", "tests/test_qp_strength.py")),
-    # Branch statics: the package src/larkit/statics/ (its figure.py draws, the rest computes).
+    # Statics: the equilibrium solve, its sensitivity and the carrying SOCP (figure.py draws;
+    # history.py tabulates per frame for ``larkit forces``).
     Module(
         "statics",
-        ("src/larkit/statics/*.py",),
-        ("tests/test_statics.py", "tests/test_step_static.py"),
+        ("src/larkit/statics/equilibrium.py", "src/larkit/statics/sensitivity.py", "src/larkit/statics/carrying.py"),
+        ("tests/test_statics.py", "tests/test_step_static.py", "tests/test_carrying.py", "tests/test_statics_strength.py"),
     ),
 )
 
@@ -186,8 +187,19 @@ def meta_result(module: Module, mutants_dir: Path, only: list[str] | None = None
         for name, code in json.loads(meta.read_text())["exit_code_by_key"].items():
             if only is None or _match(name, only):
                 status[name] = status_by_exit_code[code]
+    survivors = sorted(n for n, v in status.items() if v == "survived")
+    return {
+        "module": module.name,
+        "stats": _tally(status),
+        "survivors": survivors,
+        "wall_s": float("nan"),
+        "status": status,
+    }
+
+
+def _tally(status: dict[str, str]) -> dict[str, int]:
     count = {k: sum(1 for v in status.values() if v == k) for k in set(status.values())}
-    stats = {
+    return {
         "total": len(status) - count.get("not checked", 0),
         "killed": count.get("killed", 0),
         "survived": count.get("survived", 0),
@@ -196,8 +208,18 @@ def meta_result(module: Module, mutants_dir: Path, only: list[str] | None = None
         "no_tests": count.get("no tests", 0),
         "not_checked": count.get("not checked", 0),
     }
+
+
+def combine(before: dict[str, object], rechecks: list[dict[str, str]]) -> dict[str, object]:
+    """``before`` (a :func:`meta_result`) after re-checks (``--mutant`` runs' ``recheck``
+    dicts) with later tests: each re-checked mutant of ``before`` takes its latest status;
+    names outside ``before`` are left out, so both count the same mutants. Valid when tests
+    were only added or made stricter in between (a kill stands)."""
+    status = {n: v for n, v in before["status"].items() if v != "not checked"}  # type: ignore[union-attr]
+    for rc in rechecks:
+        status.update({n: v for n, v in rc.items() if n in status})
     survivors = sorted(n for n, v in status.items() if v == "survived")
-    return {"module": module.name, "stats": stats, "survivors": survivors, "wall_s": float("nan"), "meta": True}
+    return {**before, "stats": _tally(status), "survivors": survivors, "status": status}
 
 
 def score_row(result: dict[str, object], equivalents: dict[str, str]) -> dict[str, object]:
@@ -232,6 +254,12 @@ def main(argv: list[str] | None = None) -> int:
         help="re-check only these mutants (names or fnmatch patterns, with one --module): print each one's status",
     )
     ap.add_argument(
+        "--recheck",
+        type=Path,
+        action="append",
+        help="with --from-meta: the --json of a --mutant re-check run; its statuses replace the run's",
+    )
+    ap.add_argument(
         "--from-meta",
         type=Path,
         help="with one --module: the table of a (possibly stopped) run from a copy of its mutants/ directory",
@@ -245,6 +273,11 @@ def main(argv: list[str] | None = None) -> int:
     for module in chosen:
         if args.from_meta:
             result = meta_result(module, args.from_meta, args.mutant)
+            if args.recheck:
+                rcs = [
+                    r["recheck"] for f in args.recheck for r in json.loads(f.read_text())["results"] if "recheck" in r
+                ]
+                result = combine(result, rcs)
             print(f"    (from {args.from_meta}: {result['stats']['not_checked']} mutants not checked, not counted)")  # type: ignore[index]
         else:
             result = run_module(module, children=args.children, only=args.mutant)
