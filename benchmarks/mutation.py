@@ -77,7 +77,12 @@ MODULES = (
     Module(
         "statics",
         ("src/larkit/statics/equilibrium.py", "src/larkit/statics/sensitivity.py", "src/larkit/statics/carrying.py"),
-        ("tests/test_statics.py", "tests/test_step_static.py", "tests/test_carrying.py", "tests/test_statics_strength.py"),
+        (
+            "tests/test_statics.py",
+            "tests/test_step_static.py",
+            "tests/test_carrying.py",
+            "tests/test_statics_strength.py",
+        ),
     ),
 )
 
