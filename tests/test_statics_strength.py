@@ -1,0 +1,281 @@
+"""Statics' strength (issue 22): properties the mutants of the equilibrium solve, its
+sensitivity and the carrying SOCP broke.
+
+Every expected value is computed independently: a dense numpy formulation of the elastic
+equilibrium (unit rows built here, ``numpy.linalg.solve``, ``numpy.linalg.svd``), hand
+formulas for the derived quantities, finite differences for derivatives, and cvxpy for
+the carrying problem's optimum.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from larkit.errors import InputError, NotRigidError
+from larkit.model import ActuatorLimits, Robot
+from larkit.robots import get_robot
+from larkit.statics import carriable, joint_loads, solve_statics
+from larkit.statics import equilibrium as eq
+from larkit.statics.equilibrium import supported_split
+from larkit.statics.sensitivity import functional_gradient
+
+G = 9.81
+
+
+def unit_rows(pos: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """The unit-row rigidity matrix (m, 3n), built here: row k has +d/L at i, -d/L at j."""
+    m, n = len(edges), len(pos)
+    R = np.zeros((m, 3 * n))
+    for k, (i, j) in enumerate(edges):
+        d = pos[i] - pos[j]
+        d = d / np.linalg.norm(d)
+        R[k, 3 * i : 3 * i + 3] = d
+        R[k, 3 * j : 3 * j + 3] = -d
+    return R
+
+
+def dense_statics(robot: Robot, pos: np.ndarray, contacts: list[int], gravity: float = G):
+    """Elastic equilibrium by dense numpy: forces, reactions (n, 3), displacement, sigma_min."""
+    n = robot.n_vertices
+    w = np.zeros((n, 3))
+    mass = np.array(robot.masses, dtype=float)
+    for i, j in robot.edges:
+        mass[i] += 0.5 * (robot.limits.mass or 0.0)
+        mass[j] += 0.5 * (robot.limits.mass or 0.0)
+    w[:, 2] = -gravity * mass
+    R = unit_rows(pos, robot.edges)
+    held = np.zeros(3 * n, dtype=bool)
+    for c in contacts:
+        held[3 * c : 3 * c + 3] = True
+    Rf, Rc = R[:, ~held], R[:, held]
+    k = robot.limits.axial_stiffness
+    uf = np.linalg.solve(k * Rf.T @ Rf, w.reshape(-1)[~held])
+    t = k * Rf @ uf
+    r = np.zeros(3 * n)
+    r[held] = Rc.T @ t - w.reshape(-1)[held]
+    u = np.zeros(3 * n)
+    u[~held] = uf
+    sigma = np.linalg.svd(Rf, compute_uv=False).min()
+    return t, r.reshape(n, 3), u.reshape(n, 3), sigma, w
+
+
+def wobbled(name: str, seed: int, amp: float = 0.03) -> tuple[Robot, np.ndarray, list[int]]:
+    robot = get_robot(name)
+    rng = np.random.default_rng(seed)
+    pos = robot.positions + amp * rng.normal(size=robot.positions.shape)
+    z = robot.positions[:, 2]
+    contacts = np.flatnonzero(z <= z.min() + 1e-9).tolist()
+    lim = robot.limits
+    limits = ActuatorLimits(
+        lim.min_length,
+        lim.max_length,
+        lim.diameter,
+        rate_limit=lim.rate_limit,
+        mass=0.4,
+        stiffness=2.0e4,
+        max_compression=30.0,
+        max_tension=20.0,
+    )
+    masses = 0.5 + rng.random(robot.n_vertices)
+    return Robot(name, pos, robot.edges, limits, masses), pos, contacts
+
+
+@pytest.mark.parametrize(("name", "seed"), [("octahedron", 0), ("pyramid34", 1), ("pyramid34", 2)])
+@pytest.mark.parametrize("path", ["dense", "sparse", "no-sigma"])
+def test_equilibrium_against_a_dense_formulation(
+    name: str, seed: int, path: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    robot, pos, contacts = wobbled(name, seed)
+    if path == "sparse":
+        monkeypatch.setattr(eq, "DENSE_LIMIT", 0)
+    res = solve_statics(robot, pos, contacts, gravity=7.5, sigma=path != "no-sigma")
+    t, r, u, sigma, w = dense_statics(robot, pos, contacts, 7.5)
+    scale = float(np.abs(t).max())
+    np.testing.assert_allclose(res.axial_force, t, atol=1e-9 * scale)
+    np.testing.assert_allclose(res.contact_force, r, atol=1e-9 * scale)
+    np.testing.assert_allclose(res.displacement, u, atol=1e-12 + 1e-9 * np.abs(u).max())
+    assert res.rigid and res.contact_model == "pinned" and res.lifted.size == 0
+    assert res.contacts.tolist() == sorted(contacts) and res.limits is robot.limits
+    np.testing.assert_allclose(res.normals, np.tile([0, 0, 1.0], (len(contacts), 1)))
+    assert res.weight == pytest.approx(-w.sum(), rel=1e-12)
+    if path == "no-sigma":
+        assert math.isnan(res.sigma_min)
+    else:
+        assert res.sigma_min == pytest.approx(sigma, rel=1e-3 if path == "sparse" else 1e-9)
+    # equilibrium at every joint: R^T t = w + r
+    R = unit_rows(pos, robot.edges)
+    np.testing.assert_allclose(R.T @ res.axial_force, (w + res.contact_force).reshape(-1), atol=1e-9 * scale)
+
+
+def test_derived_quantities_by_hand() -> None:
+    """Normal and tangential reactions on tilted normals, extremes, ratios, friction use."""
+    robot, pos, contacts = wobbled("pyramid34", 3)
+    rng = np.random.default_rng(0)
+    nrm = np.tile([0.0, 0.0, 1.0], (len(contacts), 1)) + 0.2 * rng.normal(size=(len(contacts), 3))
+    res = solve_statics(robot, pos, contacts, normals=nrm)
+    unit = nrm / np.linalg.norm(nrm, axis=1, keepdims=True)
+    np.testing.assert_allclose(res.normals, unit, atol=1e-15)
+    f = res.contact_force[np.sort(contacts)]
+    fn = np.sum(f * unit, axis=1)
+    ft = np.linalg.norm(f - fn[:, None] * unit, axis=1)
+    np.testing.assert_allclose(res.normal_force, fn, atol=1e-12)
+    np.testing.assert_allclose(res.tangential_force, ft, atol=1e-12)
+    assert res.min_normal_force == pytest.approx(fn.min(), abs=1e-12)
+    t = res.axial_force
+    assert t.min() < 0 < t.max()
+    assert res.max_compression == pytest.approx(-t.min()) and res.max_tension == pytest.approx(t.max())
+    assert res.compression_ratio == pytest.approx(-t.min() / 30.0)
+    assert res.tension_ratio == pytest.approx(t.max() / 20.0)
+    np.testing.assert_allclose(res.load_ratios(), np.where(t > 0, t / 20.0, -t / 30.0), atol=1e-15)
+    mu = 0.7
+    expected = max(ft[i] / (mu * fn[i]) if fn[i] > 0 else math.inf for i in range(len(fn)))
+    assert res.friction_utilisation(mu) == pytest.approx(expected)
+    # without limits: NaN ratios and zero load ratios; a side without a limit counts 0
+    lim = robot.limits
+    free = ActuatorLimits(lim.min_length, lim.max_length, lim.diameter, mass=0.4, stiffness=2.0e4)
+    res2 = solve_statics(Robot("p", pos, robot.edges, free, robot.masses), pos, contacts)
+    assert math.isnan(res2.compression_ratio) and math.isnan(res2.tension_ratio)
+    assert np.all(res2.load_ratios() == 0.0)
+    only_c = ActuatorLimits(
+        lim.min_length, lim.max_length, lim.diameter, mass=0.4, stiffness=2.0e4, max_compression=30.0
+    )
+    res3 = solve_statics(Robot("p", pos, robot.edges, only_c, robot.masses), pos, contacts)
+    np.testing.assert_allclose(res3.load_ratios(), np.where(t < 0, -t / 30.0, 0.0), atol=1e-12)
+
+
+def test_a_pulling_contact_uses_infinite_friction_and_no_contacts_give_nan() -> None:
+    robot, pos, contacts = wobbled("octahedron", 4)
+    res = solve_statics(robot, pos, contacts)
+    pulled = res.contact_force.copy()
+    pulled[res.contacts[0]] = [0.1, 0.0, -1.0]  # a pull at one contact
+    from dataclasses import replace
+
+    assert replace(res, contact_force=pulled).friction_utilisation(0.5) == math.inf
+    none = solve_statics(robot, pos, [], on_flexible="nan")
+    assert not none.rigid and math.isnan(none.min_normal_force) and math.isnan(none.friction_utilisation(0.5))
+    assert none.sigma_min == 0.0 and np.all(np.isnan(none.axial_force))
+
+
+def test_joint_loads_and_supported_split_by_hand() -> None:
+    pos = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], dtype=float)
+    lim = ActuatorLimits(0.1, 5.0, 0.01, mass=0.6)
+    robot = Robot("tri", pos, np.array([[0, 1], [1, 2]]), lim, np.array([1.0, 2.0, 3.0]))
+    w = joint_loads(robot, gravity=2.0)
+    np.testing.assert_allclose(w, [[0, 0, -2 * 1.3], [0, 0, -2 * 2.6], [0, 0, -2 * 3.3]])
+    free, held = supported_split(3, np.array([0, 2]))
+    assert held.tolist() == [0, 1, 2, 6, 7, 8] and free.tolist() == [3, 4, 5]
+
+
+@pytest.mark.parametrize(
+    ("contacts", "message"),
+    [
+        (np.array([True, False]), r"contacts: a boolean mask needs shape \(6,\)"),
+        (np.array([0.0, 1.0]), "contacts: expected vertex indices, got dtype float64"),
+        (np.array([-1, 2]), "contacts: vertex -1 does not exist"),
+        (np.array([2, 6]), "contacts: vertex 6 does not exist"),
+    ],
+)
+def test_bad_contacts_are_named(contacts: np.ndarray, message: str) -> None:
+    robot = get_robot("octahedron")
+    with pytest.raises(InputError, match=message):
+        solve_statics(robot, robot.positions, contacts)
+
+
+def test_contacts_as_a_mask_or_repeated_indices_are_the_same() -> None:
+    robot, pos, contacts = wobbled("octahedron", 5)
+    mask = np.zeros(robot.n_vertices, dtype=bool)
+    mask[contacts] = True
+    a = solve_statics(robot, pos, mask)
+    b = solve_statics(robot, pos, np.array(contacts[::-1] + contacts[:1]))
+    assert a.contacts.dtype == np.int64 and a.contacts.tolist() == b.contacts.tolist() == sorted(contacts)
+    np.testing.assert_allclose(a.axial_force, b.axial_force, atol=1e-12)
+
+
+def test_flexible_support_is_named_or_nan() -> None:
+    robot, pos, _ = wobbled("octahedron", 6)
+    with pytest.raises(NotRigidError, match=r"contacts \[0\] pinned is not infinitesimally rigid"):
+        solve_statics(robot, pos, [0])
+    res = solve_statics(robot, pos, [0], on_flexible="nan")
+    assert not res.rigid and np.all(np.isnan(res.axial_force)) and np.all(np.isnan(res.displacement))
+    assert np.all(np.isnan(res.contact_force[0])) and np.all(res.contact_force[1:] == 0.0)
+    # many contacts: the message lists the first eight and says there are more
+    big = get_robot("pyramid34")
+    flat = big.positions.copy()
+    flat[:, 1] += 0.37 * flat[:, 2]  # squashed into z = 0 (joints kept apart): a planar
+    flat[:, 2] = 0.0  # framework flexes out of its plane
+    flat_robot = Robot("p", flat, big.edges, big.limits, big.masses)
+    with pytest.raises(NotRigidError, match=r"contacts \[0, 1, 2, 3, 4, 5, 6, 7\]\.\.\. pinned"):
+        solve_statics(flat_robot, flat, [0, 1, 2, 3, 4, 5, 6, 7, 8])
+    with pytest.raises(NotRigidError, match=r"contacts \[0, 1, 2\] pinned is not"):
+        solve_statics(flat_robot, flat, [0, 1, 2])
+
+
+@pytest.mark.parametrize("seed", range(2))
+def test_reaction_gradient_against_finite_differences(seed: int) -> None:
+    """``functional_gradient`` with reaction weights ``F_r`` (and force weights) against
+    central differences of the re-solved equilibrium."""
+    robot, pos, contacts = wobbled("pyramid34", 10 + seed)
+    res = solve_statics(robot, pos, contacts)
+    rng = np.random.default_rng(seed)
+    c = len(res.contacts)
+    F_t = rng.normal(size=(2, robot.n_edges))
+    F_r = rng.normal(size=(2, 3 * c))
+
+    def g(x: np.ndarray) -> np.ndarray:
+        r = solve_statics(robot, x.reshape(-1, 3), contacts)
+        return F_t @ r.axial_force + F_r @ r.contact_force[r.contacts].reshape(-1)
+
+    grad = functional_gradient(robot, pos, res, F_t, F_r)
+    x0 = pos.reshape(-1)
+    h = 1e-6
+    for j in rng.choice(x0.size, 6, replace=False):
+        e = np.zeros_like(x0)
+        e[j] = h
+        fd = (g(x0 + e) - g(x0 - e)) / (2 * h)
+        np.testing.assert_allclose(grad[:, j], fd, rtol=1e-4, atol=1e-6 * np.abs(grad).max())
+    with pytest.raises(NotRigidError):
+        functional_gradient(robot, pos, solve_statics(robot, pos, [0], on_flexible="nan"), F_t)
+
+
+@pytest.mark.parametrize("mu", [0.3, 1.0])
+def test_carrying_optimum_against_cvxpy(mu: float) -> None:
+    """The smallest load ratio over all equilibria in the friction cones, by cvxpy (a
+    second formulation); the returned self-stress is an equilibrium inside the cones."""
+    import cvxpy as cp
+
+    robot, pos, contacts = wobbled("pyramid34", 20, amp=0.05)
+    res = carriable(robot, pos, contacts, mu=mu, gravity=5.0)
+    R = unit_rows(pos, robot.edges)
+    n, m, c = robot.n_vertices, robot.n_edges, sorted(contacts)
+    w = joint_loads(robot, 5.0).reshape(-1)
+    t, r, rho = cp.Variable(m), cp.Variable((len(c), 3)), cp.Variable()
+    S = np.zeros((3 * n, 3 * len(c)))
+    for a, v in enumerate(c):
+        S[3 * v : 3 * v + 3, 3 * a : 3 * a + 3] = np.eye(3)
+    cons = [R.T @ t - S @ cp.reshape(r, (3 * len(c),), order="C") == w, t <= rho * 20.0, -t <= rho * 30.0]
+    cons += [cp.norm(r[a, :2]) <= mu * r[a, 2] for a in range(len(c))]
+    cp.Problem(cp.Minimize(rho), cons).solve()
+    assert res.load_ratio == pytest.approx(float(rho.value), rel=1e-4, abs=1e-6)
+    assert res.feasible == (res.load_ratio <= 1.0)
+    assert res.status.endswith("Solved")
+    tt, cf = res.axial_force, res.contact_force
+    assert tt is not None and cf is not None
+    np.testing.assert_allclose(R.T @ tt - cf.reshape(-1), w, atol=1e-5 * np.abs(w).max())
+    assert np.all(cf[[v for v in range(n) if v not in c]] == 0.0)
+    f = cf[c]
+    assert np.all(np.linalg.norm(f[:, :2], axis=1) <= mu * f[:, 2] + 1e-6)
+    assert np.all(tt <= res.load_ratio * 20.0 + 1e-6) and np.all(-tt <= res.load_ratio * 30.0 + 1e-6)
+
+
+def test_carrying_without_limits_and_bad_mu() -> None:
+    robot, pos, contacts = wobbled("pyramid34", 21)
+    lim = robot.limits
+    free = Robot("p", pos, robot.edges, ActuatorLimits(lim.min_length, lim.max_length, lim.diameter), robot.masses)
+    res = carriable(free, pos, contacts)
+    assert res.feasible and math.isnan(res.load_ratio) and res.axial_force is not None
+    for mu in (0.0, -1.0, math.nan, math.inf):
+        with pytest.raises(InputError, match="mu: must be a positive number"):
+            carriable(robot, pos, contacts, mu=mu)
