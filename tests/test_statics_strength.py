@@ -279,3 +279,35 @@ def test_carrying_without_limits_and_bad_mu() -> None:
     for mu in (0.0, -1.0, math.nan, math.inf):
         with pytest.raises(InputError, match="mu: must be a positive number"):
             carriable(robot, pos, contacts, mu=mu)
+
+
+@pytest.mark.parametrize("N", [5, 40, 400])
+def test_factor_pivots_and_smallest_eigenvalue(N: int) -> None:
+    """``_Factor`` (dense up to DENSE_LIMIT, sparse LU above): solves match numpy, the
+    smallest eigenvalue matches ``eigvalsh``, and the smallest pivot is the smallest
+    ``L_ii^2`` of numpy's Cholesky factor (no pivoting: the same pivots), never below the
+    smallest eigenvalue."""
+    import scipy.sparse as sp
+
+    rng = np.random.default_rng(N)
+    B = sp.random(N, N, density=min(1.0, 8 / N), random_state=N) + sp.identity(N)
+    K = (B.T @ B + 1e-3 * sp.identity(N)).tocsc()
+    Kd = K.toarray()
+    fac = eq._Factor(K)
+    assert fac.dense == (N <= eq.DENSE_LIMIT)
+    b = rng.normal(size=N)
+    np.testing.assert_allclose(fac.solve(b), np.linalg.solve(Kd, b), rtol=1e-8, atol=1e-10)
+    lam = np.linalg.eigvalsh(Kd)[0]
+    assert fac.lambda_min() == pytest.approx(lam, rel=1e-3 if N > eq.DENSE_LIMIT else 1e-10)
+    if fac.dense:
+        pivots = np.diag(np.linalg.cholesky(Kd)) ** 2
+        assert fac.pivot_min() == pytest.approx(pivots.min(), rel=1e-10)
+    assert fac.pivot_min() >= lam * (1 - 1e-9)
+
+
+def test_a_flexible_result_has_the_documented_shapes() -> None:
+    robot, pos, _ = wobbled("octahedron", 7)
+    res = solve_statics(robot, pos, [0], on_flexible="nan")
+    n, m = robot.n_vertices, robot.n_edges
+    assert res.contact_force.shape == (n, 3) and res.displacement.shape == (n, 3) and res.axial_force.shape == (m,)
+    assert res.normals.shape == (1, 3) and res.contacts.tolist() == [0]
