@@ -624,3 +624,37 @@ def test_kabsch_recovers_a_rotation_and_flags_a_reflection(seed: int) -> None:
     R2, _, det2 = _kabsch(A, M)
     assert det2 < 0 and np.linalg.det(R2) == pytest.approx(1.0, abs=1e-12)
     np.testing.assert_allclose(R2 @ R2.T, np.eye(3), atol=1e-12)
+
+
+def test_obstacle_refinement_near_an_end_and_lower_bounds_beside_it() -> None:
+    """Closest points just inside the first and the last sample interval are refined to
+    the exact distance (a vertical cylinder of radius 0.5 on the z axis, an actuator along
+    y at x = 1 whose closest point y = 0 is 0.01 m from one end: exact 0.5 m); in the same
+    call a far actuator keeps the documented lower bound (smallest sample minus half the
+    spacing) and one just outside the refinement window (by 0.5 mm) is refined too."""
+    cyl = Cylinder((0.0, 0.0), 0.5, 0.0, 1.0)
+    r = 0.45
+    P = np.array(
+        [
+            [
+                [1.0, -0.01, 0.5],  # 0-1: closest point in the first interval
+                [1.0, 3.19, 0.5],
+                [1.0, -3.19, 0.5],  # 2-3: closest point in the last interval
+                [1.0, 0.01, 0.5],
+                [9.0, -1.6, 0.5],  # 4-5: far away, along y at x = 9 (samples hit y = 0)
+                [9.0, 1.6, 0.5],
+            ]
+        ]
+    )
+    edges = np.array([[0, 1], [2, 3], [4, 5]])
+    g, _ = obstacle_check(P, edges, 2 * r, (cyl,))
+    assert g[0, 0] == pytest.approx(0.5 - r, abs=1e-9)
+    assert g[0, 1] == pytest.approx(0.5 - r, abs=1e-9)
+    assert g[0, 2] == pytest.approx(9.0 - 0.5 - 0.5 * 3.2 / 32 - r, abs=1e-12)
+    # the refinement window: lower - r < half_gap + 1 mm. Here the smallest sample is the
+    # exact 0.5 (y = 0 is a sample), half_gap = 0.05: the window ends at r = 0.5 - 0.101.
+    Q = np.array([[[1.0, -1.6, 0.5], [1.0, 1.6, 0.5]]])
+    inside = obstacle_check(Q, np.array([[0, 1]]), 2 * (0.5 - 0.1005), (cyl,))[0][0, 0]
+    assert inside == pytest.approx(0.1005, abs=1e-9)  # refined: the exact distance
+    outside = obstacle_check(Q, np.array([[0, 1]]), 2 * (0.5 - 0.1015), (cyl,))[0][0, 0]
+    assert outside == pytest.approx(0.1015 - 0.05, abs=1e-12)  # a lower bound

@@ -311,3 +311,6 @@ def test_a_flexible_result_has_the_documented_shapes() -> None:
     n, m = robot.n_vertices, robot.n_edges
     assert res.contact_force.shape == (n, 3) and res.displacement.shape == (n, 3) and res.axial_force.shape == (m,)
     assert res.normals.shape == (1, 3) and res.contacts.tolist() == [0]
+    np.testing.assert_allclose(res.normals, [[0.0, 0.0, 1.0]])
+    assert res.rigid is False and res.limits is robot.limits
+    assert res.weight == pytest.approx(-joint_loads(robot).sum(), rel=1e-12)
