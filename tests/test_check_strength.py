@@ -658,3 +658,16 @@ def test_obstacle_refinement_near_an_end_and_lower_bounds_beside_it() -> None:
     assert inside == pytest.approx(0.1005, abs=1e-9)  # refined: the exact distance
     outside = obstacle_check(Q, np.array([[0, 1]]), 2 * (0.5 - 0.1015), (cyl,))[0][0, 0]
     assert outside == pytest.approx(0.1015 - 0.05, abs=1e-12)  # a lower bound
+
+
+def test_obstacle_refinement_is_exact_at_a_sharp_corner() -> None:
+    """An actuator passing 1 mm outside a box's vertical edge, across the diagonal: the
+    distance ``sqrt(1e-6 + s^2)`` is sharply curved at its minimum (1 mm, by hand), so
+    only a tight refinement (``xatol`` 1e-12) gets it to 1e-12 m; a loose one is ~1e-9 off."""
+    box = Box((0.0, 0.0, 0.0), (1.0, 1.0, 1.0), 0.0)
+    d, L, u0 = 1e-3, 2.0, 0.301
+    c = np.array([0.5 + d / math.sqrt(2), 0.5 + d / math.sqrt(2), 0.0])
+    v = np.array([1.0, -1.0, 0.0]) / math.sqrt(2)
+    P = np.array([[c - u0 * L * v, c + (1 - u0) * L * v]])
+    g, _ = obstacle_check(P, np.array([[0, 1]]), 0.0, (box,))
+    assert g[0, 0] == pytest.approx(d, abs=1e-12)
