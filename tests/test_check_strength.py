@@ -671,3 +671,34 @@ def test_obstacle_refinement_is_exact_at_a_sharp_corner() -> None:
     P = np.array([[c - u0 * L * v, c + (1 - u0) * L * v]])
     g, _ = obstacle_check(P, np.array([[0, 1]]), 0.0, (box,))
     assert g[0, 0] == pytest.approx(d, abs=1e-12)
+
+
+def test_large_path_reach_is_each_steps_own_motion(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The large robots' between-frames pair search reaches as far as the step's own
+    motion: actuators crossing on the way out (frame 0 -> 1) and back (1 -> 2) are found
+    in both steps, also where the frame before (wrapping to the last one for step 0) is
+    the same as the start."""
+    import larkit.check_common as common
+
+    monkeypatch.setattr(common, "_ALL_PAIRS_MAX", 0)
+    A = [[0, 0, 1], [1, 0, 1]]
+    f0 = [*A, [0.5, -0.5, 0.8], [0.5, 0.5, 0.8]]
+    f1 = [*A, [0.5, -0.5, 1.2], [0.5, 0.5, 1.2]]
+    r = check_trajectory(traj([f0, f1, f0], [[0, 1], [2, 3]]))["clearance_between"]
+    assert not r.ok and r.n_violations == 2 and r.frame == 0 and r.members == (0, 1)
+    assert r.worst == pytest.approx(-0.05, abs=1e-6)
+
+
+def test_large_path_reach_is_each_joints_motion_not_its_position(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Actuator 2-3 turns through the origin (each end goes to minus itself, so the sum of
+    the two positions is 0) and sweeps through actuator 0-1, 1 m away at the start: the
+    pair must be searched within twice the joints' motion (4.5 m), not anything smaller."""
+    import larkit.check_common as common
+
+    monkeypatch.setattr(common, "_ALL_PAIRS_MAX", 0)
+    A = [[-0.1, 0, 0], [0.1, 0, 0]]
+    f0 = [*A, [0, -0.5, -1.0], [0, 0.5, -1.0]]
+    f1 = [*A, [0, 0.5, 1.0], [0, -0.5, 1.0]]
+    r = check_trajectory(traj([f0, f1], [[0, 1], [2, 3]], min_length=0.05))["clearance_between"]
+    assert not r.ok and r.members == (0, 1) and r.frame == 0
+    assert r.worst == pytest.approx(-0.05, abs=1e-6)  # they meet at the origin half way
