@@ -224,7 +224,8 @@ def combine(before: dict[str, object], rechecks: list[dict[str, str]]) -> dict[s
     for rc in rechecks:
         status.update({n: v for n, v in rc.items() if n in status})
     survivors = sorted(n for n, v in status.items() if v == "survived")
-    return {**before, "stats": _tally(status), "survivors": survivors, "status": status}
+    stats = {**_tally(status), "not_checked": before["stats"]["not_checked"]}  # type: ignore[index]
+    return {**before, "stats": stats, "survivors": survivors, "status": status}
 
 
 def score_row(result: dict[str, object], equivalents: dict[str, str]) -> dict[str, object]:
@@ -279,8 +280,12 @@ def main(argv: list[str] | None = None) -> int:
         if args.from_meta:
             result = meta_result(module, args.from_meta, args.mutant)
             if args.recheck:
+                # a --mutant run's statuses, or a (stopped) re-check run's records read by --from-meta
                 rcs = [
-                    r["recheck"] for f in args.recheck for r in json.loads(f.read_text())["results"] if "recheck" in r
+                    r["recheck"] if "recheck" in r else {n: v for n, v in r["status"].items() if v != "not checked"}
+                    for f in args.recheck
+                    for r in json.loads(f.read_text())["results"]
+                    if "recheck" in r or "status" in r
                 ]
                 result = combine(result, rcs)
             print(f"    (from {args.from_meta}: {result['stats']['not_checked']} mutants not checked, not counted)")  # type: ignore[index]
