@@ -702,3 +702,16 @@ def test_large_path_reach_is_each_joints_motion_not_its_position(monkeypatch: py
     r = check_trajectory(traj([f0, f1], [[0, 1], [2, 3]], min_length=0.05))["clearance_between"]
     assert not r.ok and r.members == (0, 1) and r.frame == 0
     assert r.worst == pytest.approx(-0.05, abs=1e-6)  # they meet at the origin half way
+
+
+def test_large_path_with_no_pair_within_reach(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Two actuators 3 m apart moving 0.1 m: the large path finds no pair within reach
+    and reports the class, empty (worst inf, ok, nothing counted)."""
+    import larkit.check_common as common
+
+    monkeypatch.setattr(common, "_ALL_PAIRS_MAX", 0)
+    f0 = [[0, 0, 1], [1, 0, 1], [0, 3, 1], [1, 3, 1]]
+    f1 = [[0, 0, 1.1], [1, 0, 1.1], [0, 3, 1], [1, 3, 1]]
+    r = check_trajectory(traj([f0, f1, f0], [[0, 1], [2, 3]]))["clearance_between"]
+    assert (r.name, r.worst, r.ok, r.n_violations, r.members, r.unit) == ("clearance_between", math.inf, True, 0, (), "m")
+    assert r.where == "no transition of this kind"
