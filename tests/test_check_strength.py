@@ -713,5 +713,5 @@ def test_large_path_with_no_pair_within_reach(monkeypatch: pytest.MonkeyPatch) -
     f0 = [[0, 0, 1], [1, 0, 1], [0, 3, 1], [1, 3, 1]]
     f1 = [[0, 0, 1.1], [1, 0, 1.1], [0, 3, 1], [1, 3, 1]]
     r = check_trajectory(traj([f0, f1, f0], [[0, 1], [2, 3]]))["clearance_between"]
-    assert (r.name, r.worst, r.ok, r.n_violations, r.members, r.unit) == ("clearance_between", math.inf, True, 0, (), "m")
+    _empty(r, "clearance_between")
     assert r.where == "no transition of this kind"
