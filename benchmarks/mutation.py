@@ -248,6 +248,10 @@ def score_row(result: dict[str, object], equivalents: dict[str, str]) -> dict[st
     }
 
 
+def _wall(seconds: float) -> str:
+    return f"{seconds:.0f}" if seconds == seconds else "–"  # NaN: read from records, not timed
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--module", action="append", choices=[m.name for m in MODULES], help="only these modules")
@@ -303,7 +307,7 @@ def main(argv: list[str] | None = None) -> int:
         rows.append(row)
         print(
             f"| {row['module']} | {row['mutants']} | {row['killed']} | {row['survived']} | {row['equivalent']} "
-            f"| {row['no_tests']} | {100 * float(row['score']):.1f} % | {float(row['wall_s']):.0f} |",
+            f"| {row['no_tests']} | {100 * float(row['score']):.1f} % | {_wall(float(row['wall_s']))} |",
             flush=True,
         )
         if args.list_survivors:
