@@ -715,3 +715,13 @@ def test_large_path_with_no_pair_within_reach(monkeypatch: pytest.MonkeyPatch) -
     r = check_trajectory(traj([f0, f1, f0], [[0, 1], [2, 3]]))["clearance_between"]
     _empty(r, "clearance_between")
     assert r.where == "no transition of this kind"
+
+
+def test_near_pairs_samples_the_middle_of_long_actuators() -> None:
+    """Two 1 m actuators crossing at their middles 1 cm apart (every end 0.7 m from the
+    other actuator's ends): the samples must be at most the spacing apart along each
+    actuator, so the crossing is found."""
+    from larkit.check_common import _near_pairs
+
+    pos = np.array([[-0.5, 0, 0], [0.5, 0, 0], [0, -0.5, 0.01], [0, 0.5, 0.01]], dtype=float)
+    assert _near_pairs(pos, np.array([[0, 1], [2, 3]]), 0.02).tolist() == [[0, 1]]
