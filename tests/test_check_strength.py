@@ -559,7 +559,9 @@ def test_an_angle_closing_between_dyadic_samples(L: float, s_star: float) -> Non
         assert r.ok == (not violated), (depth, r)
         if violated:
             assert r.worst == pytest.approx(exact, abs=1e-6) and r.members == (0, 0, 1)
-            assert f"s={s_star:.3f}" in r.where
+            assert r.where == (
+                f"vertex 0 between actuator 0 (0-1) and actuator 1 (0-2) at s={s_star:.3f}, between frames 0 and 1"
+            )
         else:
             assert exact - 1e-6 <= r.worst <= exact + 1e-6 or r.worst >= -1e-6
 
