@@ -236,7 +236,8 @@ def test_reaction_gradient_against_finite_differences(seed: int) -> None:
         e[j] = h
         fd = (g(x0 + e) - g(x0 - e)) / (2 * h)
         np.testing.assert_allclose(grad[:, j], fd, rtol=1e-4, atol=1e-6 * np.abs(grad).max())
-    with pytest.raises(NotRigidError, match="no derivative where the supported framework is not infinitesimally"):
+    whole = r"^statics: no derivative where the supported framework is not infinitesimally rigid$"
+    with pytest.raises(NotRigidError, match=whole):
         functional_gradient(robot, pos, solve_statics(robot, pos, [0], on_flexible="nan"), F_t)
 
 
