@@ -64,11 +64,16 @@ MODULES = (
         # (~60 s of CPU per surviving mutant on this machine): the two files below test it.
         ("tests/test_between_steps.py", "tests/test_certify_strength.py"),
     ),
-    # check_between.py and test_check_between.py arrive with branch reliab (absent files are skipped).
+    # check_common.py and check_obstacles.py hold the checker's pair search and obstacle check.
     Module(
         "checker",
-        ("src/larkit/check.py", "src/larkit/check_between.py"),
-        ("tests/test_check.py", "tests/test_check_between.py"),
+        (
+            "src/larkit/check.py",
+            "src/larkit/check_between.py",
+            "src/larkit/check_common.py",
+            "src/larkit/check_obstacles.py",
+        ),
+        ("tests/test_check.py", "tests/test_check_between.py", "tests/test_check_strength.py"),
     ),
     Module(
         "rolling-contacts",
@@ -104,12 +109,18 @@ MODULES = (
         ("tests/test_obstacles.py", "tests/test_constraints.py", "tests/test_obstacles_strength.py"),
         default=False,
     ),
-    Module("qp-schur", ("src/larkit/qp/schur.py",), ("tests/test_qp.py",)),
-    # Branch statics: the package src/larkit/statics/ (its figure.py draws, the rest computes).
+    Module("qp-schur", ("src/larkit/qp/schur.py",), ("tests/test_qp.py", "tests/test_qp_strength.py")),
+    # Statics: the equilibrium solve, its sensitivity and the carrying SOCP (figure.py draws;
+    # history.py tabulates per frame for ``larkit forces``).
     Module(
         "statics",
-        ("src/larkit/statics/*.py",),
-        ("tests/test_statics.py", "tests/test_step_static.py"),
+        ("src/larkit/statics/equilibrium.py", "src/larkit/statics/sensitivity.py", "src/larkit/statics/carrying.py"),
+        (
+            "tests/test_statics.py",
+            "tests/test_step_static.py",
+            "tests/test_carrying.py",
+            "tests/test_statics_strength.py",
+        ),
     ),
 )
 
@@ -240,6 +251,54 @@ def file_rows(result: dict[str, object], equivalents: dict[str, str]) -> list[di
     return rows
 
 
+def meta_result(module: Module, mutants_dir: Path, only: list[str] | None = None) -> dict[str, object]:
+    """A run's results read from mutmut's own per-mutant records (``mutants/**/*.meta``),
+    finished or not: for a run stopped before its end (a copy of its ``mutants/``
+    directory), the mutants not yet checked are counted apart, never as killed. ``only``
+    (fnmatch patterns) restricts the count to those mutants."""
+    from mutmut.__main__ import status_by_exit_code
+
+    status: dict[str, str] = {}
+    for meta in sorted(mutants_dir.rglob("*.meta")):
+        for name, code in json.loads(meta.read_text())["exit_code_by_key"].items():
+            if only is None or _match(name, only):
+                status[name] = status_by_exit_code[code]
+    survivors = sorted(n for n, v in status.items() if v == "survived")
+    return {
+        "module": module.name,
+        "stats": _tally(status),
+        "survivors": survivors,
+        "wall_s": float("nan"),
+        "status": status,
+    }
+
+
+def _tally(status: dict[str, str]) -> dict[str, int]:
+    count = {k: sum(1 for v in status.values() if v == k) for k in set(status.values())}
+    return {
+        "total": len(status) - count.get("not checked", 0),
+        "killed": count.get("killed", 0),
+        "survived": count.get("survived", 0),
+        "timeout": count.get("timeout", 0),
+        "segfault": count.get("segfault", 0),
+        "no_tests": count.get("no tests", 0),
+        "not_checked": count.get("not checked", 0),
+    }
+
+
+def combine(before: dict[str, object], rechecks: list[dict[str, str]]) -> dict[str, object]:
+    """``before`` (a :func:`meta_result`) after re-checks (``--mutant`` runs' ``recheck``
+    dicts) with later tests: each re-checked mutant of ``before`` takes its latest status;
+    names outside ``before`` are left out, so both count the same mutants. Valid when tests
+    were only added or made stricter in between (a kill stands)."""
+    status = {n: v for n, v in before["status"].items() if v != "not checked"}  # type: ignore[union-attr]
+    for rc in rechecks:
+        status.update({n: v for n, v in rc.items() if n in status})
+    survivors = sorted(n for n, v in status.items() if v == "survived")
+    stats = {**_tally(status), "not_checked": before["stats"]["not_checked"]}  # type: ignore[index]
+    return {**before, "stats": stats, "survivors": survivors, "status": status}
+
+
 def score_row(result: dict[str, object], equivalents: dict[str, str]) -> dict[str, object]:
     stats = result["stats"]
     assert isinstance(stats, dict)
@@ -260,6 +319,10 @@ def score_row(result: dict[str, object], equivalents: dict[str, str]) -> dict[st
     }
 
 
+def _wall(seconds: float) -> str:
+    return f"{seconds:.0f}" if seconds == seconds else "–"  # NaN: read from records, not timed
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--module", action="append", choices=[m.name for m in MODULES], help="only these modules")
@@ -273,6 +336,17 @@ def main(argv: list[str] | None = None) -> int:
         action="append",
         help="re-check only these mutants (names or fnmatch patterns, with one --module): print each one's status",
     )
+    ap.add_argument(
+        "--recheck",
+        type=Path,
+        action="append",
+        help="with --from-meta: the --json of a --mutant re-check run; its statuses replace the run's",
+    )
+    ap.add_argument(
+        "--from-meta",
+        type=Path,
+        help="with one --module: the table of a (possibly stopped) run from a copy of its mutants/ directory",
+    )
     args = ap.parse_args(argv)
     equivalents = load_equivalents()
     chosen = [m for m in MODULES if (m.name in args.module if args.module else m.default)]
@@ -280,7 +354,20 @@ def main(argv: list[str] | None = None) -> int:
     print("| module | mutants | killed | survived | equivalent | no tests | score | wall (s) |")
     print("|---|---|---|---|---|---|---|---|")
     for module in chosen:
-        result = run_module(module, children=args.children, only=args.mutant, show=args.show)
+        if args.from_meta:
+            result = meta_result(module, args.from_meta, args.mutant)
+            if args.recheck:
+                # a --mutant run's statuses, or a (stopped) re-check run's records read by --from-meta
+                rcs = [
+                    r["recheck"] if "recheck" in r else {n: v for n, v in r["status"].items() if v != "not checked"}
+                    for f in args.recheck
+                    for r in json.loads(f.read_text())["results"]
+                    if "recheck" in r or "status" in r
+                ]
+                result = combine(result, rcs)
+            print(f"    (from {args.from_meta}: {result['stats']['not_checked']} mutants not checked, not counted)")  # type: ignore[index]
+        else:
+            result = run_module(module, children=args.children, only=args.mutant, show=args.show)
         results.append(result)
         if "recheck" in result:
             for name, status in result["recheck"].items():  # type: ignore[union-attr]
@@ -295,7 +382,7 @@ def main(argv: list[str] | None = None) -> int:
         rows.append(row)
         print(
             f"| {row['module']} | {row['mutants']} | {row['killed']} | {row['survived']} | {row['equivalent']} "
-            f"| {row['no_tests']} | {100 * float(row['score']):.1f} % | {float(row['wall_s']):.0f} |",
+            f"| {row['no_tests']} | {100 * float(row['score']):.1f} % | {_wall(float(row['wall_s']))} |",
             flush=True,
         )
         if args.by_file:
