@@ -4,7 +4,8 @@ Scenes: every built-in kind (``larkit scenes``) but the closed box, each in ``--
 variants whose start, goal and obstacles are shifted by seeded offsets (0.3 m), so
 ``--seeds 3`` gives 33 scenes across flat, slopes, a step, heightmaps (valley, bumps),
 a wall to go round, a wall with a gap, a narrow passage, a thin wall and cylinders.
-Each scene is planned (weighted A*, node and time budgets) and, side by side, driven by
+Each scene is planned by each search of ``--search`` (weighted A* and the PRT-like tree,
+the same node and time budgets, one after the other in the same run) and, side by side, driven by
 the waypoint follower on the straight line to the goal (the locomotion controller with
 the same certified steps and obstacle constraints, stopping at the first infeasible step
 or after ``--follower-steps``). Every planned trajectory is run through the independent
@@ -15,6 +16,7 @@ them. The table (medians over the successful plans) goes to stdout and, with
 ``--docs docs/planning.md``, between the markers of that file.
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/bench_planning.py --robots octahedron --seeds 3
+    OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/bench_planning.py --quick   # 3 scenes, a minute or two
 """
 
 from __future__ import annotations
@@ -76,18 +78,21 @@ def follower(robot, scene, max_steps: int) -> dict:
     return {"reached": reached, "stop": edge.status, "distance_to_goal_m": d, "time_s": time.perf_counter() - t0}
 
 
-def run_one(robot_name: str, scene, args) -> dict:
+def run_one(robot_name: str, scene, args, strategy: str = "astar") -> dict:
     robot = get_robot(robot_name)
-    opts = PlanOptions(search=SearchOptions(max_nodes=args.max_nodes, time_budget_s=args.time_budget, seed=0))
+    opts = PlanOptions(
+        search=SearchOptions(max_nodes=args.max_nodes, time_budget_s=args.time_budget, seed=0, strategy=strategy)
+    )
     t0 = time.perf_counter()
     res = plan(robot, scene, options=opts)
     wall = time.perf_counter() - t0
-    tmp = Path(args.tmp) / f"{robot_name}-{scene.name.replace('#', '_')}.npz"
+    tmp = Path(args.tmp) / f"{robot_name}-{scene.name.replace('#', '_')}-{strategy}.npz"
     traj = _trajectory(res, tmp)
     report = check_trajectory(traj)
     straight = float(np.hypot(*(centre_of_mass(res.positions[0], robot.masses)[:2] - res.goal)))
     row = {
         "robot": robot_name,
+        "search": strategy,
         "scene": scene.name,
         "kind": scene.name.split("#")[0],
         "reached": res.reached,
@@ -96,43 +101,87 @@ def run_one(robot_name: str, scene, args) -> dict:
         "rolls": res.rolls,
         "steps": res.steps,
         "nodes_expanded": res.search.nodes_expanded,
+        "edges_tried": res.search.edges_tried,
         "path_ratio": res.path_length / straight if straight > 0 else math.nan,
         "check_ok": report.ok,
         "n_contacts_end": int(contact_vertices(res.positions[-1], scene.terrain).size),
     }
-    row["follower"] = follower(robot, scene, args.follower_steps)
     return row
 
 
 def table(rows: list[dict]) -> str:
+    """Per robot, scene kind and search, then per robot and search over all its scenes; and,
+    where both searches ran on a scene, the paired comparison (plans reached by both)."""
     lines = [
-        "| robot | kind | scenes | planner success | follower success | median plan time (s) | median rolls "
-        "| median path / straight line | every plan checked ok |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| robot | kind | search | scenes | planner success | follower success | median plan time (s) | median rolls "
+        "| median path / straight line | median edges tried | every plan checked ok |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    groups: dict[tuple[str, str], list[dict]] = {}
     for r in rows:
-        groups.setdefault((r["robot"], r["kind"]), []).append(r)
+        r.setdefault("search", "astar")  # rows written before the tree existed
+    groups: dict[tuple[str, str, str], list[dict]] = {}
+    for r in rows:
+        groups.setdefault((r["robot"], r["kind"], r["search"]), []).append(r)
     for robot in sorted({r["robot"] for r in rows}):
-        groups[(robot, "all")] = [r for r in rows if r["robot"] == robot]
-    for (robot, kind), rs in groups.items():
+        for s in sorted({r["search"] for r in rows if r["robot"] == robot}):
+            groups[(robot, "all", s)] = [r for r in rows if r["robot"] == robot and r["search"] == s]
+    for (robot, kind, s), rs in groups.items():
         ok = [r for r in rs if r["reached"]]
 
         def med(key: str, rs: list[dict] = ok) -> str:
-            return f"{np.median([r[key] for r in rs]):.3g}" if rs else "-"
+            vals = [r[key] for r in rs if key in r]
+            return f"{np.median(vals):.3g}" if vals else "-"
 
         fol = sum(r["follower"]["reached"] for r in rs)
         lines.append(
-            f"| {robot} | {kind} | {len(rs)} | {len(ok)}/{len(rs)} | {fol}/{len(rs)} | {med('plan_time_s')} "
-            f"| {med('rolls')} | {med('path_ratio')} | {all(r['check_ok'] for r in rs)} |"
+            f"| {robot} | {kind} | {s} | {len(rs)} | {len(ok)}/{len(rs)} | {fol}/{len(rs)} | {med('plan_time_s')} "
+            f"| {med('rolls')} | {med('path_ratio')} | {med('edges_tried')} | {all(r['check_ok'] for r in rs)} |"
         )
+    paired = _paired(rows)
+    if paired:
+        lines += ["", *paired]
     return "\n".join(lines)
+
+
+def _paired(rows: list[dict]) -> list[str]:
+    """A* against the tree on the scenes both ran: ratios of plan time, rolls and path
+    length (tree / A*, medians over the scenes both reached) and who alone reached."""
+    by: dict[tuple[str, str], dict[str, dict]] = {}
+    for r in rows:
+        by.setdefault((r["robot"], r["scene"]), {})[r["search"]] = r
+    out = []
+    for robot in sorted({k[0] for k in by}):
+        pairs = [v for k, v in by.items() if k[0] == robot and {"astar", "tree"} <= v.keys()]
+        if not pairs:
+            continue
+        both = [p for p in pairs if p["astar"]["reached"] and p["tree"]["reached"]]
+        only_a = sum(p["astar"]["reached"] and not p["tree"]["reached"] for p in pairs)
+        only_t = sum(p["tree"]["reached"] and not p["astar"]["reached"] for p in pairs)
+
+        def ratio(key: str, both: list[dict] = both) -> str:
+            if not both:
+                return "-"
+            return f"{np.median([p['tree'][key] / p['astar'][key] for p in both if p['astar'][key] > 0]):.3g}"
+
+        if not out:
+            out = [
+                "| robot | scenes run by both | reached by both | A* only | tree only | median plan time tree / A* "
+                "| median rolls tree / A* | median path tree / A* |",
+                "|---|---|---|---|---|---|---|---|",
+            ]
+        out.append(
+            f"| {robot} | {len(pairs)} | {len(both)} | {only_a} | {only_t} | {ratio('plan_time_s')} | {ratio('rolls')} "
+            f"| {ratio('path_ratio')} |"
+        )
+    return out
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--robots", default="octahedron", help="comma-separated robot names")
     ap.add_argument("--kinds", default=None, help="comma-separated scene kinds (default: all but closed-box)")
+    ap.add_argument("--search", default="astar,tree", help="comma-separated searches, run side by side per scene")
+    ap.add_argument("--quick", action="store_true", help="a quick subset: flat, cylinders, wall-gap, one seed each")
     ap.add_argument("--seeds", type=int, default=3, help="variants per scene kind")
     ap.add_argument("--max-nodes", type=int, default=120)
     ap.add_argument("--time-budget", type=float, default=60.0, help="seconds per plan")
@@ -145,6 +194,8 @@ def main() -> None:
     if args.from_jsonl:
         rows = [json.loads(line) for f in args.from_jsonl for line in Path(f).read_text().splitlines() if line]
     else:
+        if args.quick:
+            args.kinds, args.seeds = args.kinds or "flat,cylinders,wall-gap", 1
         kinds = args.kinds.split(",") if args.kinds else [n for n, _ in list_scenes() if n != "closed-box"]
         Path(args.tmp).mkdir(parents=True, exist_ok=True)
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
@@ -153,11 +204,14 @@ def main() -> None:
             for robot in args.robots.split(","):
                 for kind in kinds:
                     for seed in range(args.seeds):
-                        row = run_one(robot, variant(kind, seed), args)
-                        rows.append(row)
-                        fh.write(json.dumps(row) + "\n")
-                        fh.flush()
-                        print(json.dumps(row), flush=True)
+                        scene = variant(kind, seed)
+                        fol = follower(get_robot(robot), scene, args.follower_steps)
+                        for strategy in args.search.split(","):
+                            row = run_one(robot, scene, args, strategy) | {"follower": fol}
+                            rows.append(row)
+                            fh.write(json.dumps(row) + "\n")
+                            fh.flush()
+                            print(json.dumps(row), flush=True)
     text = table(rows)
     print(text)
     if args.docs:

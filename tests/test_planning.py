@@ -111,8 +111,8 @@ def test_roll_certificate_is_a_lower_bound() -> None:
             assert ok
 
 
-def _opts(nodes: int = 30, seed: int = 0) -> PlanOptions:
-    return PlanOptions(search=SearchOptions(max_nodes=nodes, seed=seed))
+def _opts(nodes: int = 30, seed: int = 0, strategy: str = "astar") -> PlanOptions:
+    return PlanOptions(search=SearchOptions(max_nodes=nodes, seed=seed, strategy=strategy))
 
 
 def test_plan_reaches_a_near_goal_and_passes_the_checker(tmp_path: Path) -> None:
@@ -169,6 +169,25 @@ def test_infeasible_start_is_named() -> None:
         plan(get_robot("octahedron"), scene_from_spec(small_scene(goal=None)), options=_opts())
 
 
+def test_tree_search_reaches_the_goal_certified_and_deterministic(tmp_path: Path) -> None:
+    """The PRT-like tree over the same certified edges: reaches, passes the checker, seeded."""
+    robot = get_robot("octahedron")
+    scene = scene_from_spec(
+        small_scene(obstacles=[{"type": "cylinder", "center": [2.0, -1.5], "radius": 0.3, "height": 1}])
+    )
+    res = plan(robot, scene, options=_opts(strategy="tree"))
+    assert res.reached and res.distance_to_goal <= scene.goal_tolerance
+    summary = write_plan(res, tmp_path / "run", figure=False)
+    assert summary["check_ok"] and summary["max_constraint_violation"] <= TOL.feasibility_atol
+    report = check_trajectory(load_trajectory(tmp_path / "run" / "trajectory.npz"))
+    assert report.ok and "obstacle" in {c.name for c in report.results}
+    # every node of the path is the child of the one before it (a tree path), edges tried >= nodes
+    assert [n.parent for n in res.search.path[1:]] == [n.index for n in res.search.path[:-1]]
+    assert res.search.edges_tried >= res.search.nodes_expanded >= len(res.search.path) - 1
+    again = plan(robot, scene, options=_opts(strategy="tree"))
+    np.testing.assert_array_equal(again.positions, res.positions)
+
+
 def test_unreachable_goal_in_a_closed_box_is_reported() -> None:
     """Walls all round the goal: the search ends (budget or exhausted region), never reaches it."""
     walls = [
@@ -178,10 +197,11 @@ def test_unreachable_goal_in_a_closed_box_is_reported() -> None:
         {"type": "box", "center": [4.0, 1.8, 0.0], "size": [3.0, 0.2, 2.0]},
     ]
     scene = scene_from_spec(small_scene(goal=[4.0, 0.3], obstacles=walls))
-    res = plan(get_robot("octahedron"), scene, options=_opts(4))
-    assert not res.reached and res.reason in ("node_budget", "exhausted")
-    assert res.search.nodes_expanded <= 4
-    assert res.distance_to_goal > 1.0
+    for strategy in ("astar", "tree"):
+        res = plan(get_robot("octahedron"), scene, options=_opts(4, strategy=strategy))
+        assert not res.reached and res.reason in ("node_budget", "exhausted"), strategy
+        assert res.search.nodes_expanded <= 4
+        assert res.distance_to_goal > 1.0
 
 
 @pytest.mark.slow
@@ -212,6 +232,7 @@ def test_cli_scenes_and_bad_input(tmp_path: Path) -> None:
         (["plan", "octahedron", "--scene", "nowhere"], "scene 'nowhere'"),
         (["plan", "octahedron", "--scene", "flat", "--goal", "1"], "--goal"),
         (["plan", "octahedron", "--scene", "flat", "--max-nodes", "0"], "--max-nodes"),
+        (["plan", "octahedron", "--scene", "flat", "--search", "bfs"], "--search: expected one of astar, tree"),
     ):
         r = subprocess.run([*run, *args, "--out", str(tmp_path / "o")], capture_output=True, text=True)
         assert r.returncode == 2, (args, r.stderr)

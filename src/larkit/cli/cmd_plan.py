@@ -30,7 +30,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--max-nodes", type=int, default=200, help="node expansions before giving up (default 200)")
     p.add_argument("--time-budget", type=float, default=math.inf, metavar="S", help="seconds before giving up")
     p.add_argument("--weight", type=float, default=1.5, help="A* weight w >= 1 of f = g + w h (default 1.5)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the edge order (default 0)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the edge order and the tree's samples (default 0)")
+    p.add_argument(
+        "--search",
+        default="astar",
+        help="astar (weighted A*) or tree (a PRT-like random tree); default astar, by measurement (docs/planning.md)",
+    )
     p.add_argument("--quiet", action="store_true", help="no report on stdout")
     p.set_defaults(func=run_plan)
     q = sub.add_parser("scenes", help="list the built-in planning scenes")
@@ -65,9 +70,17 @@ def run_plan(args: argparse.Namespace) -> int:
         raise InputError(f"--time-budget: must be > 0 s, got {args.time_budget}")
     if not (math.isfinite(args.weight) and args.weight >= 1):
         raise InputError(f"--weight: must be a number >= 1, got {args.weight}")
+    from ..planning.planner import STRATEGIES
+
+    if args.search not in STRATEGIES:
+        raise InputError(f"--search: expected one of {', '.join(STRATEGIES)}, got {args.search!r}")
     opts = PlanOptions(
         search=SearchOptions(
-            weight=args.weight, max_nodes=args.max_nodes, time_budget_s=args.time_budget, seed=args.seed
+            weight=args.weight,
+            max_nodes=args.max_nodes,
+            time_budget_s=args.time_budget,
+            seed=args.seed,
+            strategy=args.search,
         )
     )
     out = Path(args.out or f"plan-{robot.name}-{scene.name}".replace("/", "_"))

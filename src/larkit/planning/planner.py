@@ -23,8 +23,12 @@ from ..scene import Scene
 from ..tolerances import TOL
 from .primitives import make_controller
 from .search import SearchOptions, SearchResult, search
+from .tree import tree_search
 
-__all__ = ["PlanOptions", "PlanResult", "place_in_scene", "plan"]
+__all__ = ["STRATEGIES", "PlanOptions", "PlanResult", "place_in_scene", "plan"]
+
+#: The searches over the roll graph (``SearchOptions.strategy``).
+STRATEGIES = ("astar", "tree")
 
 
 #: The motion steps of an edge: 4 cm per step, no recovery ladder.
@@ -207,9 +211,14 @@ def plan(
         raise InputError(f"max_nodes: must be a positive integer, got {so.max_nodes!r}")
     if not so.time_budget_s > 0:
         raise InputError(f"time_budget_s: must be > 0 s, got {so.time_budget_s}")
+    if so.strategy not in STRATEGIES:
+        raise InputError(f"strategy: expected one of {', '.join(STRATEGIES)}, got {so.strategy!r}")
+    if not (0.0 <= so.goal_bias <= 1.0):
+        raise InputError(f"goal_bias: must be within [0, 1], got {so.goal_bias}")
     start = place_in_scene(robot, scene)
     ctl = make_controller(robot, scene.terrain, scene.obstacles, options.locomotion)
-    res = search(ctl, start, g, scene.goal_tolerance, _region(scene, start, g, so.margin), so)  # type: ignore[arg-type]
+    run = tree_search if so.strategy == "tree" else search
+    res = run(ctl, start, g, scene.goal_tolerance, _region(scene, start, g, so.margin), so)  # type: ignore[arg-type]
     frames_pos = [start]
     times = [0.0]
     rates: list[np.ndarray] = []

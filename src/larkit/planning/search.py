@@ -65,6 +65,11 @@ class SearchOptions:
         Merge nodes on (contact vertices, cell) (the default, measured in
         docs/planning.md) or, when False, on the cell alone (one node per cell: fewer
         nodes near an obstacle, at the price of completeness over supports).
+    strategy : str
+        ``"astar"`` (weighted A*, :func:`search`) or ``"tree"`` (a PRT-like random tree,
+        :func:`.tree.tree_search`); chosen by measurement in docs/planning.md.
+    goal_bias : float
+        ``"tree"`` only: the probability of sampling the goal, in [0, 1].
     """
 
     weight: float = 1.5
@@ -76,6 +81,8 @@ class SearchOptions:
     margin: float | None = None
     seed: int = 0
     merge_contacts: bool = True
+    strategy: str = "astar"
+    goal_bias: float = 0.3
 
 
 @dataclass
