@@ -274,3 +274,52 @@ def test_viewer_draws_and_slider_moves_the_frame(browser, tmp_path, task):
         shutil.copy(tmp_path / f"{task}-viewer.png", Path(keep) / f"{task}-viewer.png")
         shutil.copy(tmp_path / f"{task}-frame0.png", Path(keep) / f"{task}-frame0.png")
     assert not [e for e in b.events if e.get("method") == "Runtime.exceptionThrown"]
+
+
+def test_viewer_draws_the_scene(browser, tmp_path):
+    """A planning scene in the page: the obstacles it reports match the scene, its ground is
+    the terrain, and the obstacle pixels are where the obstacles project."""
+    from larkit.scene import scene_from_spec
+    from test_scene_draw import SPEC, scene_trajectory
+
+    scene = scene_from_spec(SPEC)
+    page = render(scene_trajectory(), tmp_path / "scene.html", color="length")
+    b = browser
+    b.open_page(page.resolve().as_uri())
+    assert not [e for e in b.events if e.get("method") == "Runtime.exceptionThrown"]
+    objs = b.js("window.larkitViewer.sceneObjects()")
+    assert [o["type"] for o in objs] == ["box", "cylinder", "box"]
+    for o, got in zip(scene.obstacles, objs, strict=True):
+        lo, hi = o.aabb()
+        np.testing.assert_allclose(got["lo"][:2], lo[:2], atol=1e-6)
+        np.testing.assert_allclose(got["hi"], hi, atol=1e-6)
+        if got["type"] == "box":
+            np.testing.assert_allclose(got["lo"][2], lo[2], atol=1e-6)
+            assert (got["vertices"], got["faces"]) == (8, 6)
+    assert b.js("window.larkitViewer.drawnObstacleFaces") == sum(o["faces"] for o in objs)
+    # the ground it draws is the slope (bilinear in a plane is exact, up to the 1 um rounding)
+    xy = np.random.default_rng(3).uniform(-1.0, 3.0, (20, 2))
+    got_z = [b.js(f"window.larkitViewer.groundZ({x}, {y})") for x, y in xy]
+    np.testing.assert_allclose(got_z, scene.terrain.height(xy), atol=2e-6)
+
+    # The obstacles' pixels: toggling them changes the picture only inside their projection.
+    b.js("window.larkitViewer.setView(-0.9, 0.6, 0.8); window.larkitViewer.setFrame(10)")
+    canvas = _rect(b, "canvas#view")
+    b.js("window.larkitViewer.setObstacles(false)")
+    assert b.js("window.larkitViewer.drawnObstacleFaces") == 0
+    off = _canvas_pixels(b.screenshot(tmp_path / "no-obstacles.png"), canvas).astype(int)
+    b.js("window.larkitViewer.setObstacles(true)")
+    on = _canvas_pixels(b.screenshot(tmp_path / "obstacles.png"), canvas).astype(int)
+    changed = np.abs(on - off).sum(axis=2) > 0
+    assert changed.sum() > 500, "the obstacles drew (almost) nothing"
+    allowed = np.zeros_like(changed)
+    for o in b.js("window.larkitViewer.data.obstacles"):
+        pr = np.array([b.js(f"window.larkitViewer.project({x}, {y}, {z})")[:2] for x, y, z in o["vertices"]])
+        x0, y0 = np.floor(pr.min(axis=0) - 3).astype(int)
+        x1, y1 = np.ceil(pr.max(axis=0) + 3).astype(int)
+        allowed[max(y0, 0) : max(y1, 0), max(x0, 0) : max(x1, 0)] = True
+    assert not (changed & ~allowed).any(), "pixels changed outside the obstacles' projection"
+    keep = os.environ.get("LARKIT_KEEP_SCREENSHOTS")
+    if keep:
+        Path(keep).mkdir(parents=True, exist_ok=True)
+        shutil.copy(tmp_path / "obstacles.png", Path(keep) / "scene-viewer.png")

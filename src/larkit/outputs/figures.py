@@ -44,7 +44,7 @@ def draw_robot_3d(
     norm: Any = None,
     cmap: Any = None,
 ) -> Any:
-    """Draw frame ``k`` on a 3D axes: actuators, ground grid, CoM path, morph target.
+    """Draw frame ``k`` on a 3D axes: actuators, ground grid, a scene's obstacles, CoM path, morph target.
 
     Parameters
     ----------
@@ -102,6 +102,7 @@ def draw_robot_3d(
         Z = tv.ground_height(np.column_stack([X.ravel(), Y.ravel()])).reshape(X.shape)
         ax.plot_surface(X, Y, Z, color="#d9cfb8", alpha=0.45, shade=False, linewidth=0, zorder=0)
         ax.add_collection3d(Line3DCollection(grid, colors="#8a8170", linewidths=0.5, alpha=0.7, zorder=0))
+    _draw_obstacles(ax, tv, c - h, c + h)
     if com_path:
         path = tv.com[: k + 1, :2].copy()
         outside = np.any(np.abs(path - c[:2]) > h, axis=1)  # mplot3d does not clip lines to the box
@@ -124,6 +125,26 @@ def draw_robot_3d(
     ax.add_collection3d(lines)
     ax.scatter(pos[:, 0], pos[:, 1], pos[:, 2], s=3, color="#222222", depthshade=False, zorder=3)
     return lines
+
+
+def _draw_obstacles(ax: Any, tv: TrajectoryView, lo: np.ndarray, hi: np.ndarray) -> None:
+    """The scene's obstacles, each face cut to the view cube ``lo..hi`` (mplot3d does not
+    clip), one translucent Poly3DCollection per obstacle in view, ``gid`` ``"obstacle:I"``."""
+    if not tv.obstacles:
+        return
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    from .scene_mesh import clip_polygon, obstacle_meshes
+
+    for mesh in obstacle_meshes(tv.obstacles, tv.terrain):
+        verts = mesh["vertices"]
+        polys = [q for f in mesh["faces"] if len(q := clip_polygon(verts[f], lo, hi)) >= 3]
+        if polys:
+            coll = Poly3DCollection(
+                polys, facecolors="#7c8090", edgecolors="#3c3c46", linewidths=0.4, alpha=0.45, zorder=1
+            )
+            coll.set_gid(f"obstacle:{mesh['index']}")
+            ax.add_collection3d(coll)
 
 
 def _nice_step(x: float) -> float:

@@ -2,7 +2,8 @@
 
 The page (``larkit/outputs/viewer/viewer.html``, ``viewer.js``, ``viewer.css``) is a small
 canvas-2D renderer written for larkit: rotate (drag), zoom (wheel), a time slider, play
-and pause, actuators coloured by length or rate with a colour bar, the ground grid, the
+and pause, actuators coloured by length or rate with a colour bar, the ground grid (bent
+over the recorded terrain), the obstacles of a planning scene (:mod:`.scene_mesh`), the
 centre-of-mass path, waypoints, and the target points of a morph. Everything it needs
 is embedded, and its Content-Security-Policy forbids any fetch, so it works offline.
 
@@ -22,6 +23,7 @@ import numpy as np
 
 from ..errors import InputError
 from ._style import colour_values, pick_frames, scene_box
+from .scene_mesh import obstacle_meshes
 from .view import TrajectoryView
 
 __all__ = ["VIEWER_DIR", "read_viewer_data", "viewer_data", "write_html"]
@@ -87,13 +89,18 @@ def viewer_data(
     centre = 0.5 * (lo + hi)
     centre[2] = max(centre[2], span / 3)
     travel = float(np.max(np.ptp(tv.com[frames, :2], axis=0))) if len(frames) > 1 else 0.0
+    meshes = obstacle_meshes(tv.obstacles, tv.terrain)
+    glo, ghi = lo[:2].copy(), hi[:2].copy()
+    for mesh in meshes:  # the ground reaches under every obstacle too
+        xy = mesh["vertices"][:, :2]
+        glo, ghi = np.minimum(glo, xy.min(axis=0)), np.maximum(ghi, xy.max(axis=0))
     terrain = None
     if tv.terrain is not None:
-        # Heights on a grid over everything the camera can look at (the frames' extent
-        # plus the ground grid's reach), bilinearly interpolated by the viewer.
+        # Heights on a grid over everything the camera can look at (the frames' and the
+        # obstacles' extent plus the ground grid's reach), bilinearly interpolated by the viewer.
         n_grid = 129
-        x0, y0 = lo[:2] - 1.3 * span
-        x1, y1 = hi[:2] + 1.3 * span
+        x0, y0 = glo - 1.3 * span
+        x1, y1 = ghi + 1.3 * span
         X, Y = np.meshgrid(np.linspace(x0, x1, n_grid), np.linspace(y0, y1, n_grid))
         H = tv.ground_height(np.column_stack([X.ravel(), Y.ravel()])).reshape(X.shape)
         terrain = {"x0": float(x0), "y0": float(y0), "x1": float(x1), "y1": float(y1), "n": n_grid, "heights": _r(H)}
@@ -135,6 +142,10 @@ def viewer_data(
         "faces": None if tv.faces is None else tv.faces.tolist(),
         "waypoints": None if tv.waypoints is None else _r(tv.waypoints),
         "terrain": terrain,
+        "scene_name": None if tv.scene is None else tv.scene.name,
+        "obstacles": [
+            {"type": o["type"], "index": o["index"], "vertices": _r(o["vertices"]), "faces": o["faces"]} for o in meshes
+        ],
         "span": span,
         "scene_centre": _r(centre),
         "follow": bool(travel > 0.5 * span),

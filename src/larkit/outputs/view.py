@@ -117,6 +117,8 @@ class TrajectoryView:
     task, robot_name : str or None
     terrain : larkit.terrain.Terrain or None
         The ground ``z = h(x, y)``; ``None`` is the flat plane ``z = 0``.
+    scene : larkit.scene.Scene or None
+        The planning scene the run was in (its obstacles are drawn), from key ``scene``.
     """
 
     def ground_height(self, xy: np.ndarray) -> np.ndarray:
@@ -144,6 +146,12 @@ class TrajectoryView:
     task: str | None
     robot_name: str | None
     terrain: Any = None
+    scene: Any = None
+
+    @property
+    def obstacles(self) -> tuple[Any, ...]:
+        """The scene's obstacles (Box, Cylinder); empty without a scene."""
+        return () if self.scene is None else tuple(self.scene.obstacles)
 
     @property
     def n_frames(self) -> int:
@@ -206,7 +214,20 @@ def view(traj: Any) -> TrajectoryView:
         task=tr.task,
         robot_name=tr.robot_name,
         terrain=_terrain(tr.terrain),
+        scene=_scene(tr.scene),
     )
+
+
+def _scene(value: Any) -> Any:
+    """The recorded scene (its JSON string, a spec dict, or a Scene); None when absent."""
+    if value is None or hasattr(value, "obstacles"):
+        return value
+    from ..scene import scene_from_spec
+
+    try:
+        return scene_from_spec(value, "scene")
+    except InputError as exc:
+        raise InputError(f"trajectory: key 'scene': {exc}") from None
 
 
 def _terrain(value: Any) -> Any:

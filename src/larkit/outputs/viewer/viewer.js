@@ -19,8 +19,9 @@
   var state = {
     frame: 0, playing: false, az: -0.9, el: 0.45, zoom: 1.0,
     color: data.color.default, follow: data.follow, drawnFrame: -1, drawCount: 0,
-    lastTick: 0, acc: 0,
+    lastTick: 0, acc: 0, obstacles: true, drawnObstacleFaces: 0,
   };
+  var obstacles = data.obstacles || [];
   slider.max = String(T - 1);
   if (data.color.force) { var fo = document.createElement("option"); fo.value = fo.textContent = "force"; colorSel.appendChild(fo); }
   colorSel.value = state.color;
@@ -122,6 +123,28 @@
       ctx.moveTo(g[0], g[1]); ctx.lineTo(a[0], a[1]); ctx.stroke();
       ctx.fillStyle = "#e07b00"; ctx.beginPath(); ctx.arc(a[0], a[1], 4 * dpr, 0, 2 * Math.PI); ctx.fill();
     }
+    // Obstacles of a planning scene: every face, far to near, translucent so the robot
+    // behind one still shows (drawn before the robot, which is always on top).
+    state.drawnObstacleFaces = 0;
+    if (state.obstacles && obstacles.length) {
+      var faces = [];
+      obstacles.forEach(function (o) {
+        var pv = o.vertices.map(function (v) { return P(v[0], v[1], v[2]); });
+        o.faces.forEach(function (f) {
+          var d = 0; f.forEach(function (vi) { d += pv[vi][2]; });
+          // a cylinder's side quads are not outlined (only its rims are)
+          faces.push([d / f.length, f.map(function (vi) { return pv[vi]; }), !(o.type === "cylinder" && f.length === 4)]);
+        });
+      });
+      faces.sort(function (a, b) { return b[0] - a[0]; });
+      ctx.lineWidth = 1 * dpr; ctx.strokeStyle = "rgba(60,60,70,0.8)"; ctx.fillStyle = "rgba(120,124,140,0.45)";
+      faces.forEach(function (f) {
+        ctx.beginPath();
+        f[1].forEach(function (p, i) { if (i === 0) ctx.moveTo(p[0], p[1]); else ctx.lineTo(p[0], p[1]); });
+        ctx.closePath(); ctx.fill(); if (f[2]) ctx.stroke();
+      });
+      state.drawnObstacleFaces = faces.length;
+    }
     // Target cloud of a morph.
     if (data.target_points) {
       ctx.fillStyle = "rgba(214,39,40,0.45)";
@@ -196,6 +219,10 @@
   playBtn.addEventListener("click", function () { if (state.playing) pause(); else play(); });
   colorSel.addEventListener("change", function () { state.color = colorSel.value; draw(); });
   followBox.addEventListener("change", function () { state.follow = followBox.checked; draw(); });
+  var obstacleBox = document.getElementById("obstacles");
+  if (!obstacles.length) obstacleBox.parentNode.style.display = "none";
+  obstacleBox.checked = state.obstacles;
+  obstacleBox.addEventListener("change", function () { state.obstacles = obstacleBox.checked; draw(); });
   document.getElementById("reset").addEventListener("click", function () { state.az = -0.9; state.el = 0.45; state.zoom = 1; draw(); });
   var drag = null;
   canvas.addEventListener("pointerdown", function (ev) { drag = [ev.clientX, ev.clientY]; canvas.setPointerCapture(ev.pointerId); });
@@ -224,8 +251,23 @@
     return h.toString(16);
   }
 
+  // What the page draws of the scene: each obstacle's kind, vertex and face count and its
+  // bounds from the vertices it draws (a test compares them with the scene).
+  function sceneObjects() {
+    return obstacles.map(function (o) {
+      var lo = [Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity];
+      o.vertices.forEach(function (v) { for (var d = 0; d < 3; d++) { lo[d] = Math.min(lo[d], v[d]); hi[d] = Math.max(hi[d], v[d]); } });
+      return { type: o.type, index: o.index, vertices: o.vertices.length, faces: o.faces.length, lo: lo, hi: hi };
+    });
+  }
+
   window.larkitViewer = {
     data: data,
+    sceneObjects: sceneObjects,
+    groundZ: groundZ,
+    setObstacles: function (on) { state.obstacles = !!on; obstacleBox.checked = state.obstacles; draw(); },
+    project: function (x, y, z) { return camera(state.frame)(x, y, z); },
+    get drawnObstacleFaces() { return state.drawnObstacleFaces; },
     setFrame: setFrame,
     getFrame: function () { return state.frame; },
     play: play, pause: pause,
