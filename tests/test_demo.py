@@ -57,6 +57,13 @@ def test_report_has_every_section_and_every_file_it_names(quick_demo: Path) -> N
     for ref in figures + links:
         assert (quick_demo / ref).is_file(), ref
     assert set(re.findall(r"src='([^']+)'", html)) == set(figures)
+    # the planning section links its run's viewer, which draws the scene's obstacles
+    planning = md.split("## Planning", 1)[1].split("\n## ", 1)[0]
+    (viewer,) = [f for f in re.findall(r"- \[[^\]]*\]\(([^)]+)\)", planning) if f.endswith(".html")]
+    from larkit.outputs.html import read_viewer_data
+
+    doc = read_viewer_data(quick_demo / viewer)
+    assert doc["scene_name"] == "wall-gap" and [o["type"] for o in doc["obstacles"]] == ["box", "box"]
 
 
 def test_results_table_has_every_run(quick_demo: Path) -> None:

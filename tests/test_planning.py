@@ -17,6 +17,8 @@ from larkit.constraints.obstacles import Box, Cylinder
 from larkit.errors import InfeasibleStartError, InputError
 from larkit.kinematics import centre_of_mass
 from larkit.locomotion.rolling import roll_until_supported, rotate_about_axis
+from larkit.outputs.html import viewer_data
+from larkit.outputs.view import view
 from larkit.planning import PlanOptions, SearchOptions, plan
 from larkit.planning.output import write_plan
 from larkit.planning.primitives import certify_roll
@@ -140,6 +142,9 @@ def test_plan_reaches_a_near_goal_and_passes_the_checker(tmp_path: Path) -> None
     report = check_trajectory(traj)
     assert report.ok and "obstacle" in {c.name for c in report.results}
     assert (tmp_path / "run" / "plan.png").stat().st_size > 0
+    # the viewer of the run draws the scene's obstacle (tests/test_scene_draw.py checks the meshes)
+    doc = viewer_data(view(traj))
+    assert doc["scene_name"] == "test" and [o["type"] for o in doc["obstacles"]] == ["cylinder"]
     supports = json.loads((tmp_path / "run" / "plan.json").read_text())["supports"]
     assert len(supports) == len(res.search.path)
     # determinism: the same inputs and seed give the same frames

@@ -256,6 +256,10 @@ def _sections(
             plan_png = Path(r["out"]) / "plan.png"
             if plan_png.exists():
                 pblocks.append(("figure", str(plan_png.relative_to(out)), f"{r['key']}: footprints and CoM path"))
+            viewer = (r.get("renders") or {}).get(".html")
+            if viewer:  # the viewer draws the scene's terrain and obstacles (docs/planning.md)
+                rel = str(Path(viewer).relative_to(out))
+                pblocks.append(("links", [(rel, f"{r['key']}: interactive 3D viewer of the plan in its scene")]))
         sections.append(("Planning", pblocks))
     sections.append(("Animations and viewers", [("links", links)] if links else [("p", "No renders were made.")]))
     wall = results.get("wall_time_s")
