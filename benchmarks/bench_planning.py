@@ -81,7 +81,13 @@ def follower(robot, scene, max_steps: int) -> dict:
 def run_one(robot_name: str, scene, args, strategy: str = "astar") -> dict:
     robot = get_robot(robot_name)
     opts = PlanOptions(
-        search=SearchOptions(max_nodes=args.max_nodes, time_budget_s=args.time_budget, seed=0, strategy=strategy)
+        search=SearchOptions(
+            max_nodes=args.max_nodes,
+            time_budget_s=args.time_budget,
+            max_edges=args.max_edges,
+            seed=0,
+            strategy=strategy,
+        )
     )
     t0 = time.perf_counter()
     res = plan(robot, scene, options=opts)
@@ -185,6 +191,9 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=3, help="variants per scene kind")
     ap.add_argument("--max-nodes", type=int, default=120)
     ap.add_argument("--time-budget", type=float, default=60.0, help="seconds per plan")
+    ap.add_argument(
+        "--max-edges", type=int, default=None, help="edges tried per plan (a budget independent of the load)"
+    )
     ap.add_argument("--follower-steps", type=int, default=200)
     ap.add_argument("--out", default="out/bench_planning.jsonl")
     ap.add_argument("--tmp", default="out/bench_planning")

@@ -207,6 +207,10 @@ def test_unreachable_goal_in_a_closed_box_is_reported() -> None:
         assert not res.reached and res.reason in ("node_budget", "exhausted"), strategy
         assert res.search.nodes_expanded <= 4
         assert res.distance_to_goal > 1.0
+        # the edge budget (load-independent) ends it after exactly that many edges
+        few = PlanOptions(search=SearchOptions(max_nodes=50, max_edges=3, strategy=strategy))
+        res = plan(get_robot("octahedron"), scene, options=few)
+        assert (res.reached, res.reason, res.search.edges_tried) == (False, "edge_budget", 3), strategy
 
 
 @pytest.mark.slow

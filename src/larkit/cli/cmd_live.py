@@ -22,8 +22,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         ),
     )
     p.add_argument("robot", help="a built-in robot name or a robot JSON file")
-    p.add_argument("--scene", help="a scene file (terrain, obstacles, start, goal): not available in this version")
-    p.add_argument("--terrain", default="flat", help="flat | slope:DEG | step:H (as larkit locomote)")
+    p.add_argument(
+        "--scene",
+        help="a built-in scene (see `larkit scenes`) or a scene JSON file: its terrain, obstacles and start "
+        "(every step keeps clear of the obstacles)",
+    )
+    p.add_argument("--terrain", default=None, help="flat | slope:DEG | step:H (as larkit locomote; default flat)")
     p.add_argument("--port", type=int, default=8080, help="the browser page (viser), default 8080")
     p.add_argument("--api-port", type=int, default=8081, help="the HTTP JSON API, default 8081")
     p.add_argument(
@@ -48,17 +52,21 @@ def run_live(args: argparse.Namespace) -> int:
     from ..runio import sigterm_as_interrupt
     from .cmd_locomote import parse_terrain
 
-    if args.scene is not None:
-        # Scenes (issue 17) are not in this branch; this is where they plug in: the scene's
-        # terrain and start go to Engine, its obstacles to the constraint options.
-        raise InputError("--scene: scene files are not supported by this version of larkit live")
+    if args.scene is not None and args.terrain is not None:
+        raise InputError("--terrain: a scene brings its own terrain; give --scene or --terrain, not both")
     for name in ("port", "api_port"):
         v = getattr(args, name)
         if not 0 <= v <= 65535:
             raise InputError(f"--{name.replace('_', '-')}: expected a port 0..65535, got {v}")
     robot = resolve_robot(args.robot)
-    terrain = parse_terrain(args.terrain, robot.positions)
-    engine = Engine(robot, terrain, Settings(cost=args.cost, speed=args.speed, dt=args.dt))
+    settings = Settings(cost=args.cost, speed=args.speed, dt=args.dt)
+    if args.scene is not None:
+        from ..scene import resolve_scene
+
+        scene = resolve_scene(args.scene)
+        engine = Engine(robot, settings=settings, scene=scene)
+    else:
+        engine = Engine(robot, parse_terrain(args.terrain or "flat", robot.positions), settings)
     loop = LiveLoop(engine, args.rate, args.record_dir)
     local = is_local_host(args.host)
     token = None if local else secrets.token_urlsafe(16)
@@ -75,6 +83,8 @@ def run_live(args: argparse.Namespace) -> int:
     loop.start()
     api.start()
     print(f"larkit live: {robot.name} ({robot.n_vertices} joints, {robot.n_edges} actuators) at {args.rate:g} Hz")
+    if engine.scene is not None:
+        print(f"  scene:   {engine.scene.name} ({len(engine.obstacles)} obstacles)")
     print(f"  browser: http://127.0.0.1:{ui.port}/")
     print(f"  API:     http://{args.host}:{api.port}/api/state")
     if token is not None:

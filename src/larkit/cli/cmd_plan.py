@@ -29,6 +29,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", metavar="DIR", help="run directory (default plan-ROBOT-SCENE)")
     p.add_argument("--max-nodes", type=int, default=200, help="node expansions before giving up (default 200)")
     p.add_argument("--time-budget", type=float, default=math.inf, metavar="S", help="seconds before giving up")
+    p.add_argument("--max-edges", type=int, default=None, help="edges tried (certified drives) before giving up")
     p.add_argument("--weight", type=float, default=1.5, help="A* weight w >= 1 of f = g + w h (default 1.5)")
     p.add_argument("--seed", type=int, default=0, help="seed of the edge order and the tree's samples (default 0)")
     p.add_argument(
@@ -66,6 +67,8 @@ def run_plan(args: argparse.Namespace) -> int:
     goal = _goal(args.goal)
     if args.max_nodes < 1:
         raise InputError(f"--max-nodes: must be a positive integer, got {args.max_nodes}")
+    if args.max_edges is not None and args.max_edges < 1:
+        raise InputError(f"--max-edges: must be a positive integer, got {args.max_edges}")
     if not args.time_budget > 0:
         raise InputError(f"--time-budget: must be > 0 s, got {args.time_budget}")
     if not (math.isfinite(args.weight) and args.weight >= 1):
@@ -79,6 +82,7 @@ def run_plan(args: argparse.Namespace) -> int:
             weight=args.weight,
             max_nodes=args.max_nodes,
             time_budget_s=args.time_budget,
+            max_edges=args.max_edges,
             seed=args.seed,
             strategy=args.search,
         )

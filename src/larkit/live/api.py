@@ -159,6 +159,8 @@ class ApiServer:
                 path = urlsplit(self.path).path
                 if path == "/api/state":
                     return self._send(200, _jsonable(loop.state()))
+                if path == "/api/scene":  # static: the scene the engine runs in, as the page draws it
+                    return self._send(200, _jsonable(loop.engine.scene_info()))
                 return self._send(400 if path.startswith("/api/") else 404, {"error": f"GET {path}: no such endpoint"})
 
             def do_POST(self) -> None:

@@ -14,6 +14,12 @@ morphing goes through here:
   held (eq. 6) and the row ``R_k x_dot = L_dot_k`` driving actuator ``k`` toward the
   commanded length at no more than its rate limit; then rolling, as in drive.
 
+With a scene (``larkit live ROBOT --scene SCENE``, issue 17) the robot starts where the
+scene places it (:func:`larkit.planning.place_in_scene`), the scene's terrain is the
+ground, and its obstacles are among the constraints of every step of every mode; a roll
+is accepted only when its sweep is certified clear of them
+(:func:`larkit.planning.primitives.certify_roll`), as in the planner.
+
 When the frame generators of ``larkit.locomotion.frames`` land, only this module changes.
 The engine is not thread-safe: the loop owns it and calls it from its own thread.
 """
@@ -164,15 +170,31 @@ class Engine:
     terrain : Terrain or None
         None: flat ground ``z = 0``.
     settings : Settings
+    scene : larkit.scene.Scene or None
+        Terrain, obstacles and start (its terrain replaces ``terrain``).
+
+    Raises
+    ------
+    InfeasibleStartError
+        The scene's start is infeasible (named).
     """
 
-    def __init__(self, robot: Robot, terrain: object | None = None, settings: Settings = Settings()) -> None:
+    def __init__(
+        self, robot: Robot, terrain: object | None = None, settings: Settings = Settings(), scene: Any = None
+    ) -> None:
         from ..morphing.outer_mesh import outer_mesh
 
         self.robot = robot
-        self.terrain = terrain
+        self.scene = scene
+        self.obstacles: tuple[Any, ...] = () if scene is None else tuple(scene.obstacles)
+        self.terrain = terrain if scene is None else scene.terrain
         self.settings = settings.check()
-        self.positions = place_robot(robot, terrain)
+        if scene is None:
+            self.positions = place_robot(robot, terrain)
+        else:
+            from ..planning.planner import place_in_scene
+
+            self.positions = place_in_scene(robot, scene)
         self.time = 0.0
         self.mode = "drive"
         self.goal = centre_of_mass(self.positions, robot.masses)[:2].copy()
@@ -256,6 +278,62 @@ class Engine:
             raise InputError(f"length: {L:g} m is outside the limits [{lim.min_length:g}, {lim.max_length:g}] m")
         self.actuator = (int(index), L)
 
+    # ---- the scene ----
+    def constraint_options(self) -> Any:
+        """The constraints of every step: ground (the terrain) and the scene's obstacles."""
+        from ..constraints import ConstraintOptions
+
+        return ConstraintOptions(ground=True, terrain=self.terrain, obstacles=self.obstacles)  # type: ignore[arg-type]
+
+    def scene_meshes(self) -> list[dict[str, Any]]:
+        """The obstacles as drawn (:func:`larkit.outputs.scene_mesh.obstacle_meshes`)."""
+        from ..outputs.scene_mesh import obstacle_meshes
+
+        return obstacle_meshes(self.obstacles, self.terrain)
+
+    def scene_info(self) -> dict[str, Any]:
+        """``GET /api/scene``: the scene's name, terrain, start, goal and each obstacle as
+        drawn (kind, vertex and face counts, bounds ``lo``, ``hi`` in m); ``null``s without one."""
+        terrain: Any = None if self.terrain is None else getattr(self.terrain, "to_spec", dict)()
+        if self.scene is None:
+            return {"name": None, "terrain": terrain, "obstacles": [], "start": None, "goal": None}
+        sc = self.scene
+        return {
+            "name": sc.name,
+            "terrain": terrain,
+            "start": sc.start.tolist(),
+            "goal": None if sc.goal is None else sc.goal.tolist(),
+            "goal_tolerance": sc.goal_tolerance,
+            "obstacles": [
+                {
+                    "type": m["type"],
+                    "index": m["index"],
+                    "vertices": len(m["vertices"]),
+                    "faces": len(m["faces"]),
+                    "lo": m["vertices"].min(axis=0).tolist(),
+                    "hi": m["vertices"].max(axis=0).tolist(),
+                }
+                for m in self.scene_meshes()
+            ],
+        }
+
+    def _roll_blocked(self, before: np.ndarray) -> str | None:
+        """Why the roll from ``before`` (n, 3) would sweep an actuator into an obstacle's
+        margin (None when it is certified clear, does not roll, or there are no obstacles)."""
+        if not self.obstacles:
+            return None
+        from ..locomotion.rolling import RollError, roll_until_supported
+        from ..planning.primitives import certify_roll
+
+        try:
+            rolled = roll_until_supported(before, self.robot.masses, self.terrain)
+        except RollError:
+            return None  # the step itself reports a failed roll
+        if not rolled.rolled:
+            return None
+        ok, bound = certify_roll(self.robot, before, rolled, self.obstacles)
+        return None if ok else f"the roll would pass {bound:.3g} m inside an obstacle's margin"
+
     # ---- readouts ----
     def com(self) -> np.ndarray:
         return centre_of_mass(self.positions, self.robot.masses)
@@ -300,6 +378,8 @@ class Engine:
             opts = LocomotionOptions(cost=s.cost, dt=s.dt, speed=s.speed, recovery=s.recovery)
             path = WaypointPath("live", self.goal[None, :].copy(), self.goal.copy())
             self._controller = Controller(self.robot, path, opts, self.terrain)
+            if self.obstacles:
+                self._controller.constraints = replace(self._controller.constraints, obstacles=self.obstacles)
         return self._controller
 
     def _drive(self, t0: float) -> Frame:
@@ -317,6 +397,8 @@ class Engine:
         rec, rstate, stop = ctl.step(self.positions, self.time, 0, self.rstate)
         if rec is None:
             why = stop.details.get("why", stop.reason) if stop else "no step"
+            return self._hold(t0, f"infeasible: {why}")
+        if rec.n_rolls and rec.commanded is not None and (why := self._roll_blocked(rec.commanded)) is not None:
             return self._hold(t0, f"infeasible: {why}")
         self.rstate = rstate
         return Frame(
@@ -339,7 +421,7 @@ class Engine:
             self.set_target(self.target)
         m = self._morpher
         ev = m.evaluate(self.positions, self._morph_iter)
-        res = m.step(self.positions, ev)
+        res = m.step(self.positions, ev) if self.scene is None else self._morph_step(m, ev)
         if not res.ok:
             return self._hold(t0, f"infeasible: {res.reason or res.message}")
         self._morph_iter += 1
@@ -358,8 +440,18 @@ class Engine:
             float(ev.terms.total),
         )
 
+    def _morph_step(self, m: Any, ev: Any) -> Any:
+        """The morph step of eq. 23 (as ``Morpher.step``) on the scene's terrain and among its obstacles."""
+        from dataclasses import replace as _replace
+
+        from ..objectives import Tracking
+        from ..step import next_config
+
+        opts = _replace(self.constraint_options(), clearance=m.options.clearance)
+        objective = Tracking(m.direction(ev))
+        return next_config(self.robot, self.positions, objective, m.options.dt, constraints=opts)  # type: ignore[arg-type]
+
     def _actuator(self, t0: float) -> Frame:
-        from ..constraints import ConstraintOptions
         from ..locomotion.contacts import contact_rows, contact_vertices
         from ..locomotion.rolling import RollError, roll_until_supported
         from ..step import next_config
@@ -391,7 +483,7 @@ class Engine:
             dt,
             A_eq=A_eq,
             b_eq=b_eq,
-            constraints=ConstraintOptions(ground=True, terrain=self.terrain),  # type: ignore[arg-type]
+            constraints=self.constraint_options(),
         )
         if not res.ok:
             return self._hold(t0, f"infeasible: {res.reason or res.message}")
@@ -401,6 +493,8 @@ class Engine:
             rolled = roll_until_supported(new, self.robot.masses, self.terrain)
         except RollError as exc:
             return self._hold(t0, f"infeasible: {exc}")
+        if rolled.rolled and (why := self._roll_blocked(new)) is not None:
+            return self._hold(t0, f"infeasible: {why}")
         new = _lift(rolled.positions, self.terrain) if rolled.rolled else new
         return Frame(
             True,

@@ -42,7 +42,9 @@ _READOUT_SHARE = 0.05
 _READOUT_MIN_INTERVAL_S = 0.1
 
 
-def closest_constraint(robot: Any, positions: np.ndarray, terrain: object | None = None) -> tuple[str, float]:
+def closest_constraint(
+    robot: Any, positions: np.ndarray, terrain: object | None = None, obstacles: tuple[Any, ...] = ()
+) -> tuple[str, float]:
     """The constraint nearest its limit and its margin ``g`` (m, rad for angles).
 
     A vertex resting on the ground is held there by the contact rows (eq. 6), not limited
@@ -54,7 +56,7 @@ def closest_constraint(robot: Any, positions: np.ndarray, terrain: object | None
     from ..kinematics import lengths
     from ..tolerances import TOL
 
-    opts = ConstraintOptions(ground=True, terrain=terrain)  # type: ignore[arg-type]
+    opts = ConstraintOptions(ground=True, terrain=terrain, obstacles=tuple(obstacles))  # type: ignore[arg-type]
     L = lengths(positions, robot.edges)
     bound = float(min(np.min(L - robot.limits.min_length), np.min(robot.limits.max_length - L)))
     for within in (max(bound, 0.0) + 1e-9, math.inf):
@@ -89,6 +91,8 @@ class _Recording:
         static: dict[str, Any] = {}
         if engine.terrain is not None:
             static["terrain"] = engine.terrain
+        if engine.scene is not None:  # larkit check then checks the obstacles too
+            static["scene"] = engine.scene
         self.writer = TrajectoryWriter(folder / "trajectory.npz", engine.robot, task="live", static=static)
         self.writer.append(engine.time, engine.positions, contacts=_contacts(engine))
         self._events = open(folder / "events.csv", "w", newline="")
@@ -184,7 +188,7 @@ class LiveLoop:
                     continue
                 t0 = time.perf_counter()
                 if name == "closest":
-                    value: Any = closest_constraint(robot, pos, terrain)
+                    value: Any = closest_constraint(robot, pos, terrain, self.engine.obstacles)
                 else:
                     value = sigma_at(robot, pos, terrain)
                 cost = time.perf_counter() - t0

@@ -9,7 +9,8 @@ on viser's thread pool and call the loop's commands, which wait at most one step
 refused command shows its one-line reason in the status line and changes nothing.
 
 Actuators are coloured by length, from blue at ``min_length`` to red at ``max_length``.
-The ground is a grid, or the terrain's height field as a mesh.
+The ground is a grid, or the terrain's height field as a mesh; a scene's obstacles are
+meshes on it (:func:`obstacle_triangles`), named ``/scene/obstacle_I``.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from ..kinematics import lengths
 from .engine import MODES, Settings, TargetSpec
 from .loop import LiveLoop
 
-__all__ = ["LiveUI", "length_colors", "terrain_mesh"]
+__all__ = ["LiveUI", "length_colors", "obstacle_triangles", "terrain_mesh"]
 
 #: Readouts are redrawn at most this often (s): a markdown block per frame would flood slow tabs.
 _READOUT_EVERY_S = 0.25
@@ -51,6 +52,13 @@ def terrain_mesh(terrain: Any, centre: np.ndarray, half: float, k: int = 81) -> 
     i = (np.arange(k - 1)[:, None] * k + np.arange(k - 1)[None, :]).ravel()
     f = np.r_[np.c_[i, i + k, i + 1], np.c_[i + 1, i + k, i + k + 1]]
     return v, f
+
+
+def obstacle_triangles(mesh: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+    """An obstacle mesh (:func:`larkit.outputs.scene_mesh.obstacle_meshes`) as triangles:
+    vertices ``(k, 3)`` (m) and each polygon face fanned from its first vertex ``(t, 3)``."""
+    tris = [(f[0], f[i], f[i + 1]) for f in mesh["faces"] for i in range(1, len(f) - 1)]
+    return np.asarray(mesh["vertices"], dtype=np.float64), np.asarray(tris, dtype=np.int64)
 
 
 def _yaw(wxyz: np.ndarray) -> float:
@@ -88,8 +96,20 @@ class LiveUI:
         if e.terrain is None:
             s.add_grid("/ground", width=20 * span, height=20 * span, cell_size=span / 4, position=(c[0], c[1], 0.0))
         else:
-            v, f = terrain_mesh(e.terrain, c[:2], 10 * span)
+            centre, half = c[:2], 10 * span
+            if e.scene is not None and e.scene.goal is not None:  # the ground reaches past the goal
+                centre = 0.5 * (c[:2] + e.scene.goal)
+                half = max(half, float(np.max(np.abs(e.scene.goal - c[:2]))) / 2 + 3 * span)
+            v, f = terrain_mesh(e.terrain, centre, half)
             s.add_mesh_simple("/ground", v.astype(np.float32), f.astype(np.uint32), color=(200, 200, 190))
+        #: What the page shows of the scene: node name -> the mesh handle.
+        self.scene_nodes: dict[str, Any] = {}
+        for mesh in e.scene_meshes():
+            v, f = obstacle_triangles(mesh)
+            name = f"/scene/obstacle_{mesh['index']}"
+            self.scene_nodes[name] = s.add_mesh_simple(
+                name, v.astype(np.float32), f.astype(np.uint32), color=(125, 128, 145), opacity=0.75, side="double"
+            )
         self._robot = s.add_line_segments(
             "/robot/actuators", self._segments(), self._colors(), thickness=max(lim.diameter, span / 150)
         )

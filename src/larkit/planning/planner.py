@@ -213,6 +213,8 @@ def plan(
         raise InputError(f"time_budget_s: must be > 0 s, got {so.time_budget_s}")
     if so.strategy not in STRATEGIES:
         raise InputError(f"strategy: expected one of {', '.join(STRATEGIES)}, got {so.strategy!r}")
+    if so.max_edges is not None and not (isinstance(so.max_edges, int) and so.max_edges >= 1):
+        raise InputError(f"max_edges: must be a positive integer or None, got {so.max_edges!r}")
     if not (0.0 <= so.goal_bias <= 1.0):
         raise InputError(f"goal_bias: must be within [0, 1], got {so.goal_bias}")
     start = place_in_scene(robot, scene)

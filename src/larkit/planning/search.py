@@ -70,6 +70,10 @@ class SearchOptions:
         :func:`.tree.tree_search`); chosen by measurement in docs/planning.md.
     goal_bias : float
         ``"tree"`` only: the probability of sampling the goal, in [0, 1].
+    max_edges : int or None
+        Edges tried (each a certified drive: the unit of work of both searches) after
+        which the search gives up with ``"edge_budget"``; ``None``: no limit. Unlike the
+        time budget it does not depend on the machine's load (``bench_planning.py``).
     """
 
     weight: float = 1.5
@@ -83,6 +87,7 @@ class SearchOptions:
     merge_contacts: bool = True
     strategy: str = "astar"
     goal_bias: float = 0.3
+    max_edges: int | None = None
 
 
 @dataclass
@@ -109,7 +114,7 @@ class SearchResult:
     reached : bool
     reason : str
         ``"reached"``, ``"exhausted"`` (no certified edge leads further: unreachable in
-        the region), ``"node_budget"``, ``"time_budget"`` or ``"interrupted"``.
+        the region), ``"node_budget"``, ``"edge_budget"``, ``"time_budget"`` or ``"interrupted"``.
     path : list of Node
         From the start to the goal node (or to the node closest to the goal).
     nodes_expanded : int
@@ -211,6 +216,8 @@ def search(
             targets = _targets(ctl, node, reach, goal)
             order = [0, *(1 + rng.permutation(len(targets) - 1))]
             for k in order:
+                if options.max_edges is not None and tried >= options.max_edges:
+                    return result(False, "edge_budget", closest)
                 tried += 1
                 edge: EdgeResult = drive(
                     ctl,

@@ -112,6 +112,8 @@ def tree_search(
         while True:
             if time.perf_counter() - t0 > options.time_budget_s:
                 return result(False, "time_budget", closest)
+            if options.max_edges is not None and tried >= options.max_edges:
+                return result(False, "edge_budget", closest)
             open_ = [i for i in range(len(nodes)) if untried[i]]
             if not open_:
                 return result(False, "exhausted", closest)
