@@ -7,6 +7,7 @@ asserted is where the robot went, what the recording holds, and how the API answ
 from __future__ import annotations
 
 import json
+import math
 import os
 import re
 import signal
@@ -299,10 +300,15 @@ def test_cli_stops_cleanly_on_a_signal_and_saves_the_recording(tmp_path, sig):
     assert (Path(m.group(1).strip()).parent / "commands.csv").exists()
 
 
-def test_cli_bad_input_is_one_line_exit_2():
+def test_cli_bad_input_is_one_line_exit_2(tmp_path):
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(WALL_SCENE | {"obstacles": [WALL | {"size": [0.2, -3.0, 2.0]}]}))
     for args, msg in [
+        (["live", "tetrahedron", "--scene", str(bad)], "obstacles[0].size: every"),
         (["live", "no-such-robot"], "no-such-robot"),
-        (["live", "tetrahedron", "--scene", "x.json"], "--scene"),
+        (["live", "tetrahedron", "--scene", "x.json"], "x.json: no such scene file"),
+        (["live", "tetrahedron", "--scene", "nowhere"], "scene 'nowhere'"),
+        (["live", "tetrahedron", "--scene", "flat", "--terrain", "slope:5"], "--terrain: a scene brings its own"),
         (["live", "tetrahedron", "--rate", "0"], "--rate"),
         (["live", "tetrahedron", "--port", "70000"], "--port"),
     ]:
@@ -349,3 +355,95 @@ def test_terrain_mesh_is_the_height_field_facing_up(spec):
     assert np.all(normal[:, 2] > 0)  # every triangle faces up: the ground is seen from above
     # The triangles tile the square: their projected areas sum to its area.
     assert 0.5 * np.abs(normal[:, 2]).sum() == pytest.approx(64.0)
+
+
+# ---- a scene (issue 17): its terrain, start and obstacles in every step ----
+WALL = {"type": "box", "center": [2.1, 0.3, 0.0], "size": [0.2, 3.0, 2.0], "yaw_deg": 0}
+WALL_SCENE = {"name": "wall", "terrain": {"type": "flat"}, "obstacles": [WALL], "start": [0.5, 0.3], "goal": [3.5, 0.3]}
+
+
+def _wall_clearance(robot: Any, positions: np.ndarray, box: Any) -> float:
+    """Smallest distance (m) from any actuator to the box, less diameter / 2, by dense
+    sampling with the checker's own point distance (not the step's segment distance)."""
+    from larkit.check_obstacles import point_distance
+
+    s = np.linspace(0.0, 1.0, 201)[None, :, None]
+    a, b = positions[robot.edges[:, 0]][:, None, :], positions[robot.edges[:, 1]][:, None, :]
+    return float(point_distance(a + s * (b - a), box).min()) - robot.limits.diameter / 2
+
+
+def test_engine_in_a_scene_stops_at_the_wall_and_keeps_clear_of_it():
+    from larkit.scene import scene_from_spec
+
+    scene = scene_from_spec(WALL_SCENE)
+    robot = get_robot("octahedron")
+    engine = Engine(robot, scene=scene)
+    np.testing.assert_allclose(engine.com()[:2], scene.start, atol=0.05)
+    engine.set_goal(3.5, 0.3)
+    worst, status, moved = math.inf, "", 0
+    for _ in range(300):
+        frame = engine.step()
+        status = frame.status
+        if not frame.moved:
+            break
+        moved += 1
+        worst = min(worst, _wall_clearance(robot, frame.positions, scene.obstacles[0]))
+    assert moved > 5 and status.startswith("infeasible"), status  # driven up to the wall, then held
+    assert worst >= -1e-9  # every frame kept diameter / 2 from the wall (sampled, independent distance)
+    assert worst < 0.3  # and it did come up close to it
+    assert engine.com()[0] < 2.0
+
+
+def test_api_scene_and_a_recording_in_a_scene_pass_check(tmp_path):
+    from larkit.constraints.obstacles import Box
+    from larkit.scene import scene_from_spec
+
+    scene = scene_from_spec(WALL_SCENE)
+    loop = LiveLoop(Engine(get_robot("octahedron"), scene=scene), 30.0, tmp_path / "rec").start()
+    api = ApiServer(loop, "127.0.0.1", 0).start()
+    try:
+        c = Client(api.port)
+        code, info = c.call("GET", "/api/scene")
+        assert code == 200 and info["name"] == "wall" and info["terrain"]["type"] == "flat"
+        (ob,) = info["obstacles"]
+        lo, hi = Box((2.1, 0.3, 0.0), (0.2, 3.0, 2.0)).aabb()
+        assert ob["type"] == "box" and (ob["vertices"], ob["faces"]) == (8, 6)
+        np.testing.assert_allclose(ob["lo"], lo, atol=1e-12)
+        np.testing.assert_allclose(ob["hi"], hi, atol=1e-12)
+        assert c.post("/api/record/start")[0] == 200
+        assert c.post("/api/goal", {"x": 3.5, "y": 0.3})[0] == 200
+        poll(lambda: c.state()["status"].startswith("infeasible"), "the wall stops the robot")
+        code, out = c.post("/api/record/stop")
+        assert code == 200
+        traj = load_trajectory(out["trajectory"])
+        assert json.loads(traj.scene)["obstacles"][0]["type"] == "box"  # type: ignore[arg-type]
+        report = check_trajectory(traj)
+        assert report.ok and "obstacle" in {r.name for r in report.results}
+        assert "obstacle" in c.state()["closest_constraint"] or c.state()["margin"] is not None
+    finally:
+        api.stop()
+        loop.stop()
+
+
+def test_ui_draws_the_scene_obstacles_in_viser(tmp_path):
+    pytest.importorskip("viser")
+    from larkit.live.ui import LiveUI
+    from larkit.scene import get_scene
+
+    scene = get_scene("cylinders")  # three cylinders on a 10 % slope
+    loop = LiveLoop(Engine(get_robot("octahedron"), scene=scene), 30.0, tmp_path / "rec")
+    ui = LiveUI(loop, "127.0.0.1", 0)
+    try:
+        assert set(ui.scene_nodes) == {f"/scene/obstacle_{i}" for i in range(len(scene.obstacles))}
+        for i, o in enumerate(scene.obstacles):
+            h = ui.scene_nodes[f"/scene/obstacle_{i}"]
+            v, f = np.asarray(h.vertices, dtype=np.float64), np.asarray(h.faces)
+            lo, hi = o.aabb()
+            np.testing.assert_allclose(v[:, :2].min(axis=0), lo[:2], atol=1e-6)  # float32 in the scene
+            np.testing.assert_allclose(v[:, :2].max(axis=0), hi[:2], atol=1e-6)
+            assert v[:, 2].max() == pytest.approx(o.z_hi, abs=1e-6)
+            # standing on the slope: its foot at the lowest ground under its rim
+            assert v[:, 2].min() == pytest.approx(float(np.min(scene.terrain.height(v[:, :2]))), abs=1e-6)
+            assert f.max() < len(v) and len(f) == 2 * 32 + 2 * 30  # side quads and two fanned caps
+    finally:
+        ui.stop()

@@ -331,6 +331,9 @@ class Engine:
             return None  # the step itself reports a failed roll
         if not rolled.rolled:
             return None
+        hit = _sampled_roll_hit(self.robot, before, rolled, self.obstacles)
+        if hit is not None:  # a pose on the way is inside a margin: blocked, no proof needed
+            return f"the roll would pass {-hit:.3g} m inside an obstacle's margin"
         ok, bound = certify_roll(self.robot, before, rolled, self.obstacles)
         return None if ok else f"the roll would pass {bound:.3g} m inside an obstacle's margin"
 
@@ -412,6 +415,7 @@ class Engine:
             time.perf_counter() - t0,
             "ok" if rec.level == 0 else f"ok (recovery level {rec.level})",
             rec.sigma_min,
+            extra=_roll_extra(rec.commanded, rec.roll_frames) if rec.n_rolls else {},
         )
 
     def _morph(self, t0: float) -> Frame:
@@ -495,6 +499,7 @@ class Engine:
             return self._hold(t0, f"infeasible: {exc}")
         if rolled.rolled and (why := self._roll_blocked(new)) is not None:
             return self._hold(t0, f"infeasible: {why}")
+        before = new
         new = _lift(rolled.positions, self.terrain) if rolled.rolled else new
         return Frame(
             True,
@@ -507,7 +512,46 @@ class Engine:
             time.perf_counter() - t0,
             "ok",
             None if res.sigma_min is None else float(res.sigma_min),
+            extra=_roll_extra(before, (*rolled.frames[:-1], new)) if rolled.rolled else {},
         )
+
+
+def _roll_extra(commanded: np.ndarray | None, roll_frames: tuple[np.ndarray, ...]) -> dict[str, Any]:
+    """What a recording needs of a step that rolled: the commanded step's end, then each
+    roll's end (the last is the frame's own positions), each its own frame (issue 14)."""
+    if commanded is None:
+        return {}
+    return {"commanded": commanded, "roll_frames": tuple(roll_frames)}
+
+
+#: Poses sampled along each rotation of a roll before it is certified (see _sampled_roll_hit).
+_ROLL_SAMPLES = 17
+
+
+def _sampled_roll_hit(robot: Robot, before: np.ndarray, rolled: Any, obstacles: tuple[Any, ...]) -> float | None:
+    """The most negative ``d - diameter/2`` (m) at ``_ROLL_SAMPLES`` poses along each
+    rotation of ``rolled``, or None when every sampled pose keeps the margins.
+
+    A sampled violation settles that the roll is blocked at once. ``certify_roll``'s
+    bisection cannot prove a truly violating interval safe, so it would split it to its
+    full depth (2^16 pieces per pair: tens of seconds a roll, measured in a held live
+    step); the proof is only needed, and only asked, when no sample violates.
+    """
+    from ..constraints.obstacles import segment_values
+    from ..locomotion.rolling import rotate_about_axis
+
+    e = robot.edges
+    m, k = e.shape[0], len(obstacles)
+    edge_rows, obs_rows = np.repeat(np.arange(m), k), np.tile(np.arange(k), m)
+    worst = math.inf
+    pos = np.asarray(before, dtype=np.float64)
+    for angle, pivot in zip(rolled.angles, rolled.pivots, strict=True):
+        for th in np.linspace(0.0, angle, _ROLL_SAMPLES)[1:]:
+            q = rotate_about_axis(pos, pivot.point, pivot.axis, th)
+            g = segment_values(q[e[edge_rows, 0]], q[e[edge_rows, 1]], obs_rows, obstacles, robot.limits.diameter)[0]
+            worst = min(worst, float(np.min(g)))
+        pos = rotate_about_axis(pos, pivot.point, pivot.axis, angle)
+    return worst if worst < 0 else None
 
 
 def _mask(n: int, contacts: np.ndarray) -> np.ndarray:

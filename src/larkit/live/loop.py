@@ -88,6 +88,7 @@ class _Recording:
 
         folder.mkdir(parents=True, exist_ok=False)
         self.folder = folder
+        self.terrain = engine.terrain
         static: dict[str, Any] = {}
         if engine.terrain is not None:
             static["terrain"] = engine.terrain
@@ -105,6 +106,22 @@ class _Recording:
         self._events.flush()
 
     def append(self, frame: Frame) -> None:
+        if frame.rolled and "commanded" in frame.extra:
+            # as larkit locomote records it: the commanded step's end, then each roll its own
+            # frame at the same time, lengths unchanged (larkit check checks each roll)
+            from ..locomotion.contacts import contact_vertices
+
+            p0 = frame.extra["commanded"]
+            c0 = np.zeros(len(p0), dtype=bool)
+            c0[contact_vertices(p0, self.terrain)] = True
+            self.writer.append(frame.time, p0, length_rates=frame.L_dot, contacts=c0, rolled=False)
+            still = np.zeros_like(frame.L_dot)
+            for p in frame.extra["roll_frames"][:-1]:
+                c = np.zeros(len(p), dtype=bool)
+                c[contact_vertices(p, self.terrain)] = True
+                self.writer.append(frame.time, p, length_rates=still, contacts=c, rolled=True)
+            self.writer.append(frame.time, frame.positions, length_rates=still, contacts=frame.contacts, rolled=True)
+            return
         self.writer.append(
             frame.time, frame.positions, length_rates=frame.L_dot, contacts=frame.contacts, rolled=frame.rolled
         )
