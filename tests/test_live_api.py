@@ -447,3 +447,38 @@ def test_ui_draws_the_scene_obstacles_in_viser(tmp_path):
             assert f.max() < len(v) and len(f) == 2 * 32 + 2 * 30  # side quads and two fanned caps
     finally:
         ui.stop()
+
+
+def test_sampled_roll_hit_is_a_real_violation_and_misses_no_clear_roll():
+    """The live engine's quick roll refusal against dense samples with the checker's own distance."""
+    from larkit.check_obstacles import point_distance
+    from larkit.constraints.obstacles import Box
+    from larkit.live.engine import _sampled_roll_hit
+    from larkit.locomotion.rolling import roll_until_supported, rotate_about_axis
+
+    robot = get_robot("octahedron")
+    pos = robot.positions.copy()
+    pos[pos[:, 2] > 0.1, 0] += 0.7  # lean: the centre of mass leaves the support triangle
+    roll = roll_until_supported(pos, robot.masses)
+    assert roll.rolled
+    rng = np.random.default_rng(7)
+    s = np.linspace(0.0, 1.0, 101)[None, :, None]
+    seen = {True: 0, False: 0}
+    for _ in range(12):
+        c = roll.positions.mean(axis=0) + rng.normal(scale=0.7, size=3)
+        box = Box((float(c[0]), float(c[1]), float(c[2])), tuple(rng.uniform(0.1, 0.5, 3)), float(rng.uniform(0, 3)))
+        hit = _sampled_roll_hit(robot, pos, roll, (box,))
+        dense, p = math.inf, pos
+        for angle, pivot in zip(roll.angles, roll.pivots, strict=True):
+            for th in np.linspace(0.0, angle, 161):
+                q = rotate_about_axis(p, pivot.point, pivot.axis, th)
+                a, b = q[robot.edges[:, 0]][:, None, :], q[robot.edges[:, 1]][:, None, :]
+                dense = min(dense, float(point_distance(a + s * (b - a), box).min()) - robot.limits.diameter / 2)
+            p = rotate_about_axis(p, pivot.point, pivot.axis, angle)
+        if hit is not None:
+            # a refusal is a real violation (101 points an actuator overstate the distance by < 1 cm)
+            assert dense < 0 and dense <= hit + 0.01
+        else:
+            assert dense > -0.05  # clear at 17 samples per rotation: at worst a graze between them
+        seen[hit is None] += 1
+    assert seen[True] and seen[False]  # both outcomes were exercised
