@@ -17,6 +17,8 @@ from larkit.constraints.obstacles import Box, Cylinder
 from larkit.errors import InfeasibleStartError, InputError
 from larkit.kinematics import centre_of_mass
 from larkit.locomotion.rolling import roll_until_supported, rotate_about_axis
+from larkit.outputs.html import viewer_data
+from larkit.outputs.view import view
 from larkit.planning import PlanOptions, SearchOptions, plan
 from larkit.planning.output import write_plan
 from larkit.planning.primitives import certify_roll
@@ -121,8 +123,8 @@ def test_roll_certificate_is_a_lower_bound() -> None:
     assert n_not_ok >= 1  # both branches are exercised
 
 
-def _opts(nodes: int = 30, seed: int = 0) -> PlanOptions:
-    return PlanOptions(search=SearchOptions(max_nodes=nodes, seed=seed))
+def _opts(nodes: int = 30, seed: int = 0, strategy: str = "astar") -> PlanOptions:
+    return PlanOptions(search=SearchOptions(max_nodes=nodes, seed=seed, strategy=strategy))
 
 
 def test_plan_reaches_a_near_goal_and_passes_the_checker(tmp_path: Path) -> None:
@@ -150,6 +152,9 @@ def test_plan_reaches_a_near_goal_and_passes_the_checker(tmp_path: Path) -> None
     report = check_trajectory(traj)
     assert report.ok and "obstacle" in {c.name for c in report.results}
     assert (tmp_path / "run" / "plan.png").stat().st_size > 0
+    # the viewer of the run draws the scene's obstacle (tests/test_scene_draw.py checks the meshes)
+    doc = viewer_data(view(traj))
+    assert doc["scene_name"] == "test" and [o["type"] for o in doc["obstacles"]] == ["cylinder"]
     supports = json.loads((tmp_path / "run" / "plan.json").read_text())["supports"]
     assert len(supports) == len(res.search.path)
     # determinism: the same inputs and seed give the same frames
@@ -179,6 +184,25 @@ def test_infeasible_start_is_named() -> None:
         plan(get_robot("octahedron"), scene_from_spec(small_scene(goal=None)), options=_opts())
 
 
+def test_tree_search_reaches_the_goal_certified_and_deterministic(tmp_path: Path) -> None:
+    """The PRT-like tree over the same certified edges: reaches, passes the checker, seeded."""
+    robot = get_robot("octahedron")
+    scene = scene_from_spec(
+        small_scene(obstacles=[{"type": "cylinder", "center": [2.0, -1.5], "radius": 0.3, "height": 1}])
+    )
+    res = plan(robot, scene, options=_opts(strategy="tree"))
+    assert res.reached and res.distance_to_goal <= scene.goal_tolerance
+    summary = write_plan(res, tmp_path / "run", figure=False)
+    assert summary["check_ok"] and summary["max_constraint_violation"] <= TOL.feasibility_atol
+    report = check_trajectory(load_trajectory(tmp_path / "run" / "trajectory.npz"))
+    assert report.ok and "obstacle" in {c.name for c in report.results}
+    # every node of the path is the child of the one before it (a tree path), edges tried >= nodes
+    assert [n.parent for n in res.search.path[1:]] == [n.index for n in res.search.path[:-1]]
+    assert res.search.edges_tried >= res.search.nodes_expanded >= len(res.search.path) - 1
+    again = plan(robot, scene, options=_opts(strategy="tree"))
+    np.testing.assert_array_equal(again.positions, res.positions)
+
+
 def test_unreachable_goal_in_a_closed_box_is_reported() -> None:
     """Walls all round the goal: the search ends (budget or exhausted region), never reaches it."""
     walls = [
@@ -188,10 +212,15 @@ def test_unreachable_goal_in_a_closed_box_is_reported() -> None:
         {"type": "box", "center": [4.0, 1.8, 0.0], "size": [3.0, 0.2, 2.0]},
     ]
     scene = scene_from_spec(small_scene(goal=[4.0, 0.3], obstacles=walls))
-    res = plan(get_robot("octahedron"), scene, options=_opts(4))
-    assert not res.reached and res.reason in ("node_budget", "exhausted")
-    assert res.search.nodes_expanded <= 4
-    assert res.distance_to_goal > 1.0
+    for strategy in ("astar", "tree"):
+        res = plan(get_robot("octahedron"), scene, options=_opts(4, strategy=strategy))
+        assert not res.reached and res.reason in ("node_budget", "exhausted"), strategy
+        assert res.search.nodes_expanded <= 4
+        assert res.distance_to_goal > 1.0
+        # the edge budget (load-independent) ends it after exactly that many edges
+        few = PlanOptions(search=SearchOptions(max_nodes=50, max_edges=3, strategy=strategy))
+        res = plan(get_robot("octahedron"), scene, options=few)
+        assert (res.reached, res.reason, res.search.edges_tried) == (False, "edge_budget", 3), strategy
 
 
 @pytest.mark.slow
@@ -222,6 +251,7 @@ def test_cli_scenes_and_bad_input(tmp_path: Path) -> None:
         (["plan", "octahedron", "--scene", "nowhere"], "scene 'nowhere'"),
         (["plan", "octahedron", "--scene", "flat", "--goal", "1"], "--goal"),
         (["plan", "octahedron", "--scene", "flat", "--max-nodes", "0"], "--max-nodes"),
+        (["plan", "octahedron", "--scene", "flat", "--search", "bfs"], "--search: expected one of astar, tree"),
     ):
         r = subprocess.run([*run, *args, "--out", str(tmp_path / "o")], capture_output=True, text=True)
         assert r.returncode == 2, (args, r.stderr)

@@ -31,6 +31,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", metavar="DIR", help="run directory (default plan-ROBOT-SCENE)")
     p.add_argument("--max-nodes", type=int, default=200, help="node expansions before giving up (default 200)")
     p.add_argument("--time-budget", type=float, default=math.inf, metavar="S", help="seconds before giving up")
+    p.add_argument("--max-edges", type=int, default=None, help="edges tried (certified drives) before giving up")
     p.add_argument("--weight", type=float, default=2.5, help="A* weight w >= 1 of f = g + w h (default 2.5)")
     p.add_argument(
         "--heuristic",
@@ -38,7 +39,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         default="grid",
         help="cost-to-go h: grid distance round the obstacles (default) or the straight line",
     )
-    p.add_argument("--seed", type=int, default=0, help="seed of the edge order (default 0)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the edge order and the tree's samples (default 0)")
     p.add_argument(
         "--min-sigma",
         type=float,
@@ -46,6 +47,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=TOL.sound_sigma,
         help="sound guard: every step and landing keeps sigma_min(H = [R; C]) and the robot's own rigidity at or "
         f"above S (default {TOL.sound_sigma:g}, docs/soundness.md); 0: off",
+    )
+    p.add_argument(
+        "--search",
+        default="astar",
+        help="astar (weighted A*) or tree (a PRT-like random tree); default astar, by measurement (docs/planning.md)",
     )
     p.add_argument("--quiet", action="store_true", help="no report on stdout")
     p.set_defaults(func=run_plan)
@@ -78,18 +84,26 @@ def run_plan(args: argparse.Namespace) -> int:
     goal = _goal(args.goal)
     if args.max_nodes < 1:
         raise InputError(f"--max-nodes: must be a positive integer, got {args.max_nodes}")
+    if args.max_edges is not None and args.max_edges < 1:
+        raise InputError(f"--max-edges: must be a positive integer, got {args.max_edges}")
     if not args.time_budget > 0:
         raise InputError(f"--time-budget: must be > 0 s, got {args.time_budget}")
     if not (math.isfinite(args.weight) and args.weight >= 1):
         raise InputError(f"--weight: must be a number >= 1, got {args.weight}")
     min_sigma = resolve_min_sigma(args.min_sigma, "--min-sigma")
+    from ..planning.planner import STRATEGIES
+
+    if args.search not in STRATEGIES:
+        raise InputError(f"--search: expected one of {', '.join(STRATEGIES)}, got {args.search!r}")
     opts = PlanOptions(
         search=SearchOptions(
             weight=args.weight,
             max_nodes=args.max_nodes,
             time_budget_s=args.time_budget,
+            max_edges=args.max_edges,
             seed=args.seed,
             heuristic=args.heuristic,
+            strategy=args.search,
         ),
         locomotion=replace(PlanOptions().locomotion, min_sigma=min_sigma),
     )

@@ -14,6 +14,12 @@ morphing goes through here:
   held (eq. 6) and the row ``R_k x_dot = L_dot_k`` driving actuator ``k`` toward the
   commanded length at no more than its rate limit; then rolling, as in drive.
 
+With a scene (``larkit live ROBOT --scene SCENE``, issue 17) the robot starts where the
+scene places it (:func:`larkit.planning.place_in_scene`), the scene's terrain is the
+ground, and its obstacles are among the constraints of every step of every mode; a roll
+is accepted only when its sweep is certified clear of them
+(:func:`larkit.planning.primitives.certify_roll`), as in the planner.
+
 When the frame generators of ``larkit.locomotion.frames`` land, only this module changes.
 The engine is not thread-safe: the loop owns it and calls it from its own thread.
 """
@@ -176,15 +182,31 @@ class Engine:
     terrain : Terrain or None
         None: flat ground ``z = 0``.
     settings : Settings
+    scene : larkit.scene.Scene or None
+        Terrain, obstacles and start (its terrain replaces ``terrain``).
+
+    Raises
+    ------
+    InfeasibleStartError
+        The scene's start is infeasible (named).
     """
 
-    def __init__(self, robot: Robot, terrain: object | None = None, settings: Settings = Settings()) -> None:
+    def __init__(
+        self, robot: Robot, terrain: object | None = None, settings: Settings = Settings(), scene: Any = None
+    ) -> None:
         from ..morphing.outer_mesh import outer_mesh
 
         self.robot = robot
-        self.terrain = terrain
+        self.scene = scene
+        self.obstacles: tuple[Any, ...] = () if scene is None else tuple(scene.obstacles)
+        self.terrain = terrain if scene is None else scene.terrain
         self.settings = settings.check()
-        self.positions = place_robot(robot, terrain)
+        if scene is None:
+            self.positions = place_robot(robot, terrain)
+        else:
+            from ..planning.planner import place_in_scene
+
+            self.positions = place_in_scene(robot, scene)
         self.time = 0.0
         self.mode = "drive"
         self.goal = centre_of_mass(self.positions, robot.masses)[:2].copy()
@@ -271,6 +293,65 @@ class Engine:
             raise InputError(f"length: {L:g} m is outside the limits [{lim.min_length:g}, {lim.max_length:g}] m")
         self.actuator = (int(index), L)
 
+    # ---- the scene ----
+    def constraint_options(self) -> Any:
+        """The constraints of every step: ground (the terrain) and the scene's obstacles."""
+        from ..constraints import ConstraintOptions
+
+        return ConstraintOptions(ground=True, terrain=self.terrain, obstacles=self.obstacles)  # type: ignore[arg-type]
+
+    def scene_meshes(self) -> list[dict[str, Any]]:
+        """The obstacles as drawn (:func:`larkit.outputs.scene_mesh.obstacle_meshes`)."""
+        from ..outputs.scene_mesh import obstacle_meshes
+
+        return obstacle_meshes(self.obstacles, self.terrain)
+
+    def scene_info(self) -> dict[str, Any]:
+        """``GET /api/scene``: the scene's name, terrain, start, goal and each obstacle as
+        drawn (kind, vertex and face counts, bounds ``lo``, ``hi`` in m); ``null``s without one."""
+        terrain: Any = None if self.terrain is None else getattr(self.terrain, "to_spec", dict)()
+        if self.scene is None:
+            return {"name": None, "terrain": terrain, "obstacles": [], "start": None, "goal": None}
+        sc = self.scene
+        return {
+            "name": sc.name,
+            "terrain": terrain,
+            "start": sc.start.tolist(),
+            "goal": None if sc.goal is None else sc.goal.tolist(),
+            "goal_tolerance": sc.goal_tolerance,
+            "obstacles": [
+                {
+                    "type": m["type"],
+                    "index": m["index"],
+                    "vertices": len(m["vertices"]),
+                    "faces": len(m["faces"]),
+                    "lo": m["vertices"].min(axis=0).tolist(),
+                    "hi": m["vertices"].max(axis=0).tolist(),
+                }
+                for m in self.scene_meshes()
+            ],
+        }
+
+    def _roll_blocked(self, before: np.ndarray) -> str | None:
+        """Why the roll from ``before`` (n, 3) would sweep an actuator into an obstacle's
+        margin (None when it is certified clear, does not roll, or there are no obstacles)."""
+        if not self.obstacles:
+            return None
+        from ..locomotion.rolling import RollError, roll_until_supported
+        from ..planning.primitives import certify_roll
+
+        try:
+            rolled = roll_until_supported(before, self.robot.masses, self.terrain)
+        except RollError:
+            return None  # the step itself reports a failed roll
+        if not rolled.rolled:
+            return None
+        hit = _sampled_roll_hit(self.robot, before, rolled, self.obstacles)
+        if hit is not None:  # a pose on the way is inside a margin: blocked, no proof needed
+            return f"the roll would pass {-hit:.3g} m inside an obstacle's margin"
+        ok, bound = certify_roll(self.robot, before, rolled, self.obstacles)
+        return None if ok else f"the roll would pass {bound:.3g} m inside an obstacle's margin"
+
     # ---- readouts ----
     def com(self) -> np.ndarray:
         return centre_of_mass(self.positions, self.robot.masses)
@@ -315,6 +396,8 @@ class Engine:
             opts = LocomotionOptions(cost=s.cost, dt=s.dt, speed=s.speed, recovery=s.recovery, min_sigma=s.floor)
             path = WaypointPath("live", self.goal[None, :].copy(), self.goal.copy())
             self._controller = Controller(self.robot, path, opts, self.terrain)
+            if self.obstacles:
+                self._controller.constraints = replace(self._controller.constraints, obstacles=self.obstacles)
         return self._controller
 
     def _drive(self, t0: float) -> Frame:
@@ -333,6 +416,8 @@ class Engine:
         if rec is None:
             why = stop.details.get("why", stop.reason) if stop else "no step"
             return self._hold(t0, f"infeasible: {why}")
+        if rec.n_rolls and rec.commanded is not None and (why := self._roll_blocked(rec.commanded)) is not None:
+            return self._hold(t0, f"infeasible: {why}")
         self.rstate = rstate
         return Frame(
             True,
@@ -345,6 +430,7 @@ class Engine:
             time.perf_counter() - t0,
             "ok" if rec.level == 0 else f"ok (recovery level {rec.level})",
             rec.sigma_min,
+            extra=_roll_extra(rec.commanded, rec.roll_frames) if rec.n_rolls else {},
         )
 
     def _morph(self, t0: float) -> Frame:
@@ -354,7 +440,7 @@ class Engine:
             self.set_target(self.target)
         m = self._morpher
         ev = m.evaluate(self.positions, self._morph_iter)
-        res = m.step(self.positions, ev)
+        res = m.step(self.positions, ev) if self.scene is None else self._morph_step(m, ev)
         if not res.ok:
             return self._hold(t0, f"infeasible: {res.reason or res.message}")
         self._morph_iter += 1
@@ -373,8 +459,20 @@ class Engine:
             float(ev.terms.total),
         )
 
+    def _morph_step(self, m: Any, ev: Any) -> Any:
+        """The morph step of eq. 23 (as ``Morpher.step``) on the scene's terrain and among its obstacles."""
+        from dataclasses import replace as _replace
+
+        from ..objectives import Tracking
+        from ..step import StepOptions, next_config
+
+        opts = _replace(self.constraint_options(), clearance=m.options.clearance)
+        objective = Tracking(m.direction(ev))
+        floor = m.options.min_sigma  # the sound guard, as Morpher.step keeps it
+        guard = StepOptions(min_singular_value=floor, keep_singular_value=floor is not None)
+        return next_config(self.robot, self.positions, objective, m.options.dt, constraints=opts, options=guard)  # type: ignore[arg-type]
+
     def _actuator(self, t0: float) -> Frame:
-        from ..constraints import ConstraintOptions
         from ..locomotion.contacts import contact_rows, contact_vertices
         from ..locomotion.rolling import RollError, roll_until_supported
         from ..step import StepOptions, next_config
@@ -407,7 +505,7 @@ class Engine:
             dt,
             A_eq=A_eq,
             b_eq=b_eq,
-            constraints=ConstraintOptions(ground=True, terrain=self.terrain),  # type: ignore[arg-type]
+            constraints=self.constraint_options(),
             options=StepOptions(min_singular_value=floor, keep_singular_value=floor is not None),
         )
         if not res.ok:
@@ -418,6 +516,9 @@ class Engine:
             rolled = roll_until_supported(new, self.robot.masses, self.terrain)
         except RollError as exc:
             return self._hold(t0, f"infeasible: {exc}")
+        if rolled.rolled and (why := self._roll_blocked(new)) is not None:
+            return self._hold(t0, f"infeasible: {why}")
+        before = new
         new = _lift(rolled.positions, self.terrain) if rolled.rolled else new
         if floor is not None:  # the landing, with its own contacts (a roll changes them)
             sH, sR = self._ctl().frame_sigmas(new)
@@ -438,7 +539,46 @@ class Engine:
             time.perf_counter() - t0,
             "ok",
             None if res.sigma_min is None else float(res.sigma_min),
+            extra=_roll_extra(before, (*rolled.frames[:-1], new)) if rolled.rolled else {},
         )
+
+
+def _roll_extra(commanded: np.ndarray | None, roll_frames: tuple[np.ndarray, ...]) -> dict[str, Any]:
+    """What a recording needs of a step that rolled: the commanded step's end, then each
+    roll's end (the last is the frame's own positions), each its own frame (issue 14)."""
+    if commanded is None:
+        return {}
+    return {"commanded": commanded, "roll_frames": tuple(roll_frames)}
+
+
+#: Poses sampled along each rotation of a roll before it is certified (see _sampled_roll_hit).
+_ROLL_SAMPLES = 17
+
+
+def _sampled_roll_hit(robot: Robot, before: np.ndarray, rolled: Any, obstacles: tuple[Any, ...]) -> float | None:
+    """The most negative ``d - diameter/2`` (m) at ``_ROLL_SAMPLES`` poses along each
+    rotation of ``rolled``, or None when every sampled pose keeps the margins.
+
+    A sampled violation settles that the roll is blocked at once. ``certify_roll``'s
+    bisection cannot prove a truly violating interval safe, so it would split it to its
+    full depth (2^16 pieces per pair: tens of seconds a roll, measured in a held live
+    step); the proof is only needed, and only asked, when no sample violates.
+    """
+    from ..constraints.obstacles import segment_values
+    from ..locomotion.rolling import rotate_about_axis
+
+    e = robot.edges
+    m, k = e.shape[0], len(obstacles)
+    edge_rows, obs_rows = np.repeat(np.arange(m), k), np.tile(np.arange(k), m)
+    worst = math.inf
+    pos = np.asarray(before, dtype=np.float64)
+    for angle, pivot in zip(rolled.angles, rolled.pivots, strict=True):
+        for th in np.linspace(0.0, angle, _ROLL_SAMPLES)[1:]:
+            q = rotate_about_axis(pos, pivot.point, pivot.axis, th)
+            g = segment_values(q[e[edge_rows, 0]], q[e[edge_rows, 1]], obs_rows, obstacles, robot.limits.diameter)[0]
+            worst = min(worst, float(np.min(g)))
+        pos = rotate_about_axis(pos, pivot.point, pivot.axis, angle)
+    return worst if worst < 0 else None
 
 
 def _mask(n: int, contacts: np.ndarray) -> np.ndarray:

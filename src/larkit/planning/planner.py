@@ -24,8 +24,12 @@ from ..tolerances import TOL
 from .heuristic import GridHeuristic
 from .primitives import make_controller
 from .search import SearchOptions, SearchResult, search
+from .tree import tree_search
 
-__all__ = ["PlanOptions", "PlanResult", "place_in_scene", "plan"]
+__all__ = ["STRATEGIES", "PlanOptions", "PlanResult", "place_in_scene", "plan"]
+
+#: The searches over the roll graph (``SearchOptions.strategy``).
+STRATEGIES = ("astar", "tree")
 
 
 #: The motion steps of an edge: 4 cm per step, no recovery ladder, the sound guard at its
@@ -215,6 +219,12 @@ def plan(
         raise InputError(f"max_nodes: must be a positive integer, got {so.max_nodes!r}")
     if not so.time_budget_s > 0:
         raise InputError(f"time_budget_s: must be > 0 s, got {so.time_budget_s}")
+    if so.strategy not in STRATEGIES:
+        raise InputError(f"strategy: expected one of {', '.join(STRATEGIES)}, got {so.strategy!r}")
+    if so.max_edges is not None and not (isinstance(so.max_edges, int) and so.max_edges >= 1):
+        raise InputError(f"max_edges: must be a positive integer or None, got {so.max_edges!r}")
+    if not (0.0 <= so.goal_bias <= 1.0):
+        raise InputError(f"goal_bias: must be within [0, 1], got {so.goal_bias}")
     if so.heuristic not in ("grid", "euclidean"):
         raise InputError(f"heuristic: expected 'grid' or 'euclidean', got {so.heuristic!r}")
     if so.inflate is not None and not (math.isfinite(so.inflate) and so.inflate >= 0):
@@ -238,7 +248,10 @@ def plan(
         def along(xy: np.ndarray) -> np.ndarray:
             return grid.waypoint(xy, 3.0 * L)
 
-    res = search(ctl, start, g, scene.goal_tolerance, region, so, heuristic=h, along=along)  # type: ignore[arg-type]
+    if so.strategy == "tree":  # the tree samples its own aims: no heuristic
+        res = tree_search(ctl, start, g, scene.goal_tolerance, region, so)  # type: ignore[arg-type]
+    else:
+        res = search(ctl, start, g, scene.goal_tolerance, region, so, heuristic=h, along=along)  # type: ignore[arg-type]
     frames_pos = [start]
     times = [0.0]
     rates: list[np.ndarray] = []
