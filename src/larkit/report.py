@@ -244,6 +244,10 @@ def _sections(
                 "scenes is in docs/planning.md (benchmarks/bench_planning.py).",
             )
         ]
+        bench = benchmark_tables()
+        if bench:  # the benchmark's own table, as bench_planning.py wrote it into docs/planning.md
+            pblocks.append(("p", "The planning benchmark (benchmarks/bench_planning.py, totals per robot and search):"))
+            pblocks += [("table", header, rows) for header, rows in bench]
         for r in planning:
             s = r.get("summary") or {}
             keys = ("reached", "distance_to_goal_m", "rolls", "steps", "nodes_expanded", "plan_time_s")
@@ -288,6 +292,33 @@ def _sections(
         )
     )
     return sections
+
+
+#: The planning benchmark's table, written between these markers by benchmarks/bench_planning.py --docs.
+PLANNING_DOC = Path(__file__).resolve().parents[2] / "docs" / "planning.md"
+_BENCH_BEGIN, _BENCH_END = "<!-- bench_planning:begin -->", "<!-- bench_planning:end -->"
+
+
+def benchmark_tables(doc: Path = PLANNING_DOC) -> list[tuple[list[str], list[list[str]]]]:
+    """The markdown tables between the benchmark's markers of ``doc``, as ``(header, rows)``;
+    of the first (per scene kind) only its totals (kind ``all``). Empty when the file or the
+    markers are missing (an installed package without the repository's docs)."""
+    try:
+        text = doc.read_text(encoding="utf-8")
+        body = text[text.index(_BENCH_BEGIN) + len(_BENCH_BEGIN) : text.index(_BENCH_END)]
+    except (OSError, ValueError):
+        return []
+    tables: list[tuple[list[str], list[list[str]]]] = []
+    for chunk in body.strip().split("\n\n"):
+        lines = [ln.strip() for ln in chunk.strip().splitlines() if ln.strip().startswith("|")]
+        if len(lines) < 3:
+            continue
+        cells = [[c.strip() for c in ln.strip("|").split("|")] for ln in lines]
+        header, rows = cells[0], cells[2:]
+        if not tables and "kind" in header:
+            rows = [r for r in rows if r[header.index("kind")] == "all"]
+        tables.append((header, rows))
+    return tables
 
 
 def _both_tables(results: dict[str, Any]) -> list:
