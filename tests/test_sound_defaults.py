@@ -8,6 +8,7 @@ of a dense matrix built here) where a guarded frame exists.
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -133,3 +134,23 @@ def test_live_settings_default_to_the_guard():
     assert f.moved and f.sigma_min is not None and f.sigma_min >= TOL.sound_sigma
     e.set_settings(Settings(min_sigma=0))
     assert e._ctl().options.min_sigma is None
+
+
+def test_plan_has_force_limits_by_default_for_a_robot_with_force_parameters():
+    from larkit.planning import PlanOptions, SearchOptions
+    from larkit.planning.primitives import make_controller
+    from larkit.scene import get_scene
+
+    scene = get_scene("flat")
+    tiny = SearchOptions(max_nodes=1, max_edges=1)
+    res = larkit.plan("pyramid34-forces", scene, options=PlanOptions(search=tiny))
+    assert res.summary()["guards"] == {"sigma": TOL.sound_sigma, "force_limits": True}
+    off = larkit.plan("pyramid34-forces", scene, options=PlanOptions(search=tiny, force_limits=False))
+    assert off.summary()["guards"]["force_limits"] is False
+    # the edges' steps carry the force rows exactly when the guard says so
+    opts = PlanOptions().locomotion
+    on_ctl = make_controller(
+        get_robot("pyramid34-forces"), scene.terrain, scene.obstacles, replace(opts, force_limits=True)
+    )
+    off_ctl = make_controller(get_robot("pyramid34-forces"), scene.terrain, scene.obstacles, opts)
+    assert on_ctl.constraints.forces is not None and off_ctl.constraints.forces is None

@@ -53,6 +53,19 @@ def register(sub: argparse._SubParsersAction) -> None:
         default="astar",
         help="astar (weighted A*) or tree (a PRT-like random tree); default astar, by measurement (docs/planning.md)",
     )
+    p.add_argument(
+        "--force-limits",
+        action="store_true",
+        default=None,
+        help="keep every step statically feasible: actuator force limits, friction cone, contacts that push "
+        "(default: on for a robot with force parameters, docs/statics.md)",
+    )
+    p.add_argument(
+        "--no-force-limits",
+        dest="force_limits",
+        action="store_false",
+        help="the force limits off, also for a robot with force parameters",
+    )
     p.add_argument("--quiet", action="store_true", help="no report on stdout")
     p.set_defaults(func=run_plan)
     q = sub.add_parser("scenes", help="list the built-in planning scenes")
@@ -106,6 +119,7 @@ def run_plan(args: argparse.Namespace) -> int:
             strategy=args.search,
         ),
         locomotion=replace(PlanOptions().locomotion, min_sigma=min_sigma),
+        force_limits=args.force_limits,
     )
     out = Path(args.out or f"plan-{robot.name}-{scene.name}".replace("/", "_"))
     result = plan(robot, scene, goal=goal, options=opts)

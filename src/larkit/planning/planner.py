@@ -14,6 +14,7 @@ import numpy as np
 
 from ..constraints import ConstraintOptions, evaluate_constraints
 from ..errors import InfeasibleStartError, InputError
+from ..guards import resolve_force_limits
 from ..kinematics import centre_of_mass, lengths
 from ..locomotion.contacts import support_polygon
 from ..locomotion.controller import LocomotionOptions, place_robot
@@ -54,10 +55,15 @@ class PlanOptions:
         spending several solves a step going nowhere. Its ``min_sigma`` is the sound
         guard (default ``TOL.sound_sigma``; None: off): an edge whose step or landing
         would go below it is rejected like an infeasible one.
+    force_limits : bool or None
+        The statics' force limits in every step (issue 21's sound defaults): None, on
+        exactly when the robot has force parameters; True or False to choose. When on, the
+        locomotion options' ``force_limits`` is set for the edges.
     """
 
     search: SearchOptions = SearchOptions()  # noqa: RUF009 (frozen: safe default)
     locomotion: LocomotionOptions = _EDGE_STEPS
+    force_limits: bool | None = None
 
 
 @dataclass
@@ -229,8 +235,10 @@ def plan(
         raise InputError(f"heuristic: expected 'grid' or 'euclidean', got {so.heuristic!r}")
     if so.inflate is not None and not (math.isfinite(so.inflate) and so.inflate >= 0):
         raise InputError(f"inflate: must be a number >= 0 m, got {so.inflate}")
+    forces = resolve_force_limits(options.force_limits, robot) or options.locomotion.force_limits
+    loco = dataclasses.replace(options.locomotion, force_limits=forces)
     start = place_in_scene(robot, scene)
-    ctl = make_controller(robot, scene.terrain, scene.obstacles, options.locomotion)
+    ctl = make_controller(robot, scene.terrain, scene.obstacles, loco)
     region = _region(scene, start, g, so.margin)
     h = along = None
     if so.heuristic == "grid":
@@ -288,5 +296,5 @@ def plan(
         np.array(rolled),
         supports,
         res,
-        {"sigma": options.locomotion.min_sigma, "force_limits": False},
+        {"sigma": loco.min_sigma, "force_limits": bool(forces)},
     )

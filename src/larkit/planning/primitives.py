@@ -13,6 +13,7 @@ distance is Lipschitz in the angle and bisection gives a proven lower bound.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -20,7 +21,6 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from ..constraints import ConstraintOptions
 from ..constraints.obstacles import Obstacle, segment_values
 from ..kinematics import centre_of_mass, contact_matrix
 from ..locomotion.contacts import contact_vertices, height_above_ground
@@ -279,5 +279,6 @@ def _below_floor(ctl: Controller, pose: np.ndarray, what: str) -> str | None:
 def make_controller(robot: Robot, terrain, obstacles: tuple[Obstacle, ...], options: LocomotionOptions) -> Controller:
     """The locomotion controller with the obstacles among its step constraints."""
     ctl = Controller(robot, WaypointPath("plan", np.zeros((1, 2)), np.zeros(2)), options, terrain)
-    ctl.constraints = ConstraintOptions(ground=True, terrain=terrain, obstacles=tuple(obstacles))
+    # keep the controller's own rows (the force limits when its options ask for them)
+    ctl.constraints = dataclasses.replace(ctl.constraints, obstacles=tuple(obstacles))
     return ctl
