@@ -63,3 +63,13 @@ def test_missing_docs_or_markers_give_no_table(tmp_path: Path) -> None:
 def test_the_committed_planning_doc_has_a_benchmark_table() -> None:
     tables = benchmark_tables(PLANNING_DOC)
     assert tables and tables[0][1], "docs/planning.md: the benchmark's table (bench_planning.py --docs) is missing"
+
+
+def test_the_demo_progress_line_of_a_plan_says_whether_it_reached() -> None:
+    from larkit.demo import _status_word
+
+    assert _status_word({"kind": "plan", "summary": {"reached": True, "rolls": 8}}) == "reached (8 rolls)"
+    assert _status_word({"kind": "plan", "summary": {"reached": False, "reason": "edge_budget"}}) == (
+        "not reached (edge_budget)"
+    )
+    assert _status_word({"kind": "morph", "summary": {"chamfer_distance": 0.0291}}) == "chamfer 0.029 m"

@@ -268,4 +268,8 @@ def _status_word(res: dict[str, Any]) -> str:
     s = res.get("summary") or {}
     if res["kind"] == "locomotion":
         return "completed" if s.get("completed") else f"stopped ({s.get('stop_reason', 'unknown')})"
+    if res["kind"] == "plan":
+        if s.get("reached"):
+            return f"reached ({s.get('rolls', '?')} rolls)"
+        return f"not reached ({s.get('reason', 'unknown')})"
     return f"chamfer {s.get('chamfer_distance', float('nan')):.3f} m"
