@@ -82,4 +82,22 @@ def test_both_tables_follow_the_data() -> None:
             r["soundness"]["sigma_r_min_held"] = 0.0456
     new = readme_block(changed)
     assert "| follows |" in new and "0.012 / 0.046" in new and "over the poses the robot stands in" in new
-    assert "not in this results file" in block and "not in this results file" not in new
+    # the physics column says so when a run has no replay, and only then
+    s_runs = [
+        r for r in results["experiments"] if r["kind"] == "locomotion" and r["method"] in ("paper", "recovery", "sound")
+    ]
+    has_physics = all("physics" in r for r in s_runs)
+    assert ("not in this results file" in block) is not has_physics and "not in this results file" not in new
+    bare = json.loads(json.dumps(results))
+    for r in bare["experiments"]:
+        r.pop("physics", None)
+    assert "not in this results file" in readme_block(bare)
+    # which costs complete under the sound defaults follows the data too
+    sound = [r for r in results["experiments"] if r["kind"] == "locomotion" and r["method"] == "sound"]
+    if all(r["summary"]["completed"] for r in sound):
+        assert "every cost completes the S" in block
+    stalled = json.loads(json.dumps(results))
+    for r in stalled["experiments"]:
+        if r["kind"] == "locomotion" and r["method"] == "sound" and r["variant"] == "formation":
+            r["summary"].update(completed=False, stop_reason="max_steps", steps=3000)
+    assert "these do not: formation (max_steps at step 3000" in readme_block(stalled)

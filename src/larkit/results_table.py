@@ -172,9 +172,15 @@ def readme_block(results: dict[str, Any]) -> str:
         ]
         held = any("sigma_h_min_held" in snd for snd in snd_of.values())
         over = "the poses the robot stands in" if held else "every frame"
+        if not_done:
+            verdict = (
+                f"Under the sound defaults these complete the S: {', '.join(done) or 'none'}; these do not: "
+                f"{', '.join(not_done)} (why: docs/soundness.md)."
+            )
+        else:
+            verdict = f"Under the sound defaults every cost completes the S ({', '.join(done)}; docs/soundness.md)."
         sound_txt = (
-            f"Under the sound defaults these complete the S: {', '.join(done) or 'none'}; these do not: "
-            f"{', '.join(not_done) or 'none'} (why: docs/soundness.md). The sigmas are the lowest over {over} "
+            f"{verdict} The sigmas are the lowest over {over} "
             "(larkit.soundness, its own SVD per frame)"
             + (
                 f"; the frames it tips from, which the guard records but does not keep, go lower: {', '.join(tipping)}."
