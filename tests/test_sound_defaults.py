@@ -154,3 +154,31 @@ def test_plan_has_force_limits_by_default_for_a_robot_with_force_parameters():
     )
     off_ctl = make_controller(get_robot("pyramid34-forces"), scene.terrain, scene.obstacles, opts)
     assert on_ctl.constraints.forces is not None and off_ctl.constraints.forces is None
+
+
+def test_live_has_force_limits_by_default_for_a_robot_with_force_parameters():
+    from larkit.live.engine import Engine, Settings
+    from larkit.statics import solve_statics
+
+    robot = get_robot("pyramid34-forces")
+    e = Engine(robot)
+    assert e.force_limits and e._ctl().options.force_limits and e.constraint_options().forces is not None
+    assert not Engine(get_robot("octahedron")).force_limits
+    com = e.positions[:, :2].mean(axis=0)
+    e.set_goal(com[0] + 0.3, com[1])
+    f = e.step()
+    assert f.moved, f.status
+    # the pose it moved to is statically feasible by the statics solved on its own
+    from larkit.terrain import contact_vertices
+
+    lim = robot.limits
+    st = solve_statics(robot, e.positions, contact_vertices(e.positions, e.terrain))
+    assert lim.max_compression is not None and lim.max_tension is not None
+    assert (
+        -lim.max_compression * (1 + 1e-6)
+        <= st.axial_force.min()
+        <= st.axial_force.max()
+        <= lim.max_tension * (1 + 1e-6)
+    )
+    e.set_settings(Settings(force_limits=False))
+    assert not e.force_limits and e.constraint_options().forces is None and not e._ctl().options.force_limits

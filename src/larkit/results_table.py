@@ -179,14 +179,10 @@ def readme_block(results: dict[str, Any]) -> str:
             )
         else:
             verdict = f"Under the sound defaults every cost completes the S ({', '.join(done)}; docs/soundness.md)."
-        sound_txt = (
-            f"{verdict} The sigmas are the lowest over {over} "
-            "(larkit.soundness, its own SVD per frame)"
-            + (
-                f"; the frames it tips from, which the guard records but does not keep, go lower: {', '.join(tipping)}."
-                if tipping
-                else "."
-            )
+        sound_txt = f"{verdict} The sigmas are the lowest over {over} (larkit.soundness, its own SVD per frame)" + (
+            f"; the frames it tips from, which the guard records but does not keep, go lower: {', '.join(tipping)}."
+            if tipping
+            else "."
         )
         if not held:
             sound_txt += (

@@ -48,6 +48,18 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=TOL.sound_sigma,
         help=f"sound guard in every mode (default {TOL.sound_sigma:g}, docs/soundness.md); 0: off",
     )
+    p.add_argument(
+        "--force-limits",
+        action="store_true",
+        default=None,
+        help="keep every step statically feasible (default: on for a robot with force parameters, docs/statics.md)",
+    )
+    p.add_argument(
+        "--no-force-limits",
+        dest="force_limits",
+        action="store_false",
+        help="the force limits off, also for a robot with force parameters",
+    )
     p.add_argument("--record-dir", default="live-recordings", help="where recordings go (default live-recordings)")
     p.set_defaults(func=run_live)
 
@@ -68,7 +80,9 @@ def run_live(args: argparse.Namespace) -> int:
         if not 0 <= v <= 65535:
             raise InputError(f"--{name.replace('_', '-')}: expected a port 0..65535, got {v}")
     robot = resolve_robot(args.robot)
-    settings = Settings(cost=args.cost, speed=args.speed, dt=args.dt, min_sigma=args.min_sigma)
+    settings = Settings(
+        cost=args.cost, speed=args.speed, dt=args.dt, min_sigma=args.min_sigma, force_limits=args.force_limits
+    )
     if args.scene is not None:
         from ..scene import resolve_scene
 

@@ -77,9 +77,11 @@ def _routes(loop: LiveLoop) -> dict[str, Any]:
         return {"actuator": list(e.actuator) if e.actuator else None}
 
     def settings(b: dict[str, Any]) -> Any:
-        unknown = set(b) - {"cost", "speed", "dt", "recovery", "min_sigma"}
+        unknown = set(b) - {"cost", "speed", "dt", "recovery", "min_sigma", "force_limits"}
         if unknown:
-            raise _BadRequest(f"unknown setting {sorted(unknown)[0]!r} (cost, speed, dt, recovery, min_sigma)")
+            raise _BadRequest(
+                f"unknown setting {sorted(unknown)[0]!r} (cost, speed, dt, recovery, min_sigma, force_limits)"
+            )
         s = e.settings
         new = Settings(
             b.get("cost", s.cost),
@@ -87,6 +89,7 @@ def _routes(loop: LiveLoop) -> dict[str, Any]:
             b.get("dt", s.dt),
             b.get("recovery", s.recovery),
             b.get("min_sigma", s.min_sigma),
+            b.get("force_limits", s.force_limits),
         )
         loop.command("settings", lambda: e.set_settings(new), dict(b))
         return {"settings": loop.state(positions=False)["settings"]}

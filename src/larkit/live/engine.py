@@ -35,7 +35,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..errors import InputError
-from ..guards import resolve_min_sigma
+from ..guards import resolve_force_limits, resolve_min_sigma
 from ..kinematics import centre_of_mass, lengths
 from ..locomotion.controller import CONTACT_LIFT, COSTS, Controller, LocomotionOptions, make_objective, place_robot
 from ..locomotion.paths import WaypointPath
@@ -72,6 +72,10 @@ class Settings:
         The sound guard in every mode (docs/soundness.md): drive keeps sigma(H) and sigma(R)
         at or above it, landings included; morph keeps sigma(R); a single actuator's step
         keeps both. Default ``TOL.sound_sigma``; 0 or None: off.
+    force_limits : bool or None
+        The statics' force limits (docs/statics.md) in every mode, contacts held: None (the
+        default) on exactly for a robot with force parameters, as ``locomote``, ``morph`` and
+        ``plan`` (issue 21's sound defaults).
     """
 
     cost: str = "formation"
@@ -79,6 +83,7 @@ class Settings:
     dt: float = 0.1
     recovery: bool = True
     min_sigma: float | None = TOL.sound_sigma
+    force_limits: bool | None = None
 
     @property
     def floor(self) -> float | None:
@@ -97,6 +102,8 @@ class Settings:
         if not isinstance(self.recovery, bool):
             raise InputError(f"recovery: must be true or false, got {self.recovery!r}")
         resolve_min_sigma(self.min_sigma)
+        if self.force_limits is not None and not isinstance(self.force_limits, bool):
+            raise InputError(f"force_limits: must be true, false or null, got {self.force_limits!r}")
         return self
 
 
@@ -272,7 +279,7 @@ class Engine:
         rot = np.array([[cz, -sz, 0.0], [sz, cz, 0.0], [0.0, 0.0, 1.0]])
         mid = raw.mean(axis=0)
         q = place_target((raw - mid) @ rot.T + mid, self.positions, scale=scale, centre=centre)
-        opts = MorphOptions(dt=self.settings.dt, min_sigma=self.settings.floor)
+        opts = MorphOptions(dt=self.settings.dt, min_sigma=self.settings.floor, force_limits=self.force_limits)
         self._morpher = Morpher(self.robot, q, self.faces, opts, metrics=False)
         self._target_points = q
         self._morph_iter = 0
@@ -294,11 +301,18 @@ class Engine:
         self.actuator = (int(index), L)
 
     # ---- the scene ----
-    def constraint_options(self) -> Any:
-        """The constraints of every step: ground (the terrain) and the scene's obstacles."""
-        from ..constraints import ConstraintOptions
+    @property
+    def force_limits(self) -> bool:
+        """Whether the steps keep the force limits (``Settings.force_limits``, resolved for the robot)."""
+        return resolve_force_limits(self.settings.force_limits, self.robot)
 
-        return ConstraintOptions(ground=True, terrain=self.terrain, obstacles=self.obstacles)  # type: ignore[arg-type]
+    def constraint_options(self) -> Any:
+        """The constraints of every step: ground (the terrain), the scene's obstacles and, when
+        on, the force limits (with the contacts held by the step's equalities)."""
+        from ..constraints import ConstraintOptions, ForceOptions
+
+        forces = ForceOptions() if self.force_limits else None
+        return ConstraintOptions(ground=True, terrain=self.terrain, obstacles=self.obstacles, forces=forces)  # type: ignore[arg-type]
 
     def scene_meshes(self) -> list[dict[str, Any]]:
         """The obstacles as drawn (:func:`larkit.outputs.scene_mesh.obstacle_meshes`)."""
@@ -393,7 +407,14 @@ class Engine:
     def _ctl(self) -> Controller:
         s = self.settings
         if self._controller is None:
-            opts = LocomotionOptions(cost=s.cost, dt=s.dt, speed=s.speed, recovery=s.recovery, min_sigma=s.floor)
+            opts = LocomotionOptions(
+                cost=s.cost,
+                dt=s.dt,
+                speed=s.speed,
+                recovery=s.recovery,
+                min_sigma=s.floor,
+                force_limits=self.force_limits,
+            )
             path = WaypointPath("live", self.goal[None, :].copy(), self.goal.copy())
             self._controller = Controller(self.robot, path, opts, self.terrain)
             if self.obstacles:
@@ -470,7 +491,13 @@ class Engine:
         objective = Tracking(m.direction(ev))
         floor = m.options.min_sigma  # the sound guard, as Morpher.step keeps it
         guard = StepOptions(min_singular_value=floor, keep_singular_value=floor is not None)
-        return next_config(self.robot, self.positions, objective, m.options.dt, constraints=opts, options=guard)  # type: ignore[arg-type]
+        eq: dict[str, Any] = {}
+        if opts.forces is not None:  # the statics assumes feet that do not slip: hold the contacts
+            from ..locomotion.contacts import contact_rows, contact_vertices
+
+            held = contact_rows(self.robot.n_vertices, contact_vertices(self.positions, self.terrain))
+            eq = {"A_eq": held, "b_eq": np.zeros(held.shape[0])}
+        return next_config(self.robot, self.positions, objective, m.options.dt, constraints=opts, options=guard, **eq)  # type: ignore[arg-type]
 
     def _actuator(self, t0: float) -> Frame:
         from ..locomotion.contacts import contact_rows, contact_vertices

@@ -303,6 +303,7 @@ class LiveLoop:
                 "dt": e.settings.dt,
                 "recovery": e.settings.recovery,
                 "min_sigma": e.settings.floor,
+                "force_limits": e.force_limits,
             },
             "recording": None if self._recording is None else str(self._recording.folder),
         }
