@@ -178,13 +178,27 @@ def run_module(
         (work / "pyproject.toml").write_text(_pyproject_for(module, sources, tests))
         env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "MPLBACKEND": "Agg"}
         t0 = time.perf_counter()
-        run = subprocess.run(
-            [sys.executable, "-m", "mutmut", "run", "--max-children", str(children), *(only or [])],
-            cwd=work,
-            env=env,
-            capture_output=True,
-            text=True,
-        )
+        try:
+            run = subprocess.run(
+                [sys.executable, "-m", "mutmut", "run", "--max-children", str(children), *(only or [])],
+                cwd=work,
+                env=env,
+                capture_output=True,
+                text=True,
+            )
+        except KeyboardInterrupt:
+            # mutmut records each mutant's verdict as it goes (mutants/**/*.meta); keep them
+            # outside the scratch copy so a stopped run's table can still be read (--from-meta)
+            kept = ROOT / "out" / f"mutation-partial-{module.name}"
+            if (work / "mutants").is_dir():
+                shutil.rmtree(kept, ignore_errors=True)
+                shutil.copytree(work / "mutants", kept, ignore=shutil.ignore_patterns("*.py", "__pycache__"))
+                print(
+                    f"interrupted: the mutants checked so far are kept in {kept}; table: --module {module.name} "
+                    f"--from-meta {kept}",
+                    file=sys.stderr,
+                )
+            raise
         wall = time.perf_counter() - t0
         if run.returncode != 0:
             tail = (run.stdout + run.stderr).strip().splitlines()[-5:]
@@ -403,4 +417,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    try:
+        raise SystemExit(main())
+    except KeyboardInterrupt:  # the checked mutants were kept (see run_module)
+        raise SystemExit(130) from None
