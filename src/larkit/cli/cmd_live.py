@@ -11,6 +11,7 @@ import secrets
 import threading
 
 from ..tolerances import TOL
+from .cmd_locomote import add_force_limit_flags
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -48,18 +49,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=TOL.sound_sigma,
         help=f"sound guard in every mode (default {TOL.sound_sigma:g}, docs/soundness.md); 0: off",
     )
-    p.add_argument(
-        "--force-limits",
-        action="store_true",
-        default=None,
-        help="keep every step statically feasible (default: on for a robot with force parameters, docs/statics.md)",
-    )
-    p.add_argument(
-        "--no-force-limits",
-        dest="force_limits",
-        action="store_false",
-        help="the force limits off, also for a robot with force parameters",
-    )
+    add_force_limit_flags(p)
     p.add_argument("--record-dir", default="live-recordings", help="where recordings go (default live-recordings)")
     p.set_defaults(func=run_live)
 

@@ -18,7 +18,15 @@ from ..tolerances import TOL
 #: The sound guard's measured floor and default (issue 21, ``TOL.sound_sigma``, docs/soundness.md).
 DEFAULT_MIN_SIGMA = TOL.sound_sigma
 
-__all__ = ["DEFAULTS", "format_summary", "parse_fault", "parse_terrain", "register", "run_locomote"]
+__all__ = [
+    "DEFAULTS",
+    "add_force_limit_flags",
+    "format_summary",
+    "parse_fault",
+    "parse_terrain",
+    "register",
+    "run_locomote",
+]
 
 #: Defaults of the run options (None in argparse, so --resume can tell what was given).
 DEFAULTS: dict[str, Any] = {
@@ -79,8 +87,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run_locomote)
 
 
-def add_force_options(p: argparse.ArgumentParser) -> None:
-    """``--force-limits``, ``--mu`` and ``--contact-model`` (docs/statics.md), shared with morph."""
+def add_force_limit_flags(p: argparse.ArgumentParser) -> None:
+    """``--force-limits`` / ``--no-force-limits`` (default None: on for a robot with force
+    parameters), shared by locomote, morph, plan and live (issue 21's sound defaults)."""
     p.add_argument(
         "--force-limits",
         action="store_true",
@@ -94,6 +103,11 @@ def add_force_options(p: argparse.ArgumentParser) -> None:
         action="store_false",
         help="the force limits off, also for a robot with force parameters",
     )
+
+
+def add_force_options(p: argparse.ArgumentParser) -> None:
+    """``--force-limits``, ``--mu`` and ``--contact-model`` (docs/statics.md), shared with morph."""
+    add_force_limit_flags(p)
     p.add_argument("--mu", type=float, help="friction coefficient joint-ground (default 0.5)")
     p.add_argument(
         "--contact-model",

@@ -16,6 +16,7 @@ from pathlib import Path
 
 from ..errors import InputError
 from ..tolerances import TOL
+from .cmd_locomote import add_force_limit_flags
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -53,19 +54,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         default="astar",
         help="astar (weighted A*) or tree (a PRT-like random tree); default astar, by measurement (docs/planning.md)",
     )
-    p.add_argument(
-        "--force-limits",
-        action="store_true",
-        default=None,
-        help="keep every step statically feasible: actuator force limits, friction cone, contacts that push "
-        "(default: on for a robot with force parameters, docs/statics.md)",
-    )
-    p.add_argument(
-        "--no-force-limits",
-        dest="force_limits",
-        action="store_false",
-        help="the force limits off, also for a robot with force parameters",
-    )
+    add_force_limit_flags(p)
     p.add_argument("--quiet", action="store_true", help="no report on stdout")
     p.set_defaults(func=run_plan)
     q = sub.add_parser("scenes", help="list the built-in planning scenes")
