@@ -3,7 +3,7 @@
 Each module's mutants (made by mutmut) run against the test files that cover it, in a
 scratch copy of the checkout, so a run never touches the work tree. Prints a table per
 module: mutants, killed, survived, timeouts, survivors explained as equivalent in
-``tests/mutation_equivalents.toml``, and the score ``(killed + timeout + equivalent) /
+``tests/mutation_equivalents/<module>.toml``, and the score ``(killed + timeout + equivalent) /
 mutants``. Not part of the default test run (see ``docs/testing.md``)::
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/mutation.py            # every module
@@ -31,7 +31,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-EQUIVALENTS = ROOT / "tests" / "mutation_equivalents.toml"
+EQUIVALENTS = ROOT / "tests" / "mutation_equivalents"  # one <module>.toml per module
 
 
 @dataclass(frozen=True)
@@ -158,10 +158,11 @@ def _match(name: str, patterns: list[str]) -> bool:
 
 def load_equivalents() -> dict[str, str]:
     """Mutant name -> the reason it cannot change behaviour."""
-    if not EQUIVALENTS.exists():
-        return {}
-    data = tomllib.loads(EQUIVALENTS.read_text())
-    return {str(k): str(v) for k, v in data.get("equivalent", {}).items()}
+    out: dict[str, str] = {}
+    for path in sorted(EQUIVALENTS.glob("*.toml")):
+        data = tomllib.loads(path.read_text())
+        out.update({str(k): str(v) for k, v in data.get("equivalent", {}).items()})
+    return out
 
 
 def run_module(
@@ -176,7 +177,11 @@ def run_module(
         shutil.copytree(ROOT / "tests", work / "tests", ignore=shutil.ignore_patterns("__pycache__"))
         shutil.copytree(ROOT / "benchmarks", work / "benchmarks", ignore=shutil.ignore_patterns("__pycache__"))
         (work / "pyproject.toml").write_text(_pyproject_for(module, sources, tests))
-        env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "MPLBACKEND": "Agg"}
+        # mutmut forks each mutant's test run from a process that has already run the tests.
+        # Clarabel's rayon thread pool does not survive a fork: the child waits forever on
+        # the parent's pool and is killed as a "timeout", which mutmut counts as killed.
+        # With one rayon thread there is no pool to lose (OpenBLAS likewise).
+        env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "RAYON_NUM_THREADS": "1", "MPLBACKEND": "Agg"}
         t0 = time.perf_counter()
         try:
             run = subprocess.run(

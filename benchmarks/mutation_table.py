@@ -4,7 +4,7 @@
 ``mutants/`` directory gives the mutants it reached, the score is over those); each ``--recheck`` a run
 with ``--mutant`` of that run's survivors against the newer tests (statuses of those
 mutants only). A mutant's "after" status is its last re-check's, else its "before" one;
-survivors listed in ``tests/mutation_equivalents.toml`` count as equivalent. Prints a
+survivors listed in ``tests/mutation_equivalents/*.toml`` count as equivalent. Prints a
 Markdown table (docs/testing.md)::
 
     .venv/bin/python benchmarks/mutation_table.py --before out/mut-core-before.json \\
