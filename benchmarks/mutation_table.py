@@ -43,7 +43,8 @@ def _statuses(path: Path, key: str) -> dict[str, str]:
                 out[name] = "not checked" if code is None else _EXIT.get(code, "segfault" if code < 0 else "suspicious")
         return out
     for result in json.loads(path.read_text())["results"]:
-        out.update(result.get(key) or {})
+        # a full run holds "status"; a --mutant run (a part of a module) "recheck": either is a before
+        out.update(result.get(key) or (result.get("recheck") if key == "status" else None) or {})
     return out
 
 
