@@ -91,3 +91,28 @@ def test_heightmap_bilinear_known_values() -> None:
     far = np.array([[10.0, -0.5]])
     np.testing.assert_allclose(hm.height(far), 2 * 2.5 + 3 * -0.5 + 2.5 * -0.5)
     assert hm.gradient(far)[0, 0] == 0.0
+
+
+@pytest.mark.parametrize(
+    ("spec", "words"),
+    [
+        # a scene's slope (degrees) read by the trajectory reader was flat ground before
+        ({"type": "slope", "degrees": 5.7, "direction_deg": 0}, "unknown field(s) 'degrees', 'direction_deg'"),
+        ({"type": "flat", "z0": 0, "height": 1.0}, "unknown field(s) 'height' for type 'flat'"),
+        ({"type": "step", "height": 0.1, "angle": 1.0}, "unknown field(s) 'angle' for type 'step'"),
+        ({"type": "slope"}, "either 'gradient' [gx, gy] or 'angle' (rad), not both or neither"),
+        ({"type": "slope", "gradient": [0.1, 0], "angle": 0.1}, "not both or neither"),
+        ({"type": "slope", "gradient": [0.1, 0], "direction": [1, 0]}, "'direction' goes with 'angle'"),
+    ],
+)
+def test_spec_fields_are_checked_not_dropped(spec: dict[str, object], words: str) -> None:
+    with pytest.raises(InputError) as err:
+        terrain_from_spec(spec)
+    assert words in str(err.value)
+
+
+def test_every_terrain_spec_round_trips_through_the_strict_reader() -> None:
+    for terrain in (FlatGround(0.2), Slope((0.1, -0.05), 0.3), Step(0.1, 1.0, (0.0, 1.0), 0.02, 0.1)):
+        assert terrain_from_spec(terrain.to_spec()) == terrain
+    slope = terrain_from_spec({"type": "slope", "angle": 0.1, "direction": [0, 1]})
+    assert slope == Slope.from_angle(0.1, (0.0, 1.0), 0.0)

@@ -310,6 +310,15 @@ class Heightmap:
         return f"Heightmap({ny}x{nx}, resolution={self.resolution:g}, origin={self.origin}, z_scale={self.z_scale:g})"
 
 
+#: The fields of each terrain spec type (``"type"`` included).
+_FIELDS: dict[str, frozenset[str]] = {
+    "flat": frozenset({"type", "z0"}),
+    "slope": frozenset({"type", "z0", "gradient", "angle", "direction"}),
+    "step": frozenset({"type", "z0", "height", "position", "direction", "ramp"}),
+    "heightmap": frozenset({"type", "heights", "resolution", "origin", "z_scale"}),
+}
+
+
 def terrain_from_spec(spec: object) -> Terrain:
     """Build a terrain from its spec (a dict, or its JSON string).
 
@@ -321,7 +330,8 @@ def terrain_from_spec(spec: object) -> Terrain:
     Raises
     ------
     InputError
-        The spec is not a dict, names an unknown type, or holds a bad field.
+        The spec is not a dict, names an unknown type, holds a bad or unknown field, or a
+        slope gives neither or both of ``gradient`` and ``angle``.
     """
     if isinstance(spec, str):
         import json
@@ -333,10 +343,24 @@ def terrain_from_spec(spec: object) -> Terrain:
     if not isinstance(spec, dict):
         raise InputError(f"terrain: expected a dict with a 'type', got {type(spec).__name__}")
     kind = spec.get("type")
+    fields = _FIELDS.get(kind) if isinstance(kind, str) else None
+    if fields is not None:
+        # A field this reader does not know would be dropped silently, and a scene's slope
+        # ({"degrees": ...}) read as flat ground: the checker would certify against the wrong terrain.
+        unknown = sorted(str(k) for k in spec if k not in fields)
+        if unknown:
+            raise InputError(
+                f"terrain: unknown field(s) {', '.join(map(repr, unknown))} for type {kind!r}; "
+                f"expected {', '.join(map(repr, sorted(fields)))}"
+            )
     z0 = _number(spec, "z0", 0.0)
     if kind == "flat":
         return FlatGround(z0)
     if kind == "slope":
+        if ("angle" in spec) == ("gradient" in spec):
+            raise InputError("terrain: a slope needs either 'gradient' [gx, gy] or 'angle' (rad), not both or neither")
+        if "direction" in spec and "angle" not in spec:
+            raise InputError("terrain: a slope's 'direction' goes with 'angle', not with 'gradient'")
         if "angle" in spec:
             return Slope.from_angle(_number(spec, "angle"), _vector2(spec, "direction", (1.0, 0.0)), z0)
         return Slope(_vector2(spec, "gradient", (0.0, 0.0)), z0)
