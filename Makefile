@@ -23,7 +23,7 @@ test: install
 # Mutation testing of the safety-critical modules (docs/testing.md); not part of `make test`.
 mutation: install
 	$(BIN)/python -m pip install -q 'mutmut==3.10.0'  # mutant names (the equivalents' keys) depend on the version
-	OPENBLAS_NUM_THREADS=1 nice -n 10 $(BIN)/python benchmarks/mutation.py --children 2 --list-survivors --json out/mutation.json
+	OPENBLAS_NUM_THREADS=1 nice -n 10 $(BIN)/python benchmarks/mutation.py --children 2 --workdir out/mutation-work --list-survivors --json out/mutation.json
 
 lint: install
 	$(BIN)/ruff check src tests benchmarks examples

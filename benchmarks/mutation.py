@@ -18,6 +18,7 @@ selects, per mutant, only the tests that reached the mutated function.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import re
@@ -165,18 +166,44 @@ def load_equivalents() -> dict[str, str]:
     return out
 
 
+def _sync(src: Path, dst: Path) -> None:
+    """Make ``dst`` a copy of ``src`` (modification times kept, files gone from ``src`` removed).
+
+    mutmut regenerates a file's mutants only when its source is newer than them, and re-runs
+    only the verdicts that a changed function or test file can change: kept times let a
+    persistent work directory resume.
+    """
+    ignore = shutil.ignore_patterns("__pycache__", "*.egg-info")
+    if dst.exists():
+        wanted = {p.relative_to(src) for p in src.rglob("*")}
+        for p in sorted(dst.rglob("*"), reverse=True):
+            if p.relative_to(dst) not in wanted and "__pycache__" not in p.parts:
+                p.unlink() if p.is_file() or p.is_symlink() else shutil.rmtree(p)
+    shutil.copytree(src, dst, ignore=ignore, dirs_exist_ok=True)
+
+
 def run_module(
-    module: Module, *, children: int, only: list[str] | None = None, show: bool = False
+    module: Module,
+    *,
+    children: int,
+    only: list[str] | None = None,
+    show: bool = False,
+    workdir: Path | None = None,
 ) -> dict[str, object]:
     sources, tests = _files(module.sources), [t for t in module.tests if (ROOT / t).exists()]
     if not sources or not tests:
         return {"module": module.name, "skipped": "no sources or no tests in this checkout"}
-    with tempfile.TemporaryDirectory(prefix=f"larkit-mut-{module.name}-") as tmp:
-        work = Path(tmp)
-        shutil.copytree(ROOT / "src", work / "src", ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
-        shutil.copytree(ROOT / "tests", work / "tests", ignore=shutil.ignore_patterns("__pycache__"))
-        shutil.copytree(ROOT / "benchmarks", work / "benchmarks", ignore=shutil.ignore_patterns("__pycache__"))
-        (work / "pyproject.toml").write_text(_pyproject_for(module, sources, tests))
+    with contextlib.ExitStack() as stack:
+        if workdir is None:
+            work = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix=f"larkit-mut-{module.name}-")))
+        else:  # persistent: a later run resumes, re-running only what the changes since can alter
+            work = workdir / module.name
+            work.mkdir(parents=True, exist_ok=True)
+        for d in ("src", "tests", "benchmarks"):
+            _sync(ROOT / d, work / d)
+        config = _pyproject_for(module, sources, tests)
+        if not (work / "pyproject.toml").exists() or (work / "pyproject.toml").read_text() != config:
+            (work / "pyproject.toml").write_text(config)
         # mutmut forks each mutant's test run from a process that has already run the tests.
         # Clarabel's rayon thread pool does not survive a fork: the child waits forever on
         # the parent's pool and is killed as a "timeout", which mutmut counts as killed.
@@ -195,7 +222,9 @@ def run_module(
             # mutmut records each mutant's verdict as it goes (mutants/**/*.meta); keep them
             # outside the scratch copy so a stopped run's table can still be read (--from-meta)
             kept = ROOT / "out" / f"mutation-partial-{module.name}"
-            if (work / "mutants").is_dir():
+            if workdir is not None:
+                print(f"interrupted: a run with --workdir {workdir} (without --mutant) resumes", file=sys.stderr)
+            elif (work / "mutants").is_dir():
                 shutil.rmtree(kept, ignore_errors=True)
                 shutil.copytree(work / "mutants", kept, ignore=shutil.ignore_patterns("*.py", "__pycache__"))
                 print(
@@ -351,6 +380,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--show", action="store_true", help="with --mutant: also print each mutant's diff")
     ap.add_argument("--json", type=Path, help="also write the results here")
     ap.add_argument(
+        "--workdir",
+        type=Path,
+        help="keep each module's scratch copy in WORKDIR/MODULE: a stopped run resumes, and a run after new "
+        "tests re-checks only the verdicts they can change; mutants named with --mutant are always re-run "
+        "(default: a temporary copy per run)",
+    )
+    ap.add_argument(
         "--mutant",
         action="append",
         help="re-check only these mutants (names or fnmatch patterns, with one --module): print each one's status",
@@ -386,7 +422,7 @@ def main(argv: list[str] | None = None) -> int:
                 result = combine(result, rcs)
             print(f"    (from {args.from_meta}: {result['stats']['not_checked']} mutants not checked, not counted)")  # type: ignore[index]
         else:
-            result = run_module(module, children=args.children, only=args.mutant, show=args.show)
+            result = run_module(module, children=args.children, only=args.mutant, show=args.show, workdir=args.workdir)
         results.append(result)
         if "recheck" in result:
             for name, status in result["recheck"].items():  # type: ignore[union-attr]
