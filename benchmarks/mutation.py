@@ -61,8 +61,8 @@ MODULES = (
         "certification",
         ("src/larkit/step/certify.py",),
         # test_step.py and test_sweep.py also reach certify.py, but through whole steps
-        # (~60 s of CPU per surviving mutant on this machine): the two files below test it.
-        ("tests/test_between_steps.py", "tests/test_certify_strength.py"),
+        # (~60 s of CPU per surviving mutant on this machine): the files below test it.
+        ("tests/test_between_steps.py", "tests/test_certify_strength.py", "tests/test_certify_kernels.py"),
     ),
     # check_common.py and check_obstacles.py hold the checker's pair search and obstacle check.
     Module(
