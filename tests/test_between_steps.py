@@ -108,10 +108,13 @@ def test_case_is_feasible_at_both_ends_only(case: Case) -> None:
     assert int(cs.kind[np.argmin(cs.values)]) == int(case.kind)
 
 
-@pytest.mark.parametrize("case", [c for c in CASES if c.kind is not ConstraintKind.MIN_LENGTH], ids=lambda c: c.name)
+@pytest.mark.parametrize(
+    "case", [c for c in ALL_CASES if c.kind is not ConstraintKind.MIN_LENGTH], ids=lambda c: c.name
+)
 def test_own_certifier_rejects(case: Case) -> None:
     """``certify_segment`` (the step's own) fails the motion and names a failing row near
-    where the violation is; the lengths of these cases are checked exactly, below."""
+    where the violation is (joint angles with the robot's ``min_angle``, as ``certify_step``
+    passes it); the lengths of these cases are checked exactly, below."""
     cand = evaluate_constraints(case.robot, case.p0, case.constraints)
     cert = certify_segment(
         case.robot,
@@ -122,6 +125,7 @@ def test_own_certifier_rejects(case: Case) -> None:
         terrain=case.constraints.terrain,
         ground=case.constraints.ground,
         clearance=case.constraints.clearance,
+        min_angle=case.robot.limits.min_angle,
     )
     assert not cert.ok
     assert cert.minima[case.kind] < 0
@@ -156,14 +160,8 @@ def test_sweep_certifier_rejects(case: Case) -> None:
     assert sampled_minimum(case, case.p0, prefix)[0] >= -TOL.feasibility_atol
 
 
-def step_modes(case: Case) -> list[str]:
-    # The step's own certifier checks joint angles at the ends only (docs/algorithm1.md):
-    # the angle case is certified between steps by the sweep certifier.
-    return ["sweep"] if case.kind is ConstraintKind.ANGLE else ["own", "sweep"]
-
-
 @pytest.mark.parametrize(
-    ("case", "mode"), [(c, m) for c in ALL_CASES for m in step_modes(c)], ids=lambda v: getattr(v, "name", v)
+    ("case", "mode"), [(c, m) for c in ALL_CASES for m in ("own", "sweep")], ids=lambda v: getattr(v, "name", v)
 )
 def test_step_cuts_or_rejects(case: Case, mode: str) -> None:
     """``next_config`` asked for exactly the bad motion (a tracking objective, no other
