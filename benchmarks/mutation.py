@@ -62,7 +62,12 @@ MODULES = (
         ("src/larkit/step/certify.py",),
         # test_step.py and test_sweep.py also reach certify.py, but through whole steps
         # (~60 s of CPU per surviving mutant on this machine): the files below test it.
-        ("tests/test_between_steps.py", "tests/test_certify_strength.py", "tests/test_certify_kernels.py"),
+        (
+            "tests/test_between_steps.py",
+            "tests/test_certify_strength.py",
+            "tests/test_certify_kernels.py",
+            "tests/test_certify_angles.py",
+        ),
     ),
     # check_common.py and check_obstacles.py hold the checker's pair search and obstacle check.
     Module(
