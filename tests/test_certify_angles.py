@@ -15,8 +15,11 @@ import pytest
 
 from larkit.constraints import ConstraintKind, ConstraintOptions, evaluate_constraints
 from larkit.constraints.obstacles import Box, Cylinder
+from larkit.constraints.sweep import certify_motion
 from larkit.model import ActuatorLimits, Robot
-from larkit.step.certify import _angle, certify_segment, certify_step, end_rate_excess
+from larkit.objectives import Tracking
+from larkit.step import StepOptions, next_config
+from larkit.step.certify import _angle, certify_segment, certify_step, end_rate_excess, sweep_certifier
 from larkit.step.cuts import Candidates, Cuts
 
 MIN_ANGLE = 0.3  # rad
@@ -270,6 +273,37 @@ def test_obstacle_outside_the_window_is_uncovered() -> None:
     assert cert.uncovered and not cert.ok
     small = certify_segment(robot, p0, bar_over(0.5, 0.85), cand, **kw)
     assert small.ok and not small.uncovered
+
+
+@pytest.mark.parametrize("mode", ["own", "sweep", "auto"])
+def test_a_step_through_an_obstacle_is_cut_in_every_certify_mode(mode: str) -> None:
+    """The bar sweeps down through the box, both ends clear of it. ``certify_motion`` has no
+    obstacle class (it passes the motion), so the sweep modes must still certify the
+    obstacle: ``certify_step`` refuses with a cut on the obstacle row, the row's
+    linearisation where the bar is deepest; and ``next_config`` asked for exactly this
+    motion does not take it (it takes none, or one that keeps clear by sampling)."""
+    box = OBSTACLES[:1]
+    p0, p1 = bar_over(0.5, 0.9), bar_over(0.5, 0.1)
+    robot = Robot("bar", p0, np.array([[0, 1]]), ActuatorLimits(0.05, 5.0, diameter=0.04))
+    opts = ConstraintOptions(ground=False, clearance=False, obstacles=box)
+    for p in (p0, p1):
+        assert evaluate_constraints(robot, p, opts).values.min() > 0.1
+    assert certify_motion(robot, p0, p1, opts).ok  # the gap the step must not inherit
+    cand, cuts, x_dot = _step_inputs(robot, p0, p1, opts)
+    certifier = None if mode == "own" else sweep_certifier(mode)
+    v = certify_step(robot, p0, x_dot, DT, cand, cuts, opts, certifier, None, [])
+    assert not v.ok and cuts.count == 1 and cuts.labels[0].startswith("obstacle 0")
+    y = p0 + float(cuts.tfac[0][0]) * DT * x_dot.reshape(-1, 3)
+    at_y = evaluate_constraints(robot, y, opts)
+    i = next(k for k in range(len(at_y)) if at_y.describe(k) == cuts.labels[0])
+    assert at_y.values[i] < 0  # cut inside the box
+    np.testing.assert_allclose(cuts.c[0], -at_y.values[i] + at_y.jacobian[i] @ y.reshape(-1), atol=1e-12)
+    np.testing.assert_allclose(cuts.J[0].toarray(), at_y.jacobian[i].toarray(), atol=1e-12)
+    res = next_config(robot, p0, Tracking(x_dot), DT, constraints=opts, options=StepOptions(certify=mode))
+    if res.ok:
+        assert not np.allclose(res.positions, p1, atol=1e-6)
+        for t in np.linspace(0.0, 1.0, 101):
+            assert evaluate_constraints(robot, p0 + t * (res.positions - p0), opts).values.min() >= -1e-9
 
 
 # --- end_rate_excess -------------------------------------------------------------------------

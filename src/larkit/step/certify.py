@@ -401,7 +401,8 @@ def certify_step(
         The step's cuts (appended to).
     constraints : ConstraintOptions
     certifier : callable or None
-        :func:`larkit.constraints.sweep.certify_motion`, or ``None`` for :func:`certify_segment`.
+        :func:`larkit.constraints.sweep.certify_motion`, or ``None`` for :func:`certify_segment`
+        (used also when there are obstacles, which ``certify_motion`` does not certify).
     g_cand : ndarray or None
         The candidates' values at the end (saves two evaluations), ``None`` if not known.
     messages : list of str
@@ -413,6 +414,9 @@ def certify_step(
     p_new = pos + dt * x_dot.reshape(n, 3)
     cs = cand.cs
     assert cs is not None
+    if certifier is not None and constraints.obstacles:
+        # certify_motion has no obstacle class: it would pass a motion through an obstacle.
+        certifier = None
     if certifier is not None:
         res = certifier(robot, pos, p_new, constraints)
         min_clear = float(res.min_clearance) + robot.limits.diameter if np.isfinite(res.min_clearance) else np.nan

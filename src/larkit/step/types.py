@@ -43,7 +43,9 @@ class StepOptions:
         ``"own"`` (:mod:`larkit.step.certify`: reuses the step's candidate set and trial
         values, about 1 ms), ``"sweep"`` (:func:`larkit.constraints.sweep.certify_motion`,
         the project's stand-alone certifier: its own broad phase, 4-70 ms per step),
-        ``"auto"`` (``"sweep"`` when importable, else ``"own"``), or ``"off"``.
+        ``"auto"`` (``"sweep"`` when importable, else ``"own"``), or ``"off"``. With
+        obstacles, ``"sweep"`` and ``"auto"`` certify with ``"own"`` (``certify_motion``
+        has no obstacle class).
     exhaustive : bool
         Re-evaluate every constraint with ``evaluate_constraints`` at each trial point
         (the paper's loop, slower) instead of the start's candidate set plus a motion bound.
