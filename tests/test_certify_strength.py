@@ -682,3 +682,59 @@ def test_uncovered_follows_the_motion_against_the_window(move: float, uncovered:
     assert len(cand.of_kind(ConstraintKind.MIN_LENGTH)) == 1
     cert = certify_segment(robot, p0, p1, cand, within=0.25, terrain=None, ground=False, clearance=False)
     assert not cert.ok and cert.uncovered is uncovered
+
+
+# --- the tolerance is inclusive: g >= -atol is satisfied (the module's contract) ---------
+
+
+@pytest.mark.parametrize("kind", ["min", "max"])
+def test_a_length_exactly_atol_beyond_its_bound_is_satisfied(kind: str) -> None:
+    """A bar ending exactly ``atol`` beyond its bound is certified, as ``g >= -atol`` says;
+    twice that is not. Bounds 0.25 m and 1.5 m and ``atol = 2**-30`` are dyadic, so every
+    length and difference here is exact in binary (the bar lies along x, from 0.5 m or 1 m:
+    the end's offset is exact by Sterbenz's lemma)."""
+    atol = 2.0**-30
+    lim = ActuatorLimits(min_length=0.25, max_length=1.5, diameter=0.02)
+    L0 = 0.5 if kind == "min" else 1.0
+    robot = Robot("bar", np.array([[0.0, 0.0, 0.5], [L0, 0.0, 0.5]]), np.array([[0, 1]]), lim)
+    p0 = robot.positions
+    cand = evaluate_constraints(robot, p0, ConstraintOptions(clearance=False))
+    for over, ok in ((atol, True), (2 * atol, False)):
+        x = lim.min_length - over if kind == "min" else lim.max_length + over
+        p1 = np.array([[0.0, 0.0, 0.5], [x, 0.0, 0.5]])
+        cert = certify_segment(
+            robot, p0, p1, cand, within=np.inf, terrain=None, ground=True, clearance=False, atol=atol
+        )
+        ck = ConstraintKind.MIN_LENGTH if kind == "min" else ConstraintKind.MAX_LENGTH
+        assert cert.minima[ck] == -over  # the premise: exact
+        assert cert.ok is ok and (cert.failing.size == 0) is ok
+
+
+def test_ground_exactly_atol_below_is_satisfied_on_flat_and_stepped_ground() -> None:
+    """A joint held exactly ``atol`` below the ground (flat, or the low side of a step
+    terrain where the height is exactly 0) while the other joint moves: certified, with the
+    ground minimum ``-atol``; ``2 atol`` below is not."""
+    atol = TOL.step_violation
+    for terrain in (None, Step(height_m=0.1, position=5.0, ramp=0.01)):
+        opts = ConstraintOptions(terrain=terrain, clearance=False)
+        for depth, ok in ((atol, True), (2 * atol, False)):
+            p0 = np.array([[0.0, 0.0, -depth], [0.5, 0.0, 0.5]])
+            robot = Robot("held", p0, np.array([[0, 1]]), LIMITS)
+            p1 = p0 + np.array([[0.0, 0.0, 0.0], [0.1, 0.0, 0.0]])
+            _, cert = certify(robot, p0, p1, opts)
+            assert cert.minima[ConstraintKind.GROUND] == -depth
+            assert cert.ok is ok, (terrain, depth)
+
+
+def test_ground_window_exactly_used_up_is_covered() -> None:
+    """Step terrain, window 0.5 m, a rigid drop of exactly 0.5 m from 1 m up (exact in
+    binary): rows outside the window had ``g >= 0.5`` and fall by at most 0.5, so they stay
+    ``>= 0``: covered and certified. A drop of 0.5 m plus 1 mm is not covered."""
+    terrain = Step(height_m=0.1, position=5.0, ramp=0.01)
+    p0 = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [0.5, 1.0, 1.0]])
+    robot = Robot("tri", p0, np.array([[0, 1], [1, 2], [0, 2]]), LIMITS)
+    opts = ConstraintOptions(terrain=terrain, clearance=False)
+    for drop, covered in ((0.5, True), (0.501, False)):
+        cand, cert = certify(robot, p0, p0 - np.array([0.0, 0.0, drop]), opts, within=0.5)
+        assert len(cand.of_kind(ConstraintKind.GROUND)) == 0
+        assert cert.uncovered is not covered and cert.ok is covered
