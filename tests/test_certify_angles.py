@@ -207,6 +207,28 @@ def test_certify_step_cuts_a_closing_angle_where_it_closes() -> None:
     assert not certify_step(free, p0, x_dot, DT, cand, cuts, on, None, None, []).ok and cuts.count >= 1
 
 
+def test_certify_step_cuts_every_failing_row() -> None:
+    """Two joints whose angles both close mid-step, and a length that falls below its
+    minimum: one cut for every failing row (the angle rows re-evaluated at their own
+    point, the others by ``evaluate_subset``), each labelled with its row."""
+    _, p0, p1 = opening_vee(0.3)
+    shift = np.array([0.0, 3.0, 0.0])
+    q0, q1 = np.vstack([p0, p0 + shift]), np.vstack([p1, p1 + shift])
+    q1[5] = q1[3] + 0.5 * (q1[5] - q1[3]) / np.linalg.norm(q1[5] - q1[3]) * 0.03  # (3, 5) ends 1.5 cm long
+    lim = ActuatorLimits(min_length=0.05, max_length=5.0, diameter=0.02, min_angle=MIN_ANGLE)
+    two = Robot("two vees", q0, np.array([[0, 1], [0, 2], [3, 4], [3, 5]]), lim)
+    opts = ConstraintOptions(ground=False, clearance=False)
+    cand, cuts, x_dot = _step_inputs(two, q0, q1, opts)
+    cert = certify_segment(
+        two, q0, q1, cand.cs, within=np.inf, terrain=None, ground=False, clearance=False, min_angle=MIN_ANGLE
+    )
+    kinds = sorted(int(cand.cs.kind[i]) for i in cert.failing)
+    assert kinds == [int(ConstraintKind.MIN_LENGTH), int(ConstraintKind.ANGLE), int(ConstraintKind.ANGLE)]
+    v = certify_step(two, q0, x_dot, DT, cand, cuts, opts, None, None, [])
+    assert not v.ok and cuts.count == 3
+    assert sorted(cuts.labels) == sorted(cand.cs.describe(int(i)) for i in cert.failing)
+
+
 # --- obstacles ---------------------------------------------------------------------------
 
 OBSTACLES = (
