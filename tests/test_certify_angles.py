@@ -10,6 +10,8 @@ along the line.
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -171,6 +173,48 @@ def test_angle_off() -> None:
     assert not on.ok and not on.uncovered
 
 
+def test_angle_bound_uses_each_actuators_relative_motion() -> None:
+    """Joint 0 moves up while joints 1 and 2 move down by as much: seen from joint 0, the
+    two ends sweep across the line through them, so the angle goes from 0.219 rad to 0
+    half way and back (minimum 0.15 rad). Each end moves, but the actuators' relative
+    motion ``dp_0 - dp_i`` is what turns them: the motion must not be certified."""
+    p0 = np.array([[0.0, -0.5, 0.5], [1.0, 0.0, 0.5], [2.0, 0.0, 0.5]])
+    p1 = p0 + np.array([[0.0, 0.5, 0.0], [0.0, -0.5, 0.0], [0.0, -0.5, 0.0]])
+    robot = Robot("sweep", p0, np.array([[0, 1], [0, 2]]), ActuatorLimits(0.05, 5.0, 0.02, min_angle=0.15))
+    cand = evaluate_constraints(robot, p0, NO_GROUND)
+    t = np.linspace(0.0, 1.0, SAMPLES)
+    P = p0[None] + t[:, None, None] * (p1 - p0)[None]
+    u, w = P[:, 1] - P[:, 0], P[:, 2] - P[:, 0]
+    ang = np.arccos(np.clip(np.einsum("ij,ij->i", u, w) / np.linalg.norm(u, axis=1) / np.linalg.norm(w, axis=1), -1, 1))
+    assert ang[0] > 0.2 and ang[-1] > 0.2 and ang.min() < 1e-3  # the premise
+    cert = certify_segment(
+        robot, p0, p1, cand, within=np.inf, terrain=None, ground=False, clearance=False, min_angle=0.15
+    )
+    assert not cert.ok and cert.failing.tolist() == cand.of_kind(ConstraintKind.ANGLE).tolist()
+    assert abs(float(cert.worst_t[0]) - 0.5) < 0.01
+
+
+def test_an_actuator_through_zero_length_is_not_certified_without_a_warning() -> None:
+    """Joint 1 passes through joint 0 (actuator (0, 1) has no direction half way): the
+    angle there is undefined, its turn rate unbounded; the angle rows of that actuator
+    fail, and the certifier neither crashes nor warns (a zero length is a case, not an
+    error)."""
+    p0 = np.array([[0.0, 0.0, 0.5], [0.5, 0.0, 0.5], [0.0, 1.0, 0.5]])
+    p1 = p0.copy()
+    p1[1, 0] = -0.5
+    lim = ActuatorLimits(min_length=0.0, max_length=5.0, diameter=0.02, min_angle=MIN_ANGLE)
+    robot = Robot("through", p0, np.array([[0, 1], [0, 2]]), lim)
+    cand = evaluate_constraints(robot, p0, NO_GROUND)
+    for within in (np.inf, 0.5):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            cert = certify_segment(
+                robot, p0, p1, cand, within=within, terrain=None, ground=False, clearance=False, min_angle=MIN_ANGLE
+            )
+        assert not cert.ok
+        assert set(cand.of_kind(ConstraintKind.ANGLE).tolist()) <= set(cert.failing.tolist())
+
+
 def _step_inputs(robot: Robot, p0: np.ndarray, p1: np.ndarray, opts: ConstraintOptions, W: float = np.inf):
     cand = Candidates(robot, p0, opts, activation=0.01, margin=1e-3, timings={"constraints": 0.0})
     cand.evaluate(W)
@@ -227,6 +271,12 @@ def test_certify_step_cuts_every_failing_row() -> None:
     v = certify_step(two, q0, x_dot, DT, cand, cuts, opts, None, None, [])
     assert not v.ok and cuts.count == 3
     assert sorted(cuts.labels) == sorted(cand.cs.describe(int(i)) for i in cert.failing)
+    for J, c, tfac, lab in zip(cuts.J, cuts.c, cuts.tfac, cuts.labels, strict=True):  # each its own row's
+        y = q0 + float(tfac[0]) * DT * x_dot.reshape(-1, 3)
+        at_y = evaluate_constraints(two, y, opts)
+        i = next(k for k in range(len(at_y)) if at_y.describe(k) == lab)
+        np.testing.assert_allclose(c, -at_y.values[i] + at_y.jacobian[i] @ y.reshape(-1), atol=1e-12)
+        np.testing.assert_allclose(J.toarray(), at_y.jacobian[i].toarray(), atol=1e-12)
 
 
 # --- obstacles ---------------------------------------------------------------------------
@@ -389,4 +439,10 @@ def test_end_rate_excess_hand_made() -> None:
     assert end_rate_excess(p0, p1, edges, exact * (1 - 1e-7), DT, rtol=1e-6) is None
     z = np.array([[0.0, 0.0, 0.5], [0.0, 0.0, 0.5]])
     with np.errstate(all="raise"):
-        assert end_rate_excess(p0, z, edges, 1.0, DT) is None
+        assert end_rate_excess(p0, z, edges, 0.01, DT) is None
+    # The limit is inclusive: a pure stretch 1 m -> 1.5 m in 0.5 s ends at exactly 1 m/s
+    # (exact in binary): within vmax = 1 (rtol 0), over vmax = 0.99.
+    s1 = np.array([[0.0, 0.0, 0.5], [1.5, 0.0, 0.5]])
+    assert end_rate_excess(p0, s1, edges, 1.0, 0.5, rtol=0.0) is None
+    rows, excess = end_rate_excess(p0, s1, edges, 0.99, 0.5, rtol=0.0)
+    assert rows.tolist() == [0] and excess[0] == pytest.approx(0.01, rel=1e-12)
