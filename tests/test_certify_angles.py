@@ -215,6 +215,32 @@ def test_an_actuator_through_zero_length_is_not_certified_without_a_warning() ->
         assert set(cand.of_kind(ConstraintKind.ANGLE).tolist()) <= set(cert.failing.tolist())
 
 
+def test_angle_tolerance_and_window_are_inclusive() -> None:
+    """A right angle held still exactly ``atol`` below its minimum (``min_angle = pi/2 +
+    atol`` with ``atol = 2**-30``: exact in binary) is satisfied, ``2 atol`` below is not.
+    A window used up exactly (within 1 rad, one actuator turning by at most 0.5 rad: the
+    bound 2 x 0.5, exact) is covered: rows outside it had ``g >= 1`` and keep ``g >= 0``."""
+    atol = 2.0**-30
+    p0 = np.array([[0.0, 0.0, 0.5], [1.0, 0.0, 0.5], [0.0, 0.0, 1.5]])
+    e = np.array([[0, 1], [0, 2]])
+    assert _angle(p0[1:2] - p0[:1], p0[2:3] - p0[:1])[0] == np.pi / 2
+    for below, ok in ((atol, True), (2 * atol, False)):
+        robot = Robot("right", p0, e, ActuatorLimits(0.05, 5.0, 0.02, min_angle=np.pi / 2 + below))
+        cand = evaluate_constraints(robot, p0, NO_GROUND)
+        kw = {"terrain": None, "ground": False, "clearance": False, "atol": atol}
+        cert = certify_segment(robot, p0, p0, cand, within=np.inf, min_angle=np.pi / 2 + below, **kw)
+        assert cert.minima[ConstraintKind.ANGLE] == -below  # the premise: exact
+        assert cert.ok is ok and (cert.failing.size == 0) is ok
+    robot = Robot("right", p0, e, ActuatorLimits(0.05, 5.0, 0.02, min_angle=0.3))
+    cand = evaluate_constraints(robot, p0, NO_GROUND, within=1.0)
+    assert cand.of_kind(ConstraintKind.ANGLE).size == 0
+    p1 = p0.copy()
+    p1[1, 1] = 0.5  # actuator (0, 1): |b| = 0.5, nearest the joint (1 m) at the start
+    cert = certify_segment(robot, p0, p1, cand, within=1.0, terrain=None, ground=False, clearance=False, min_angle=0.3)
+    assert cert.minima[ConstraintKind.ANGLE] == 0.0
+    assert cert.ok and not cert.uncovered
+
+
 def _step_inputs(robot: Robot, p0: np.ndarray, p1: np.ndarray, opts: ConstraintOptions, W: float = np.inf):
     cand = Candidates(robot, p0, opts, activation=0.01, margin=1e-3, timings={"constraints": 0.0})
     cand.evaluate(W)
