@@ -738,3 +738,31 @@ def test_ground_window_exactly_used_up_is_covered() -> None:
         cand, cert = certify(robot, p0, p0 - np.array([0.0, 0.0, drop]), opts, within=0.5)
         assert len(cand.of_kind(ConstraintKind.GROUND)) == 0
         assert cert.uncovered is not covered and cert.ok is covered
+
+
+def test_clearance_tolerance_and_window_are_inclusive() -> None:
+    """Two parallel bars held still exactly ``atol`` closer than a diameter (0.0625 m and
+    ``atol = 2**-30``: exact in binary) are satisfied, ``2 atol`` closer are not. Clearance
+    rows outside a 0.5 m window with a relative motion of exactly 0.5 m (bar (0, 1)
+    stretched by 0.25 m at each end) are covered: they had ``g >= 0.5`` and keep ``g >= 0``."""
+    atol = 2.0**-30
+    lim = ActuatorLimits(min_length=0.05, max_length=5.0, diameter=0.0625)
+    e = np.array([[0, 1], [2, 3]])
+    for closer, ok in ((atol, True), (2 * atol, False)):
+        z = 1.0 - (0.0625 - closer)
+        p0 = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [0.0, 0.0, z], [1.0, 0.0, z]])
+        robot = Robot("parallel", p0, e, lim)
+        cand = evaluate_constraints(robot, p0, ConstraintOptions(ground=False))
+        cert = certify_segment(
+            robot, p0, p0, cand, within=np.inf, terrain=None, ground=False, clearance=True, atol=atol
+        )
+        assert cert.minima[ConstraintKind.CLEARANCE] == -closer  # the premise: exact
+        assert cert.ok is ok and (cert.failing.size == 0) is ok
+    p0 = np.array([[0.0, 0.0, 2.0], [1.0, 0.0, 2.0], [0.0, 0.0, 1.0], [1.0, 0.0, 1.0]])
+    robot = Robot("apart", p0, e, lim)
+    cand = evaluate_constraints(robot, p0, ConstraintOptions(ground=False), within=0.5)
+    assert len(cand.of_kind(ConstraintKind.CLEARANCE)) == 0
+    p1 = p0 + np.array([[-0.25, 0.0, 0.0], [0.25, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    assert motion_bounds(p0, p1, None)[0] == 0.5
+    cert = certify_segment(robot, p0, p1, cand, within=0.5, terrain=None, ground=False, clearance=True)
+    assert cert.ok and not cert.uncovered and cert.minima[ConstraintKind.CLEARANCE] == 0.0
