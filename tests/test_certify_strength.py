@@ -766,3 +766,37 @@ def test_clearance_tolerance_and_window_are_inclusive() -> None:
     assert motion_bounds(p0, p1, None)[0] == 0.5
     cert = certify_segment(robot, p0, p1, cand, within=0.5, terrain=None, ground=False, clearance=True)
     assert cert.ok and not cert.uncovered and cert.minima[ConstraintKind.CLEARANCE] == 0.0
+
+
+def test_length_window_used_up_exactly_is_covered() -> None:
+    """A candidate length fails (0.5 m -> 0.25 m, minimum 0.3 m) with a window of 0.25 m
+    and a relative motion of exactly 0.25 m (exact in binary): the rows outside the window
+    had ``g >= 0.25`` and keep ``g >= 0``, so they are covered (not uncovered), while the
+    failing length makes the motion not ok."""
+    robot = Robot("bar", np.array([[0.0, 0.0, 0.5], [0.5, 0.0, 0.5]]), np.array([[0, 1]]), LIMITS)
+    p0 = robot.positions
+    p1 = p0.copy()
+    p1[1, 0] = 0.25
+    assert motion_bounds(p0, p1, None)[0] == 0.25
+    opts = ConstraintOptions(ground=False, clearance=False)
+    cand = evaluate_constraints(robot, p0, opts, within=0.25)
+    cert = certify_segment(robot, p0, p1, cand, within=0.25, terrain=None, ground=False, clearance=False)
+    assert not cert.ok and not cert.uncovered
+    assert cert.failing.tolist() == cand.of_kind(ConstraintKind.MIN_LENGTH).tolist()
+
+
+def test_uncovered_is_never_ok_even_by_round_off() -> None:
+    """``ok`` means every class is certified, inside and outside the window: a motion that
+    outgrows the clearance window by only ``atol`` (``2**-30``, exact in binary) is
+    uncovered, so not ok, though its bound ``within - rel = -atol`` is within the
+    tolerance."""
+    atol = 2.0**-30
+    p0 = np.array([[0.0, 0.0, 2.0], [1.0, 0.0, 2.0], [0.0, 0.0, 1.0], [1.0, 0.0, 1.0]])
+    robot = Robot("apart", p0, np.array([[0, 1], [2, 3]]), ActuatorLimits(0.05, 5.0, diameter=0.0625))
+    cand = evaluate_constraints(robot, p0, ConstraintOptions(ground=False), within=0.5)
+    p1 = p0.copy()
+    p1[1, 0] += 0.5 + atol
+    assert motion_bounds(p0, p1, None)[0] == 0.5 + atol
+    cert = certify_segment(robot, p0, p1, cand, within=0.5, terrain=None, ground=False, clearance=True, atol=atol)
+    assert cert.uncovered and not cert.ok
+    assert cert.minima[ConstraintKind.CLEARANCE] == -atol and cert.failing.size == 0
