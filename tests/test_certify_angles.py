@@ -404,6 +404,62 @@ def test_a_step_through_an_obstacle_is_cut_in_every_certify_mode(mode: str) -> N
             assert evaluate_constraints(robot, p0 + t * (res.positions - p0), opts).values.min() >= -1e-9
 
 
+def test_obstacle_bound_uses_the_faster_end() -> None:
+    """Joint 0 sweeps down past the box while joint 1 stays put: the bar, clear of the box
+    at both ends, passes through it half way. The bound must count the moving end's speed
+    (the still end alone would prove nothing): not certified, the box row failing."""
+    p0 = np.array([[0.2, 0.0, 0.9], [1.5, 0.0, 0.5]])
+    p1 = np.array([[0.2, 0.0, 0.1], [1.5, 0.0, 0.5]])
+    robot = Robot("pivot", p0, np.array([[0, 1]]), ActuatorLimits(0.05, 5.0, diameter=0.04))
+    opts = ConstraintOptions(ground=False, clearance=False, obstacles=OBSTACLES)
+    cand = evaluate_constraints(robot, p0, opts)
+    rows = cand.of_kind(ConstraintKind.OBSTACLE)
+    g = np.array([evaluate_constraints(robot, p0 + t * (p1 - p0), opts).values[rows] for t in np.linspace(0, 1, 51)])
+    assert g[0].min() > 0.1 and g[-1].min() > 0.1 and g.min() < -0.01  # the premise (inside: -diameter/2)
+    kw = {"within": np.inf, "terrain": None, "ground": False, "clearance": False, "obstacles": OBSTACLES}
+    cert = certify_segment(robot, p0, p1, cand, **kw)
+    assert not cert.ok and cert.failing.tolist() == [int(rows[0])]
+
+
+def test_obstacle_tolerance_and_window_are_inclusive() -> None:
+    """A bar held still exactly ``atol`` (``2**-30``) inside the clearance above a box
+    (dyadic sizes: every distance exact in binary) is satisfied, ``2 atol`` inside is not.
+    A joint moving exactly the window (0.25 m) past an obstacle outside it is covered: its
+    rows had ``g >= 0.25`` and keep ``g >= 0``. And a covered obstacle class does not undo
+    another class's uncovered bound (the clearance window outgrown by a stretch)."""
+    atol = 2.0**-30
+    box = (Box(center=(0.5, 0.0, 0.5), size=(0.25, 0.25, 0.25)),)  # top at z = 0.625
+    lim = ActuatorLimits(0.05, 5.0, diameter=0.0625)
+    kw = {"terrain": None, "ground": False, "clearance": False, "obstacles": box, "atol": atol}
+    opts = ConstraintOptions(ground=False, clearance=False, obstacles=box)
+    for inside, ok in ((atol, True), (2 * atol, False)):
+        z = 0.625 + 0.03125 - inside
+        p0 = np.array([[0.0, 0.0, z], [1.0, 0.0, z]])
+        robot = Robot("over", p0, np.array([[0, 1]]), lim)
+        cand = evaluate_constraints(robot, p0, opts)
+        cert = certify_segment(robot, p0, p0, cand, within=np.inf, **kw)
+        assert cert.minima[ConstraintKind.OBSTACLE] == -inside  # the premise: exact
+        assert cert.ok is ok and (cert.failing.size == 0) is ok
+    p0 = np.array([[0.0, 0.0, 2.0], [1.0, 0.0, 2.0]])
+    robot = Robot("high", p0, np.array([[0, 1]]), lim)
+    cand = evaluate_constraints(robot, p0, opts, within=0.25)
+    assert cand.of_kind(ConstraintKind.OBSTACLE).size == 0
+    p1 = p0.copy()
+    p1[1, 0] += 0.25
+    cert = certify_segment(robot, p0, p1, cand, within=0.25, **kw)
+    assert cert.ok and not cert.uncovered and cert.minima[ConstraintKind.OBSTACLE] == 0.0
+    # Two bars 1 m apart, stretched by 0.04 m at each end of one: rel = 0.08 outgrows a
+    # 0.05 m clearance window, while no joint moves more than 0.04 m (obstacles covered).
+    q0 = np.array([[0.0, 0.0, 3.0], [1.0, 0.0, 3.0], [0.0, 0.0, 4.0], [1.0, 0.0, 4.0]])
+    bars = Robot("bars", q0, np.array([[0, 1], [2, 3]]), lim)
+    cand = evaluate_constraints(bars, q0, ConstraintOptions(ground=False, obstacles=box), within=0.05)
+    q1 = q0 + np.array([[-0.04, 0.0, 0.0], [0.04, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    kw["clearance"] = True
+    cert = certify_segment(bars, q0, q1, cand, within=0.05, **kw)
+    assert cert.uncovered and not cert.ok
+    assert cert.minima[ConstraintKind.OBSTACLE] > 0 and cert.minima[ConstraintKind.CLEARANCE] < 0
+
+
 # --- end_rate_excess -------------------------------------------------------------------------
 
 
