@@ -120,7 +120,7 @@ def test_schur_large_sparse_path(cholmod: bool, monkeypatch: pytest.MonkeyPatch)
     monkeypatch.setattr(schur, "USE_CHOLMOD", cholmod)
     prob = random_qp(7, N=700, p=6, r=200, bounds=False)
     qp = SchurQP(prob.P, prob.q, prob.A, prob.b)
-    assert qp._F.kind in (("cholmod",) if cholmod else ("splu",)) or not cholmod
+    assert qp._F.kind == ("cholmod" if cholmod else "splu")
     out = qp.solve(prob.G, prob.h)
     assert out is not None
     assert np.allclose(out[0], solve_qp(prob, "clarabel").x, atol=1e-5)
