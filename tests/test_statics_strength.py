@@ -10,11 +10,12 @@ the carrying problem's optimum.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
-from larkit.errors import InputError, NotRigidError
+from larkit.errors import InputError, NotRigidError, SolverError
 from larkit.model import ActuatorLimits, Robot
 from larkit.robots import get_robot
 from larkit.statics import carriable, joint_loads, solve_statics
@@ -315,3 +316,252 @@ def test_a_flexible_result_has_the_documented_shapes() -> None:
     np.testing.assert_allclose(res.normals, [[0.0, 0.0, 1.0]])
     assert res.rigid is False and res.limits is robot.limits
     assert res.weight == pytest.approx(-joint_loads(robot).sum(), rel=1e-12)
+
+
+# --- Session 4: survivors of the full run with one rayon thread (out/s4/statics-before.txt) ---
+
+BASE = np.array([[np.cos(a), np.sin(a), 0.0] for a in (0.0, 2 * np.pi / 3, 4 * np.pi / 3)])
+
+
+def lever_tripod(fractions: list[float], m_base: float = 0.5, m_top: float = 3.0, h: float = 1.2) -> Robot:
+    """A tetrahedron on its base triangle whose apex sits where the lever rule gives each
+    contact the fraction ``fractions[j]`` of the weight as its normal force.
+
+    For any support the vertical reactions balance the weight and its moments about the
+    ground plane (horizontal reactions at z = 0 have none), so contact j carries
+    ``m_base g + m_top g lambda_j`` with ``lambda`` the apex's barycentric coordinates.
+    """
+    W = 3 * m_base + m_top
+    lam = (np.asarray(fractions) * W - m_base) / m_top
+    apex = lam @ BASE + [0.0, 0.0, h]
+    edges = np.array([[0, 1], [1, 2], [0, 2], [0, 3], [1, 3], [2, 3]])
+    lim = ActuatorLimits(0.1, 5.0, 0.01, max_compression=100.0, max_tension=50.0)
+    return Robot("lever", np.vstack([BASE, apex]), edges, lim, np.array([m_base] * 3 + [m_top]))
+
+
+def test_lever_rule_normal_forces() -> None:
+    """The pinned normal forces are the lever rule's, including a slight pull."""
+    for f in ([0.3, 0.3, 0.4], [0.6, 0.5, -0.1]):
+        robot = lever_tripod(f)
+        res = solve_statics(robot, robot.positions, [0, 1, 2], gravity=2.0)
+        np.testing.assert_allclose(res.normal_force, np.array(f) * res.weight, atol=1e-12 * res.weight)
+
+
+def test_unilateral_releases_the_pulling_contact_and_stops_when_it_tips() -> None:
+    """Contact 2 pulls by 1e-5 of the weight (a light robot: W = 1.2e-3 N): it is
+    released (the hardest pull, not the first contact), the rest tips, and nothing else
+    is released after that; the message says it tips."""
+    robot = lever_tripod([0.6, 0.40001, -1e-5])
+    g = 2e-4  # W = 6 kg * 2e-4 m/s^2 = 1.2e-3 N
+    pinned = solve_statics(robot, robot.positions, [0, 1, 2], gravity=g)
+    assert pinned.normal_force[2] == pytest.approx(-1e-5 * pinned.weight, rel=1e-6)
+    uni = solve_statics(robot, robot.positions, [0, 1, 2], gravity=g, contact_model="unilateral", on_flexible="nan")
+    assert uni.lifted.tolist() == [2] and uni.contacts.tolist() == [0, 1] and not uni.rigid
+    with pytest.raises(NotRigidError) as err:
+        solve_statics(robot, robot.positions, [0, 1, 2], gravity=g, contact_model="unilateral")
+    assert str(err.value).endswith(" (it tips: the contacts that would pull were released)")
+
+
+def test_unilateral_keeps_a_contact_that_pushes_barely() -> None:
+    """Contact 2 pushes with 1e-10 of the weight: nothing is released, and the result is
+    the pinned one (sigma_min computed, as pinned)."""
+    robot = lever_tripod([0.6, 0.4 - 1e-10, 1e-10])
+    pinned = solve_statics(robot, robot.positions, [0, 1, 2])
+    assert 0 < pinned.normal_force[2] < 1e-9 * pinned.weight
+    uni = solve_statics(robot, robot.positions, [0, 1, 2], contact_model="unilateral")
+    assert uni.lifted.size == 0 and uni.rigid and uni.contacts.tolist() == [0, 1, 2]
+    assert uni.sigma_min == pytest.approx(pinned.sigma_min, rel=1e-12)
+    np.testing.assert_allclose(uni.axial_force, pinned.axial_force, atol=1e-12 * pinned.weight)
+
+
+def test_without_gravity_nothing_pulls_and_nothing_lifts() -> None:
+    robot = lever_tripod([0.6, 0.5, -0.1])
+    res = solve_statics(robot, robot.positions, [0, 1, 2], gravity=0.0, contact_model="unilateral")
+    assert res.weight == 0.0 and res.lifted.size == 0 and res.rigid
+    assert np.all(res.axial_force == 0.0) and np.all(res.contact_force == 0.0)
+
+
+def test_a_pinned_flex_message_has_no_tipping_clause() -> None:
+    robot, pos, _ = wobbled("octahedron", 6)
+    with pytest.raises(NotRigidError) as err:
+        solve_statics(robot, pos, [0])
+    assert str(err.value).endswith("the elastic forces are not unique")
+
+
+def test_exactly_eight_contacts_are_listed_without_an_ellipsis() -> None:
+    big = get_robot("pyramid34")
+    flat = big.positions.copy()
+    flat[:, 1] += 0.37 * flat[:, 2]
+    flat[:, 2] = 0.0  # a planar framework flexes out of its plane
+    flat_robot = Robot("p", flat, big.edges, big.limits, big.masses)
+    with pytest.raises(NotRigidError, match=r"contacts \[0, 1, 2, 3, 4, 5, 6, 7\] pinned is not"):
+        solve_statics(flat_robot, flat, list(range(8)))
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"gravity": math.inf}, r"^gravity: must be a finite number >= 0 m/s\^2, got inf$"),
+        ({"contact_model": "sticky"}, r"^contact_model: expected 'pinned' or 'unilateral', got 'sticky'$"),
+        ({"normals": np.ones((2, 3))}, r"^normals: expected a finite \(3, 3\) array, got shape \(2, 3\)$"),
+        ({"contacts": [2, 3, 6]}, r"^contacts: vertex 6 does not exist \(there are 6 vertices\)$"),
+    ],
+)
+def test_more_bad_input_is_named(kwargs: dict, message: str) -> None:
+    robot = get_robot("octahedron")
+    args = {"contacts": [0, 1, 2], **kwargs}
+    with pytest.raises(InputError, match=message):
+        solve_statics(robot, robot.positions, args.pop("contacts"), **args)
+
+
+def test_small_gravity_is_accepted_and_scales_the_forces() -> None:
+    robot, pos, contacts = wobbled("octahedron", 8)
+    a = solve_statics(robot, pos, contacts, gravity=0.5)
+    b = solve_statics(robot, pos, contacts, gravity=G)
+    np.testing.assert_allclose(a.axial_force * (G / 0.5), b.axial_force, rtol=1e-10, atol=1e-12 * b.weight)
+
+
+def test_float32_normals_give_float64_unit_normals() -> None:
+    robot, pos, contacts = wobbled("pyramid34", 9)
+    rng = np.random.default_rng(9)
+    nrm = (np.tile([0.0, 0.0, 1.0], (len(contacts), 1)) + 0.3 * rng.normal(size=(len(contacts), 3))).astype(np.float32)
+    res = solve_statics(robot, pos, contacts, normals=nrm)
+    n64 = nrm.astype(np.float64)
+    np.testing.assert_allclose(res.normals, n64 / np.linalg.norm(n64, axis=1, keepdims=True), rtol=0, atol=1e-15)
+
+
+def test_friction_utilisation_at_zero_and_small_normal_forces() -> None:
+    """``ft / (mu fn)`` for any ``fn > 0`` (0.5 N here), inf at ``fn = 0`` exactly."""
+    robot, pos, contacts = wobbled("octahedron", 4)
+    res = solve_statics(robot, pos, contacts)
+    cf = np.zeros_like(res.contact_force)
+    cf[res.contacts] = [0.0, 0.0, 5.0]
+    cf[res.contacts[0]] = [0.1, 0.0, 0.5]
+    assert replace(res, contact_force=cf).friction_utilisation(0.5) == pytest.approx(0.1 / (0.5 * 0.5), rel=1e-12)
+    cf[res.contacts[0]] = [0.1, 0.0, 0.0]
+    assert replace(res, contact_force=cf).friction_utilisation(0.5) == math.inf
+
+
+def test_tangent_frames_are_orthonormal_for_every_normal() -> None:
+    from larkit.statics.carrying import _tangents
+
+    rng = np.random.default_rng(5)
+    nrm = np.vstack([np.eye(3), [[1, 1, 0], [1, 0, 1], [0.9, 0.1, 0.0], [-1, 0, 0]], rng.normal(size=(20, 3))])
+    nrm = nrm / np.linalg.norm(nrm, axis=1, keepdims=True)
+    t1, t2 = _tangents(nrm)
+    for a, b in ((t1, t1), (t2, t2)):
+        np.testing.assert_allclose(np.einsum("ij,ij->i", a, b), 1.0, atol=1e-14)
+    for a, b in ((t1, t2), (t1, nrm), (t2, nrm)):
+        np.testing.assert_allclose(np.einsum("ij,ij->i", a, b), 0.0, atol=1e-14)
+
+
+def cvxpy_ratio(robot: Robot, pos: np.ndarray, contacts: list[int], mu: float, gravity: float, nrm=None) -> float:
+    """The carrying problem's optimum by cvxpy, cones built on the given unit normals."""
+    import cvxpy as cp
+
+    R = unit_rows(pos, robot.edges)
+    n, m, c = robot.n_vertices, robot.n_edges, sorted(contacts)
+    nrm = np.tile([0.0, 0.0, 1.0], (len(c), 1)) if nrm is None else nrm / np.linalg.norm(nrm, axis=1, keepdims=True)
+    w = joint_loads(robot, gravity).reshape(-1)
+    t, r, rho = cp.Variable(m), cp.Variable((len(c), 3)), cp.Variable()
+    S = np.zeros((3 * n, 3 * len(c)))
+    for a, v in enumerate(c):
+        S[3 * v : 3 * v + 3, 3 * a : 3 * a + 3] = np.eye(3)
+    cons = [R.T @ t - S @ cp.reshape(r, (3 * len(c),), order="C") == w]
+    lim = robot.limits
+    if lim.max_tension is not None:
+        cons.append(t <= rho * lim.max_tension)
+    if lim.max_compression is not None:
+        cons.append(-t <= rho * lim.max_compression)
+    for a in range(len(c)):
+        fn = r[a] @ nrm[a]
+        cons.append(cp.norm(r[a] - fn * nrm[a]) <= mu * fn)
+    prob = cp.Problem(cp.Minimize(rho), cons)
+    prob.solve()
+    return float(rho.value) if prob.status == "optimal" else math.inf
+
+
+@pytest.mark.parametrize("mu", [None, 0.7, 0.9])
+def test_carrying_on_a_slope_needs_mu_above_its_tangent(mu: float | None) -> None:
+    """Every contact on a slope of tan = 0.8 (normals given tilted, 2.5 long): the
+    reactions sum to the weight, vertical, which fits in the friction cones exactly when
+    mu >= 0.8. The default mu (0.5) and 0.7 fail; 0.9 carries it, at cvxpy's optimum."""
+    robot, pos, contacts = wobbled("pyramid34", 20, amp=0.05)
+    nrm = 2.5 * np.tile([0.8, 0.0, 1.0], (len(contacts), 1))
+    kw = {} if mu is None else {"mu": mu}
+    res = carriable(robot, pos, contacts, gravity=5.0, normals=nrm, **kw)
+    assert res.feasible is (mu == 0.9)
+    if mu == 0.9:
+        assert res.load_ratio == pytest.approx(cvxpy_ratio(robot, pos, contacts, 0.9, 5.0, nrm), rel=1e-4)
+        cf = res.contact_force
+        assert cf is not None
+        np.testing.assert_allclose(cf.sum(axis=0), [0.0, 0.0, -joint_loads(robot, 5.0).sum()], atol=1e-5)
+    else:
+        assert res.load_ratio == math.inf and "Infeasible" in res.status
+
+
+def test_carrying_with_one_limit_only_against_cvxpy() -> None:
+    robot, pos, contacts = wobbled("pyramid34", 23, amp=0.05)
+    lim = robot.limits
+    only_c = ActuatorLimits(lim.min_length, lim.max_length, lim.diameter, mass=0.4, max_compression=30.0)
+    r2 = Robot("p", pos, robot.edges, only_c, robot.masses)
+    res = carriable(r2, pos, contacts, mu=0.7)
+    assert math.isfinite(res.load_ratio)
+    assert res.load_ratio == pytest.approx(cvxpy_ratio(r2, pos, contacts, 0.7, G), rel=1e-4)
+
+
+def test_carrying_feasibility_follows_the_ratio_under_scaled_limits() -> None:
+    """The load ratio is homogeneous in the limits: dividing both by s multiplies it by s;
+    feasible exactly when it is <= 1 (1.5: not; 0.8: yes)."""
+    robot, pos, contacts = wobbled("pyramid34", 24, amp=0.05)
+    base = carriable(robot, pos, contacts, mu=0.8)
+    for target, ok in ((1.5, False), (0.8, True)):
+        s = target / base.load_ratio
+        lim = replace(robot.limits, max_compression=30.0 / s, max_tension=20.0 / s)
+        res = carriable(Robot("p", pos, robot.edges, lim, robot.masses), pos, contacts, mu=0.8)
+        assert res.load_ratio == pytest.approx(target, rel=1e-4) and res.feasible is ok
+
+
+@pytest.mark.parametrize("limited", [True, False])
+def test_carrying_infeasible_when_the_load_needs_a_pull(limited: bool) -> None:
+    """Contact 2 would have to pull by 10 % of the weight (lever rule): no equilibrium in
+    the friction cones, with or without force limits; the status says so."""
+    robot = lever_tripod([0.6, 0.5, -0.1])
+    if not limited:
+        free = replace(robot.limits, max_compression=None, max_tension=None)
+        robot = Robot("l", robot.positions, robot.edges, free, robot.masses)
+    res = carriable(robot, robot.positions, [0, 1, 2], mu=0.8)
+    assert res.feasible is False and res.axial_force is None and res.contact_force is None
+    assert "Infeasible" in res.status
+    assert (res.load_ratio == math.inf) if limited else math.isnan(res.load_ratio)
+
+
+def test_carrying_prints_nothing(capfd: pytest.CaptureFixture[str]) -> None:
+    robot, pos, contacts = wobbled("octahedron", 25)
+    carriable(robot, pos, contacts)
+    out, err = capfd.readouterr()
+    assert out == "" and err == ""
+
+
+def test_carrying_solver_failures_are_named(monkeypatch: pytest.MonkeyPatch) -> None:
+    import clarabel
+
+    robot, pos, contacts = wobbled("pyramid34", 26)
+    real = clarabel.DefaultSettings
+
+    def one_iteration():
+        s = real()
+        s.max_iter = 1
+        return s
+
+    monkeypatch.setattr(clarabel, "DefaultSettings", one_iteration)
+    with pytest.raises(SolverError, match=r"^clarabel: MaxIterations on the carrying problem$"):
+        carriable(robot, pos, contacts)
+    monkeypatch.setattr(clarabel, "DefaultSettings", real)
+
+    def refuses(*args, **kwargs):
+        raise ValueError("bad data")
+
+    monkeypatch.setattr(clarabel, "DefaultSolver", refuses)
+    with pytest.raises(SolverError, match=r"^clarabel failed on the carrying problem: bad data$"):
+        carriable(robot, pos, contacts)
