@@ -53,7 +53,8 @@ class StaticsResult:
     sigma_min : float
         Smallest singular value of the unit-row rigidity matrix restricted to the free
         coordinates (dimensionless): the distance of the supported framework from a
-        mechanism. Forces grow like ``weight / sigma_min`` as it approaches zero.
+        mechanism. Forces grow like ``weight / sigma_min`` as it approaches zero. inf when
+        every joint is held (nothing can move).
     weight : float
         Total weight carried (N).
     displacement : ndarray, shape (n, 3)
@@ -197,6 +198,8 @@ class _Factor:
 
     def lambda_min(self) -> float:
         """Smallest eigenvalue of K_ff: Lanczos on the inverse, through the factor."""
+        if self.K.shape[0] == 0:  # every joint held: nothing can move, no mechanism at all
+            return math.inf
         if self.dense:
             return float(scipy.linalg.eigvalsh(self.K, subset_by_index=[0, 0])[0])
         N = self.K.shape[0]
@@ -206,6 +209,8 @@ class _Factor:
 
     def pivot_min(self) -> float:
         """A cheap lower bound on the scale of K's smallest eigenvalue: its smallest pivot."""
+        if self.K.shape[0] == 0:  # every joint held (see lambda_min)
+            return math.inf
         if self.dense:
             return float(np.min(np.diag(self.cho[0])) ** 2)
         return float(np.min(np.abs(self.lu.U.diagonal())))
