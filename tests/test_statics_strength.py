@@ -565,3 +565,101 @@ def test_carrying_solver_failures_are_named(monkeypatch: pytest.MonkeyPatch) -> 
     monkeypatch.setattr(clarabel, "DefaultSolver", refuses)
     with pytest.raises(SolverError, match=r"^clarabel failed on the carrying problem: bad data$"):
         carriable(robot, pos, contacts)
+
+
+def test_every_joint_held_carries_its_own_weight() -> None:
+    """All joints pinned: nothing can move, so no actuator strains (t = 0) and each contact
+    holds its own joint's load; rigid with sigma_min inf (NaN without sigma); the
+    derivatives vanish (t stays 0 whatever the positions)."""
+    from larkit.statics.sensitivity import statics_jacobians
+
+    robot, pos, _ = wobbled("octahedron", 11)
+    everyone = np.arange(robot.n_vertices)
+    for want in (True, False):
+        res = solve_statics(robot, pos, everyone, sigma=want)
+        assert res.rigid and (res.sigma_min == math.inf if want else math.isnan(res.sigma_min))
+        assert np.all(res.axial_force == 0.0) and np.all(res.displacement == 0.0)
+        np.testing.assert_array_equal(res.contact_force, -joint_loads(robot))
+        dt, dr = statics_jacobians(robot, pos, res)
+        assert dt.shape == (robot.n_edges, 3 * robot.n_vertices) and not dt.any() and not dr.any()
+
+
+def test_three_legs_alone_are_a_square_rigid_support() -> None:
+    """Three legs meeting at an apex, no base actuators: 3 free coordinates, 3 rows, rigid;
+    the legs' forces are the apex's 3 x 3 equilibrium solve."""
+    pos = np.vstack([BASE, [0.2, -0.1, 1.1]])
+    lim = ActuatorLimits(0.1, 5.0, 0.01)
+    robot = Robot("legs", pos, np.array([[0, 3], [1, 3], [2, 3]]), lim, np.array([1.0, 1.0, 1.0, 2.0]))
+    res = solve_statics(robot, pos, [0, 1, 2])
+    assert res.rigid
+    dirs = (pos[3] - pos[:3]) / np.linalg.norm(pos[3] - pos[:3], axis=1)[:, None]
+    t = np.linalg.solve(dirs.T, np.array([0.0, 0.0, -2.0 * G]))  # sum_k t_k d_k = w at the apex
+    np.testing.assert_allclose(res.axial_force, t, rtol=1e-10)
+
+
+def tilted_near_flat(eps: float) -> tuple[Robot, np.ndarray, list[int], float, float]:
+    """pyramid34 squashed flat, bumped out of its plane by ``eps`` (m, per joint) and
+    tilted; pinned at 9 joints. Returns the robot, positions, contacts, the smallest
+    singular value of R_f by a dense SVD, and the documented rank tolerance
+    ``rank_rtol * max(shape) * sqrt(||R_f||_1 ||R_f||_inf)`` (a bound on ||R_f||_2)."""
+    from scipy.spatial.transform import Rotation
+
+    from larkit.tolerances import TOL
+
+    big = get_robot("pyramid34")
+    flat = big.positions.copy()
+    flat[:, 1] += 0.37 * flat[:, 2]
+    flat[:, 2] = 0.0
+    bump = np.random.default_rng(0).normal(size=len(flat))
+    Q = Rotation.from_rotvec([0.3, -0.5, 0.2]).as_matrix()
+    pos = (flat + eps * bump[:, None] * [0.0, 0.0, 1.0]) @ Q.T
+    contacts = list(range(9))
+    held = np.zeros(3 * len(pos), dtype=bool)
+    held[: 3 * 9] = True
+    Rf = unit_rows(pos, big.edges)[:, ~held]
+    a = np.abs(Rf)
+    tol = TOL.rank_rtol * max(Rf.shape) * math.sqrt(a.sum(axis=0).max() * a.sum(axis=1).max())
+    return Robot("p", pos, big.edges, big.limits, big.masses), pos, contacts, float(np.linalg.svd(Rf)[1].min()), tol
+
+
+@pytest.mark.parametrize("ratio", [0.8, 3.0])
+def test_rigidity_is_decided_at_the_rank_tolerance(ratio: float) -> None:
+    """A near-flat framework whose smallest singular value (dense SVD, linear in the bump:
+    calibrated here) is 0.8 or 3 times the rank tolerance: flexible below, rigid above,
+    and then sigma_min is the SVD's."""
+    _, _, _, s1, tol = tilted_near_flat(1e-5)
+    robot, pos, contacts, s, tol = tilted_near_flat(1e-5 * ratio * tol / s1)
+    assert s / tol == pytest.approx(ratio, rel=0.02)
+    res = solve_statics(robot, pos, contacts, on_flexible="nan")
+    assert res.rigid is (ratio > 1)
+    if res.rigid:
+        assert res.sigma_min == pytest.approx(s, rel=1e-3)
+
+
+@pytest.mark.parametrize("eps", [1e-6, 1e-5])
+def test_without_sigma_a_vanishing_pivot_means_flexible(eps: float) -> None:
+    """The no-sigma path: flexible exactly when the smallest Cholesky pivot of K_ff / k
+    (numpy's, no pivoting, as the dense factor) is below the squared rank tolerance."""
+    robot, pos, contacts, _, tol = tilted_near_flat(eps)
+    held = np.zeros(3 * len(pos), dtype=bool)
+    held[: 3 * 9] = True
+    Rf = unit_rows(pos, robot.edges)[:, ~held]
+    pivot = float(np.min(np.diag(np.linalg.cholesky(Rf.T @ Rf)) ** 2))
+    res = solve_statics(robot, pos, contacts, on_flexible="nan", sigma=False)
+    assert res.rigid is (pivot > tol**2)
+    assert (pivot > tol**2) is (eps == 1e-5)  # both sides are tested
+
+
+def test_factor_boundary_accuracy_and_reproducibility() -> None:
+    """``_Factor`` is dense up to DENSE_LIMIT inclusive; the sparse smallest eigenvalue of
+    a random spectrum is accurate to 1e-6 (eigvalsh of the diagonal: its minimum) and the
+    same, bit for bit, when computed again."""
+    import scipy.sparse as sp
+
+    assert eq._Factor(sp.identity(eq.DENSE_LIMIT, format="csc")).dense
+    d = 1.0 + np.random.default_rng(0).random(400)
+    fac = eq._Factor(sp.diags(d, format="csc"))
+    assert not fac.dense
+    lam = fac.lambda_min()
+    assert lam == pytest.approx(d.min(), rel=1e-6)
+    assert fac.lambda_min() == lam
