@@ -663,3 +663,15 @@ def test_factor_boundary_accuracy_and_reproducibility() -> None:
     lam = fac.lambda_min()
     assert lam == pytest.approx(d.min(), rel=1e-6)
     assert fac.lambda_min() == lam
+
+
+def test_float32_or_integer_positions_give_the_float64_forces() -> None:
+    robot, pos, contacts = wobbled("octahedron", 12)
+    ref = solve_statics(robot, pos.astype(np.float32).astype(np.float64), contacts)
+    res = solve_statics(robot, pos.astype(np.float32), contacts)
+    np.testing.assert_allclose(res.axial_force, ref.axial_force, rtol=1e-12, atol=1e-12 * ref.weight)
+    grid = get_robot("octahedron")
+    ints = np.rint(grid.positions * 4).astype(np.int64)
+    a = solve_statics(grid, ints, [0, 1, 2])
+    b = solve_statics(grid, ints.astype(np.float64), [0, 1, 2])
+    np.testing.assert_array_equal(a.axial_force, b.axial_force)
