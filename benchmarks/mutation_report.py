@@ -24,6 +24,7 @@ import argparse
 import json
 import sys
 import tomllib
+from collections.abc import Callable
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -42,13 +43,14 @@ def _file_of(name: str) -> str:
     return name.split(".x")[0]
 
 
-def collect(module: str, before: list[Path], recheck: list[Path], commands: list[str]) -> Path:
+def collect(module: str, before: list[Path], recheck: list[Path], commands: list[str], full_after: bool) -> Path:
     status_before: dict[str, str] = {}
     for p in before:
         status_before.update(_statuses(p, "status"))
-    after = dict(status_before)
+    after = {} if full_after else dict(status_before)
     for p in recheck:  # a stopped re-check holds only the mutants it reached
-        after.update({n: s for n, s in _statuses(p, "recheck").items() if s != "not checked" and n in after})
+        got = _statuses(p, "recheck")
+        after.update({n: s for n, s in got.items() if s != "not checked" and (full_after or n in after)})
     out = RESULTS / f"{module}.json"
     out.parent.mkdir(parents=True, exist_ok=True)
     data = {"module": module, "commands": commands, "before": encode(status_before), "after": encode(after)}
@@ -96,14 +98,14 @@ def _pct(part: int, whole: int) -> str:
     return f"{100 * part / whole:.1f} %" if whole else "–"
 
 
-def _row(label: str, data: dict[str, dict[str, str]], names: list[str], equivalents: dict[str, str]) -> str:
-    b = _tally(data["before"], names, {})
-    a = _tally(data["after"], names, equivalents)
+def _row(label: str, data: dict[str, dict[str, str]], keep: Callable[[str], bool], equivalents: dict[str, str]) -> str:
+    b = _tally(data["before"], [n for n in data["before"] if keep(n)], {})
+    a = _tally(data["after"], [n for n in data["after"] if keep(n)], equivalents)
     left = a["survived"] + a["no_tests"] + a["unrun"]
     return (
         f"| {label} | {b['mutants']} | {b['killed']} | {b['mutants'] - b['killed']} "
         f"| {_pct(b['killed'], b['mutants'])} "
-        f"| {a['killed']} ({a['timeout']}) | {a['equivalent']} | {left} "
+        f"| {a['mutants']} | {a['killed']} ({a['timeout']}) | {a['equivalent']} | {left} "
         f"| {_pct(a['killed'] + a['equivalent'], a['mutants'])} |"
     )
 
@@ -119,9 +121,9 @@ def block() -> str:
     lines.append("")
     head = (
         "| module | mutants | before: killed | before: not killed | before: score "
-        "| after: killed (of which timeouts) | after: equivalent | after: left | after: score |"
+        "| after: mutants | after: killed (of which timeouts) | after: equivalent | after: left | after: score |"
     )
-    sep = "|---|---|---|---|---|---|---|---|---|"
+    sep = "|---|---|---|---|---|---|---|---|---|---|"
     runs = sorted(RESULTS.glob("*.json"))
     order = {m.name: i for i, m in enumerate(MODULES)}
     datas = sorted((json.loads(p.read_text()) for p in runs), key=lambda d: order.get(d["module"], 99))
@@ -129,13 +131,11 @@ def block() -> str:
         d["before"], d["after"] = decode(d["before"]), decode(d["after"])
     lines += ["Per module:", "", head, sep]
     for d in datas:
-        lines.append(_row(f"**{d['module']}**", d, sorted(d["before"]), equivalents))
+        lines.append(_row(f"**{d['module']}**", d, lambda n: True, equivalents))
     lines += ["", "Per source file:", "", head.replace("| module |", "| file |"), sep]
     for d in datas:
-        files = sorted({_file_of(n) for n in d["before"]})
-        for f in files:
-            names = sorted(n for n in d["before"] if _file_of(n) == f)
-            lines.append(_row(f"`{f}`", d, names, equivalents))
+        for f in sorted({_file_of(n) for n in d["before"]} | {_file_of(n) for n in d["after"]}):
+            lines.append(_row(f"`{f}`", d, lambda n, f=f: _file_of(n) == f, equivalents))
     lines += ["", "Made by (each module's `commands` in `docs/results/mutation/MODULE.json`):", ""]
     for d in datas:
         for c in d["commands"]:
@@ -172,13 +172,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--collect", choices=[m.name for m in MODULES], help="record this module's runs")
     ap.add_argument("--before", type=Path, action="append", default=[], help="a full run's --json (or mutants/ dir)")
     ap.add_argument("--recheck", type=Path, action="append", default=[], help="a --mutant re-check's --json")
+    ap.add_argument(
+        "--full-after",
+        action="store_true",
+        help="the --recheck files are full runs with the final tests: they alone are the after",
+    )
     ap.add_argument("--command", action="append", default=[], help="a command that made these runs (for the docs)")
     ap.add_argument("--write", type=Path, help="replace the block in this file instead of printing it")
     args = ap.parse_args(argv)
     if args.collect:
         if not args.before:
             ap.error("--collect needs --before")
-        print(collect(args.collect, args.before, args.recheck, args.command))
+        print(collect(args.collect, args.before, args.recheck, args.command, args.full_after))
         return 0
     new = block()
     if args.write:

@@ -44,7 +44,8 @@ def _statuses(path: Path, key: str) -> dict[str, str]:
         return out
     for result in json.loads(path.read_text())["results"]:
         # a full run holds "status"; a --mutant run (a part of a module) "recheck": either is a before
-        out.update(result.get(key) or (result.get("recheck") if key == "status" else None) or {})
+        other = "recheck" if key == "status" else "status"  # a full run serves as a re-check of every mutant
+        out.update(result.get(key) or result.get(other) or {})
     return out
 
 
