@@ -73,7 +73,12 @@ MODULES = (
             "src/larkit/check_common.py",
             "src/larkit/check_obstacles.py",
         ),
-        ("tests/test_check.py", "tests/test_check_between.py", "tests/test_check_strength.py"),
+        (
+            "tests/test_check.py",
+            "tests/test_check_between.py",
+            "tests/test_check_strength.py",
+            "tests/test_check_full.py",
+        ),
     ),
     Module(
         "rolling-contacts",

@@ -1,0 +1,184 @@
+"""The independent checker's strength, part 2 (issue 22, the full mutation run of session 4).
+
+Properties the survivors of the full run of the ``checker`` module broke. As in
+``test_check_strength.py`` every expected value comes from an independent route: brute
+force over every pair with the constraint layer's segment distance, dense sampling of the
+straight motion, or a hand-built case whose answer is derived by hand.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from larkit.check import check_trajectory
+from larkit.check_common import _near_pairs
+from larkit.constraints import segment_distance
+from larkit.trajectory import Trajectory
+
+
+def traj(frames, edges, *, dt: float = 0.1, terrain=None, **kw) -> Trajectory:
+    P = np.asarray(frames, dtype=float)
+    return Trajectory(
+        positions=P,
+        edges=np.asarray(edges, dtype=np.int64),
+        time=dt * np.arange(len(P)),
+        min_length=kw.pop("min_length", 0.01),
+        max_length=kw.pop("max_length", 5.0),
+        diameter=kw.pop("diameter", 0.05),
+        terrain=None if terrain is None else json.dumps(terrain),
+        **kw,
+    )
+
+
+def _brute_pairs(pos: np.ndarray, edges: np.ndarray, radius: float) -> set[tuple[int, int]]:
+    """Every disjoint actuator pair closer than ``radius``, by the constraint layer's segment distance."""
+    m = edges.shape[0]
+    a, b = np.triu_indices(m, 1)
+    disjoint = np.array([not set(edges[i]) & set(edges[j]) for i, j in zip(a, b, strict=True)], dtype=bool)
+    a, b = a[disjoint], b[disjoint]
+    d = segment_distance(pos[edges[a, 0]], pos[edges[a, 1]], pos[edges[b, 0]], pos[edges[b, 1]]).distance
+    return set(zip(a[d < radius].tolist(), b[d < radius].tolist(), strict=True))
+
+
+# --- the large robots' pair search (check_common._near_pairs) -------------------------------------
+
+
+@pytest.mark.parametrize(("length", "gap", "radius"), [(1.0, 0.25, 0.3), (1.0, 0.29, 0.3), (0.2, 0.25, 0.3)])
+def test_near_pairs_finds_a_parallel_pair_closer_than_a_radius_beyond_the_spacing(
+    length: float, gap: float, radius: float
+) -> None:
+    """Two parallel actuators ``gap`` apart, samples facing each other: the samples are
+    exactly ``gap`` apart, so the search must query at least ``radius`` (plus the spacing),
+    for a radius near, or larger than, the spacing ``h = length / 2``."""
+    pos = np.array([[0, 0, 0], [length, 0, 0], [0, gap, 0], [length, gap, 0], [5, 5, 5], [5 + length, 5, 5]])
+    edges = np.array([[0, 1], [2, 3], [4, 5]])
+    assert _brute_pairs(pos, edges, radius) == {(0, 1)}
+    assert _near_pairs(pos, edges, radius).tolist() == [[0, 1]]
+
+
+@pytest.mark.parametrize("first", [True, False])
+def test_near_pairs_samples_reach_both_ends_of_every_actuator(first: bool) -> None:
+    """An actuator's end ``b`` 0.09 m from another actuator whose own samples (0.5 m apart)
+    straddle the closest point: found only if every actuator, the first one included, is
+    sampled at both its ends (a radius of 0.1 m; the spacing h = 0.5 m)."""
+    near = [[0, 0, 0], [1, 0, 0]]  # its end (1, 0, 0) is 0.09 m from the other actuator
+    other = [[1.09, -0.25, 0], [1.09, 0.75, 0]]  # samples at y = -0.25, 0.25, 0.75
+    pos = np.array(near + other if first else other + near, dtype=float)
+    edges = np.array([[0, 1], [2, 3]]) if first else np.array([[2, 3], [0, 1]])
+    assert _brute_pairs(pos, edges, 0.1) == {(0, 1)}
+    assert _near_pairs(pos, edges, 0.1).tolist() == [[0, 1]]
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_near_pairs_keeps_every_pair_for_radii_around_the_spacing(seed: int) -> None:
+    """Random lattices of short actuators, radii from a tenth of the sample spacing to
+    three times it: every disjoint pair closer than the radius is returned (brute force)."""
+    rng = np.random.default_rng(100 + seed)
+    n = 40
+    pos = rng.random((n, 3)) * 2.0
+    edges = np.unique(np.sort(rng.integers(0, n, size=(200, 2)), axis=1), axis=0)
+    edges = edges[edges[:, 0] != edges[:, 1]][:80]
+    h = float(np.median(np.linalg.norm(pos[edges[:, 1]] - pos[edges[:, 0]], axis=1))) / 2
+    found = 0
+    for radius in (0.1 * h, 0.6 * h, 1.0 * h, 1.4 * h, 3.0 * h):
+        must = _brute_pairs(pos, edges, radius)
+        got = set(map(tuple, _near_pairs(pos, edges, radius).tolist()))
+        assert must <= got, radius
+        found += len(must)
+    assert found > 0
+
+
+# --- between frames on the large robots' path (check_between._clearance_between_large) ----------
+
+
+def _short_pair(z0: float, z1: float) -> tuple[list, list]:
+    """Actuator 0-1 (0.02 m along x at z = 1) and 2-3 (0.02 m along y under it at height
+    ``z0``, moving to ``z1``): short actuators, so the pair search's spacing is 0.01 m."""
+    A = [[0, 0, 1.0], [0.02, 0, 1.0]]
+    return [*A, [0.01, -0.01, z0], [0.01, 0.01, z0]], [*A, [0.01, -0.01, z1], [0.01, 0.01, z1]]
+
+
+def test_large_path_reach_is_the_step_to_the_next_frame(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Actuator 2-3 rises 0.8 m through actuator 0-1 and back (frames 0, 1, 0): both steps
+    cross, so both are found. The first step's reach must come from frame 1, not from the
+    frame before it (for step 0 the last frame, equal to frame 0: no motion, no reach)."""
+    import larkit.check_common as common
+
+    monkeypatch.setattr(common, "_ALL_PAIRS_MAX", 0)
+    f0, f1 = _short_pair(0.6, 1.4)
+    r = check_trajectory(traj([f0, f1, f0], [[0, 1], [2, 3]]))["clearance_between"]
+    # the pair meets (distance 0) half way through each step
+    assert not r.ok and r.n_violations == 2 and r.frame == 0 and r.members == (0, 1)
+    assert r.worst == pytest.approx(-0.05, abs=1e-6)
+
+
+def test_large_path_keeps_a_pair_at_the_edge_of_its_reach(monkeypatch: pytest.MonkeyPatch) -> None:
+    """With a coarse tolerance (atol 0.1 m, diameter 0.5 m) the pair search may not shrink
+    its radius below ``diameter + reach``: actuator 2-3 starts 0.6 m under 0-1 and rises
+    0.24 m (reach 0.48 m), ending 0.36 m away, a violation of 0.14 m > atol; brute force on
+    the densely sampled step agrees with the all-pairs path."""
+    import larkit.check_common as common
+
+    f0, f1 = _short_pair(0.4, 0.64)
+    t = traj([f0, f1], [[0, 1], [2, 3]], diameter=0.5)
+    small = check_trajectory(t, 0.1)["clearance_between"]
+    monkeypatch.setattr(common, "_ALL_PAIRS_MAX", 0)
+    large = check_trajectory(t, 0.1)["clearance_between"]
+    s = np.linspace(0.0, 1.0, 1001)[:, None, None]
+    Q = np.asarray(f0)[None] + s * (np.asarray(f1) - np.asarray(f0))[None]
+    brute = float(np.min(segment_distance(Q[:, 0], Q[:, 1], Q[:, 2], Q[:, 3]).distance)) - 0.5
+    assert brute == pytest.approx(0.36 - 0.5, abs=1e-9)
+    for r in (small, large):
+        assert not r.ok and r.n_violations == 1 and r.members == (0, 1)
+        assert r.worst == pytest.approx(brute, abs=1e-9)  # the minimum is at the step's end, a sample
+
+
+def test_large_path_at_zero_tolerance(monkeypatch: pytest.MonkeyPatch) -> None:
+    """``atol = 0`` is a valid tolerance (every value must be >= 0): the large robots'
+    path checks the crossing of the first test here with it, the same as all pairs."""
+    import larkit.check_common as common
+
+    f0, f1 = _short_pair(0.6, 1.4)
+    t = traj([f0, f1], [[0, 1], [2, 3]])
+    small = check_trajectory(t, 0.0)["clearance_between"]
+    monkeypatch.setattr(common, "_ALL_PAIRS_MAX", 0)
+    large = check_trajectory(t, 0.0)["clearance_between"]
+    for r in (small, large):
+        assert not r.ok and r.n_violations == 1 and r.members == (0, 1)
+        assert r.worst == pytest.approx(-0.05, abs=1e-12)  # they meet at s = 0.5, a sample
+
+
+# --- joint angles between frames (check_between._angles_between) ---------------------------------
+
+
+def _angle_dip(L: float, s_star: float, depth: float, moving_first: bool) -> Trajectory:
+    """Joint 0 with an actuator to joint 1 (fixed, along +x, length L) and one to joint 2,
+    which moves on a straight line at height ``depth`` across the x axis at ``s_star``: the
+    angle is smallest, ``atan(depth / L)`` by hand, at ``s_star``; both ends open wide.
+    ``moving_first``: the moving actuator is actuator 0 (the first of the joint's pair)."""
+    a, b = 2.0 * L * s_star, 2.0 * L * (1 - s_star)
+    base = [[0, 0, 1.0], [L, 0, 1.0]]
+    f0, f1 = [*base, [L, -a, 1.0 + depth]], [*base, [L, b, 1.0 + depth]]
+    edges = [[0, 2], [0, 1]] if moving_first else [[0, 1], [0, 2]]
+    return traj([f0, f1], edges, min_angle=0.3, max_length=50.0, min_length=0.01)
+
+
+@pytest.mark.parametrize("moving_first", [True, False])
+@pytest.mark.parametrize("L", [0.2, 5.0])
+def test_an_angle_closing_between_samples_whichever_actuator_moves(moving_first: bool, L: float) -> None:
+    """The rate bound of a joint angle must count the motion of both actuators, each divided
+    by its own smallest length: the minimum (at the non-dyadic s = 1/3) is found and valued
+    exactly (by hand) whether the moving actuator is the first or the second of the pair,
+    short or long."""
+    s_star = 1.0 / 3.0
+    depth = 0.1 * L * math.tan(0.3)
+    rep = check_trajectory(_angle_dip(L, s_star, depth, moving_first))
+    assert rep["angle"].ok  # both frames open wide
+    r = rep["angle_between"]
+    assert not r.ok and r.members == (0, 0, 1)
+    assert r.worst == pytest.approx(math.atan(depth / L) - 0.3, abs=1e-6)
+    assert f"at s={s_star:.3f}, between frames 0 and 1" in r.where
