@@ -182,3 +182,111 @@ def test_an_angle_closing_between_samples_whichever_actuator_moves(moving_first:
     assert not r.ok and r.members == (0, 0, 1)
     assert r.worst == pytest.approx(math.atan(depth / L) - 0.3, abs=1e-6)
     assert f"at s={s_star:.3f}, between frames 0 and 1" in r.where
+    assert r.unit == "rad"
+
+
+def _counting(monkeypatch: pytest.MonkeyPatch, limit: int = 100_000) -> list[int]:
+    """Count the rows ``lipschitz_minimum`` evaluates in ``check_between`` (raising past
+    ``limit``, so that a runaway bisection fails at once instead of running for minutes)."""
+    import larkit.check_between as cb
+
+    calls: list[int] = []
+    orig = cb.lipschitz_minimum
+
+    def spy(g, lip, atol, max_depth=cb.MAX_DEPTH):  # type: ignore[no-untyped-def]
+        def counted(r: np.ndarray, s: np.ndarray) -> np.ndarray:
+            calls.append(r.size)
+            if sum(calls) > limit:
+                raise AssertionError(f"more than {limit} evaluations: a runaway bisection")
+            return g(r, s)
+
+        return orig(counted, lip, atol, max_depth)
+
+    monkeypatch.setattr(cb, "lipschitz_minimum", spy)
+    return calls
+
+
+def test_a_joint_angle_at_an_actuator_through_zero_length_is_not_bisected(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Actuator 0-1 shrinks through zero length (its end passes through joint 0): the rate
+    bound of its joint angles is infinite, so the row is undecided at once (reported as the
+    violation it may be), never halved 24 times (2^24 evaluations). The angle there is
+    sampled as 0 (a zero-length actuator has no direction): worst = -min_angle."""
+    calls = _counting(monkeypatch)
+    f0 = [[0, 0, 0.5], [1, 0, 0.5], [0, 1, 0.5]]
+    f1 = [[0, 0, 0.5], [-1, 0, 0.5], [0, 1, 0.5]]
+    r = check_trajectory(traj([f0, f1], [[0, 1], [0, 2]], min_angle=0.2, min_length=0.0))["angle_between"]
+    assert not r.ok and r.members == (0, 0, 1)
+    assert r.worst == -math.inf or r.worst == pytest.approx(-0.2)
+    assert sum(calls) <= 10  # the ends of the one angle row, and the ground's and clearance's (none)
+
+
+def _still(u: np.ndarray, w: np.ndarray) -> Trajectory:
+    """Joint 0 at the origin with actuators to ``u`` and ``w``, held still for one step
+    (the ground is switched off: the joints may sit below z = 0)."""
+    f = [[0.0, 0.0, 0.0], list(u), list(w)]
+    return traj([f, f], [[0, 1], [0, 2]], min_angle=0.2, extra={"ground": np.array([False])})
+
+
+@pytest.mark.parametrize(("sign", "angle"), [(2.0, 0.0), (-1.0, math.pi)])
+def test_joint_angles_of_parallel_actuators_are_0_or_pi_despite_round_off(sign: float, angle: float) -> None:
+    """Two actuators at a joint along the same line, the same way (angle 0) or opposite
+    ways (angle pi): with this direction the cosine rounds to 1 + 2e-16 (or -1 - 2e-16), out
+    of arccos's domain; both the frame check and the check between frames still report the
+    angle, 0 or pi, not NaN."""
+    u = np.array([1.304, 0.947, -0.704])
+    w = sign * u
+    cos = np.sum(u * w) / (np.linalg.norm(u) * np.linalg.norm(w))
+    assert abs(cos) > 1.0  # the round-off the checker must absorb
+    rep = check_trajectory(_still(u, w))
+    for name in ("angle", "angle_between"):
+        r = rep[name]
+        assert r.worst == pytest.approx(angle - 0.2, abs=1e-7), name
+        assert r.ok == (angle > 0) and r.members == (0, 0, 1), name
+
+
+# --- clearance between frames: the pair's rate bound (check_between._refine_pairs) ----------------
+
+
+@pytest.mark.parametrize("shift", [[100.0, 0.0, 0.0], [0.0, -30.0, 7.0]])
+def test_a_pair_translated_together_is_certified_from_its_two_ends(
+    shift: list[float], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Two parallel actuators 0.3 m apart (diameter 0.05) carried together by a long
+    translation: the distance never changes, and a translation common to the pair moves no
+    distance, so the pair's rate bound is 0 and the pair is certified from the step's two
+    ends (two evaluations), at its exact clearance 0.25 m."""
+    calls = _counting(monkeypatch)
+    f0 = np.array([[0, 0, 1.0], [1, 0, 1.0], [0, 0.3, 1.0], [1, 0.3, 1.0]])
+    f1 = f0 + np.array(shift)
+    r = check_trajectory(traj([f0, f1], [[0, 1], [2, 3]]))["clearance_between"]
+    assert r.ok and r.members == (0, 1) and r.worst == pytest.approx(0.25, abs=1e-12)
+    assert calls == [1, 1]  # the pair's row at s = 0 and s = 1; nothing halved
+
+
+# --- the ground during a roll (check_between._ground, _arc_text) ---------------------------------
+
+
+def test_a_roll_below_the_ground_says_where_along_the_arc() -> None:
+    """A rigid rotation by 120 degrees about the horizontal axis y = 0, z = 0.5, that
+    passes a joint below the ground: the text names the lowest joint and the angle turned
+    when it is lowest (of 2.0944 rad), as dense sampling of each joint's arc finds them."""
+    h = 0.5
+    mid = np.array([[0, -0.1, -0.2], [1, -0.1, -0.2], [0.5, 0.1, -0.25], [0.5, 0, 0.2]])
+
+    def rot(P: np.ndarray, phi: float) -> np.ndarray:
+        c, s = math.cos(phi), math.sin(phi)
+        R = np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+        return (P - [0, 0, h]) @ R.T + [0, 0, h]
+
+    f0, f1 = rot(mid, -math.pi / 3), rot(mid, math.pi / 3)
+    E = [[0, 1], [0, 2], [0, 3], [1, 2], [1, 3], [2, 3]]
+    rep = check_trajectory(traj([f0, f1], E, rolled=np.array([False, True]), max_length=3.0, format_version=2))
+    r = rep["ground_between"]
+    phis = np.linspace(-math.pi / 3, math.pi / 3, 200_001)
+    z = np.stack([h + np.cos(phis) * (p[2] - h) + np.sin(phis) * p[1] for p in mid])  # (4, phis)
+    v, at = np.unravel_index(np.argmin(z), z.shape)
+    assert not r.ok and r.members == (v,) and r.worst == pytest.approx(z.min(), abs=1e-6)
+    head = f"vertex {v} during the roll (at "
+    assert r.where.startswith(head) and r.where.endswith(" of 2.0944 rad), between frames 0 and 1")
+    turned = float(r.where[len(head) :].split()[0])
+    assert turned == pytest.approx(phis[at] + math.pi / 3, abs=2e-3)
