@@ -140,14 +140,19 @@ def test_large_path_keeps_a_pair_at_the_edge_of_its_reach(monkeypatch: pytest.Mo
 def test_large_path_at_zero_tolerance(monkeypatch: pytest.MonkeyPatch) -> None:
     """``atol = 0`` is a valid tolerance (every value must be >= 0): the large robots'
     path checks the crossing of the first test here with it, the same as all pairs."""
+    import larkit.check as check_mod
     import larkit.check_common as common
 
     f0, f1 = _short_pair(0.6, 1.4)
     t = traj([f0, f1], [[0, 1], [2, 3]])
-    small = check_trajectory(t, 0.0)["clearance_between"]
+    small = check_trajectory(t, 0.0)
     monkeypatch.setattr(common, "_ALL_PAIRS_MAX", 0)
-    large = check_trajectory(t, 0.0)["clearance_between"]
-    for r in (small, large):
+    monkeypatch.setattr(check_mod, "_ALL_PAIRS_MAX", 0)
+    monkeypatch.setattr(check_mod, "_near_pairs", _bounded(check_mod._near_pairs))
+    large = check_trajectory(t, 0.0)
+    for rep in (small, large):  # the frames are 0.4 m apart: clear
+        assert rep["clearance"].ok and rep["clearance"].worst == pytest.approx(0.4 - 0.05, abs=1e-12)
+    for r in (small["clearance_between"], large["clearance_between"]):
         assert not r.ok and r.n_violations == 1 and r.members == (0, 1)
         assert r.worst == pytest.approx(-0.05, abs=1e-12)  # they meet at s = 0.5, a sample
 
@@ -290,3 +295,134 @@ def test_a_roll_below_the_ground_says_where_along_the_arc() -> None:
     assert r.where.startswith(head) and r.where.endswith(" of 2.0944 rad), between frames 0 and 1")
     turned = float(r.where[len(head) :].split()[0])
     assert turned == pytest.approx(phis[at] + math.pi / 3, abs=2e-3)
+
+
+# --- clearance in the frames (check._clearance) ---------------------------------------------------
+
+# Two parallel actuators exactly 0.25 m apart (binary fractions: every distance is exact).
+_PARALLEL = [[0, 0, 1.0], [1, 0, 1.0], [0, 0.25, 1.0], [1, 0.25, 1.0]]
+
+
+def _paths(monkeypatch: pytest.MonkeyPatch, t: Trajectory, atol: float, **kw) -> list:
+    """The frame clearance of ``t`` on the all-pairs path (batches of every frame and of one
+    frame) and on the large robots' path, in that order."""
+    import larkit.check as check_mod
+
+    out = [check_trajectory(t, atol, between=False, **kw)["clearance"]]
+    with monkeypatch.context() as mp:
+        mp.setattr(check_mod, "_BATCH", 1)
+        out.append(check_trajectory(t, atol, between=False, **kw)["clearance"])
+    with monkeypatch.context() as mp:
+        mp.setattr(check_mod, "_ALL_PAIRS_MAX", 0)
+        mp.setattr(check_mod, "_near_pairs", _bounded(check_mod._near_pairs))
+        out.append(check_trajectory(t, atol, between=False, **kw)["clearance"])
+    return out
+
+
+def _bounded(search, limit: int = 50):  # type: ignore[no-untyped-def]
+    """``search`` (the pair search), refusing a call past ``limit`` per frame check: a
+    search radius that stops growing fails the test at once instead of looping."""
+    calls: list[float] = []
+
+    def bounded(pos, edges, radius):  # type: ignore[no-untyped-def]
+        calls.append(radius)
+        if len(calls) > limit:
+            raise AssertionError(f"more than {limit} pair searches: the search radius does not grow")
+        return search(pos, edges, radius)
+
+    bounded.calls = calls  # type: ignore[attr-defined]
+    return bounded
+
+
+@pytest.mark.parametrize(("atol", "ok"), [(0.25, True), (0.125, False)])
+def test_clearance_exactly_at_the_tolerance_is_satisfied(atol: float, ok: bool, monkeypatch) -> None:
+    """``g = d - diameter = -0.25`` exactly: satisfied at ``atol = 0.25`` (``g >= -atol``),
+    violated (and counted, once a frame) at 0.125, on every path."""
+    t = traj([_PARALLEL, _PARALLEL], [[0, 1], [2, 3]], diameter=0.5)
+    for r in _paths(monkeypatch, t, atol):
+        assert r.worst == -0.25 and r.ok == ok and r.n_violations == (0 if ok else 2), r
+        assert (r.frame, r.members) == (0, (0, 1))
+
+
+def test_clearance_ties_report_the_first_frame_whatever_the_batching(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The same closest pair in frames 0, 1 and 2 (then frame 3 farther): every path names
+    frame 0, the first frame of the worst value, as an argmin over all frames does."""
+    far = [[0, 0, 1.0], [1, 0, 1.0], [0, 0.5, 1.0], [1, 0.5, 1.0]]
+    t = traj([_PARALLEL, _PARALLEL, _PARALLEL, far], [[0, 1], [2, 3]])
+    for r in _paths(monkeypatch, t, 1e-6):
+        assert r.worst == pytest.approx(0.2, abs=1e-15) and r.frame == 0 and r.members == (0, 1), r
+
+
+def test_clearance_of_point_like_actuators(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Two actuators of zero length (both ends at one point), 1 m apart: their clearance
+    is the distance of the two points less the diameter, on every path."""
+    f = [[0, 0, 1.0], [0, 0, 1.0], [1, 0, 1.0], [1, 0, 1.0]]
+    t = traj([f, f], [[0, 1], [2, 3]], min_length=0.0)
+    for r in _paths(monkeypatch, t, 1e-6):
+        assert r.worst == pytest.approx(1.0 - 0.05, abs=1e-15) and r.ok and r.members == (0, 1), r
+
+
+def test_clearance_counts_every_violation_within_a_coarse_tolerance(monkeypatch: pytest.MonkeyPatch) -> None:
+    """atol 0.1 m, diameter 0.5 m: actuator 2-3 0.05 m from 0-1, actuator 4-5 0.3 m from it
+    and 0.35 m from 2-3 (short actuators, 0.02 m): all three pairs violate by more than
+    atol in both frames, so each path counts 6 (brute force: the constraint layer's distances)."""
+    A = [[0, 0, 1.0], [0.02, 0, 1.0]]
+    f = [*A, [0.01, -0.01, 0.95], [0.01, 0.01, 0.95], [0.01, -0.01, 1.3], [0.01, 0.01, 1.3]]
+    P = np.asarray(f)
+    d = segment_distance(P[[0, 0, 2]], P[[1, 1, 3]], P[[2, 4, 4]], P[[3, 5, 5]]).distance
+    np.testing.assert_allclose(d, [0.05, 0.3, 0.35], atol=1e-12)
+    t = traj([f, f], [[0, 1], [2, 3], [4, 5]], diameter=0.5)
+    for r in _paths(monkeypatch, t, 0.1):
+        assert r.n_violations == 2 * int(np.sum(d - 0.5 < -0.1)) == 6, r
+        assert r.worst == pytest.approx(0.05 - 0.5, abs=1e-12) and (r.frame, r.members) == (0, (0, 1))
+
+
+def test_large_path_search_radius_grows_to_a_far_pair(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Two actuators 10 m apart on the large robots' path: the search radius grows (by a
+    factor 4 from max(diameter, 1 mm)) until it holds the pair, in a few searches, and the
+    clearance is exact; the note says which path checked it."""
+    import larkit.check as check_mod
+
+    spy = _bounded(check_mod._near_pairs)
+    calls = spy.calls  # type: ignore[attr-defined]
+    monkeypatch.setattr(check_mod, "_ALL_PAIRS_MAX", 0)
+    monkeypatch.setattr(check_mod, "_near_pairs", spy)
+    f = [[0, 0, 1.0], [1, 0, 1.0], [0, 10.0, 1.0], [1, 10.0, 1.0]]
+    rep = check_trajectory(traj([f], [[0, 1], [2, 3]]), between=False)
+    r = rep["clearance"]
+    assert r.ok and r.worst == pytest.approx(10.0 - 0.05, abs=1e-12) and r.members == (0, 1)
+    assert len(calls) <= 8 and calls == sorted(calls)
+    assert "clearance on 2 actuators: own broad phase (sampled k-d tree) per frame" in rep.notes
+
+
+def test_the_path_switches_at_the_pair_count(monkeypatch: pytest.MonkeyPatch) -> None:
+    """``_ALL_PAIRS_MAX`` is the largest number of actuator pairs (``m (m - 1) / 2``, here
+    3 for 3 actuators) checked on all pairs: at 3 no note, at 2 the large path's note; the
+    same values either way."""
+    import larkit.check as check_mod
+
+    f = [[0, 0, 1.0], [1, 0, 1.0], [0, 0.3, 1.0], [1, 0.3, 1.0], [0, 0.6, 1.0], [1, 0.6, 1.0]]
+    t = traj([f], [[0, 1], [2, 3], [4, 5]])
+    got = {}
+    for limit in (3, 2):
+        monkeypatch.setattr(check_mod, "_ALL_PAIRS_MAX", limit)
+        rep = check_trajectory(t, between=False)
+        got[limit] = (rep["clearance"].worst, rep["clearance"].members, rep.notes)
+    assert got[3][2] == [] and got[2][2] == ["clearance on 3 actuators: own broad phase (sampled k-d tree) per frame"]
+    assert got[3][:2] == got[2][:2] and got[3][0] == pytest.approx(0.3 - 0.05, abs=1e-12)
+
+
+def test_no_pair_to_check_is_named_and_empty() -> None:
+    """One actuator: no pair without a shared joint; the class is reported at frame 0, in
+    metres, worst inf, ok."""
+    c = check_trajectory(traj([[[0, 0, 1.0], [1, 0, 1.0]]], [[0, 1]]))["clearance"]
+    assert (c.name, c.worst, c.frame, c.members, c.ok, c.n_violations, c.unit) == (
+        "clearance",
+        math.inf,
+        0,
+        (),
+        True,
+        0,
+        "m",
+    )
+    assert c.where == "no pair of actuators without a shared joint"
