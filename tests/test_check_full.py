@@ -426,3 +426,154 @@ def test_no_pair_to_check_is_named_and_empty() -> None:
         "m",
     )
     assert c.where == "no pair of actuators without a shared joint"
+
+
+# --- rigid rolls (check_between._rolls) ------------------------------------------------------------
+
+TET = np.array([[0, 0, 0.0], [1, 0, 0], [0.5, 0.8, 0.3], [0.5, 0.3, 0.8]])  # 0-1 on the ground, 2 in the air
+TET_E = [[0, 1], [0, 2], [0, 3], [1, 2], [1, 3], [2, 3]]
+
+
+def _rot_x(P: np.ndarray, phi: float, h: float = 0.0) -> np.ndarray:
+    """``P`` turned by ``phi`` about the line y = 0, z = h (parallel to x)."""
+    c, s = math.cos(phi), math.sin(phi)
+    R = np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+    return (np.asarray(P) - [0, 0, h]) @ R.T + [0, 0, h]
+
+
+def _rolls(frames: list, terrain=None, atol: float = 1e-6):  # type: ignore[no-untyped-def]
+    """Check ``frames`` (format 2), every odd frame a roll from the one before."""
+    rolled = np.arange(len(frames)) % 2 == 1
+    t = traj(frames, TET_E, rolled=rolled, format_version=2, terrain=terrain, max_length=3.0)
+    return check_trajectory(t, atol)
+
+
+def _fit_residual(A: np.ndarray, B: np.ndarray) -> float:
+    """Largest distance of a joint of ``B`` from ``A`` moved by the best proper rotation and
+    translation, by scipy's own solution of Wahba's problem (not the checker's SVD)."""
+    from scipy.spatial.transform import Rotation
+
+    rot, _ = Rotation.align_vectors(B - B.mean(axis=0), A - A.mean(axis=0))
+    fitted = (A - A.mean(axis=0)) @ rot.as_matrix().T + B.mean(axis=0)
+    return float(np.max(np.linalg.norm(fitted - B, axis=1)))
+
+
+LAND = -math.atan2(TET[2, 2], TET[2, 1])  # the roll about 0-1 that lands joint 2
+
+
+def test_the_worst_of_several_rolls_is_named_where_it_is() -> None:
+    """Two rolls: the first exact (it lands joint 2), the second also stretching actuator 5
+    (2-3) by 1 cm. Each roll class names the second roll, its actuator and its values, as
+    computed here (lengths by hand, the rigid fit by scipy)."""
+    landed = _rot_x(TET, LAND)
+    stretched = landed.copy()
+    stretched[3] += 0.01 * (landed[3] - landed[2]) / np.linalg.norm(landed[3] - landed[2])
+    rep = _rolls([TET, landed, TET, stretched])
+    r = rep["roll_lengths"]
+    assert not r.ok and r.frame == 2 and r.members == (5,) and r.n_violations == 1
+    assert r.worst == pytest.approx(-0.01, abs=1e-12)
+    assert r.where == "actuator 5 (2-3) changes by 0.01 m, between frames 2 and 3"
+    rig = rep["roll_rigid"]
+    res = _fit_residual(TET, stretched)
+    assert res > 1e-3 and _fit_residual(TET, landed) < 1e-12
+    assert not rig.ok and rig.frame == 2 and rig.members == () and rig.n_violations == 1
+    assert rig.worst == pytest.approx(-res, rel=1e-6)
+    assert rig.where == f"rigid fit residual {res:.3g} m, between frames 2 and 3"
+    land = rep["roll_lands"]
+    assert land.ok and land.members == (2,) and land.worst == pytest.approx(0.0, abs=1e-12)
+    assert land.where.startswith("vertex 2 lands (height ")
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_a_proper_rotation_is_rigid_and_a_mirror_image_is_not(seed: int) -> None:
+    """A random rotation of the tetrahedron (QR of a Gaussian matrix, det +1) is a rigid
+    roll whatever the round-off in its determinant: its residual is round-off and the text
+    has no reflection; its mirror image (x -> -x) keeps every length but is flagged."""
+    rng = np.random.default_rng(seed)
+    Q, Rr = np.linalg.qr(rng.normal(size=(3, 3)))
+    Q = Q * np.sign(np.diag(Rr))
+    if np.linalg.det(Q) < 0:
+        Q[:, 0] = -Q[:, 0]
+    B = TET @ Q.T + rng.normal(size=3)
+    rig = _rolls([TET, B])["roll_rigid"]
+    assert rig.ok and rig.worst <= 0 and rig.worst == pytest.approx(-_fit_residual(TET, B), abs=1e-12)
+    assert rig.where.startswith("rigid fit residual ") and rig.where.endswith(" m, between frames 0 and 1")
+    M = B * np.array([-1.0, 1.0, 1.0])
+    rep = _rolls([TET, M])
+    assert rep["roll_lengths"].ok
+    bad = rep["roll_rigid"]
+    assert not bad.ok and bad.worst == -math.inf and bad.members == ()
+    res = _fit_residual(TET, M)
+    assert res > 0.05
+    assert bad.where == f"rigid fit residual {res:.3g} m (a reflection, not a rotation), between frames 0 and 1"
+
+
+def test_a_roll_that_lands_nothing_names_the_lowest_joint_in_the_air() -> None:
+    """Half the landing roll: joints 2 and 3 were in the air and still are; the class names
+    the lower of them after the roll, by its height (by hand)."""
+    half = _rot_x(TET, LAND / 2)
+    r = _rolls([TET, half])["roll_lands"]
+    i = 2 + int(np.argmin(half[2:, 2]))
+    assert not r.ok and r.members == (i,) and r.worst == pytest.approx(-half[i, 2], abs=1e-15)
+    assert r.where == f"vertex {i} lands (height {half[i, 2]:.3g} m), between frames 0 and 1"
+
+
+def test_a_roll_with_every_joint_already_on_the_ground_lands_nothing() -> None:
+    """A flat tetrahedron (every joint at z = 0) turned about 0-1: no joint was in the air
+    to land, which the class reports as a failed landing (worst -inf)."""
+    flat = TET * np.array([1.0, 1.0, 0.0])
+    r = _rolls([flat, _rot_x(flat, 0.2)])["roll_lands"]
+    assert not r.ok and r.worst == -math.inf and r.members == () and r.n_violations == 1
+    assert r.where == "every vertex was already on the ground, between frames 0 and 1"
+
+
+def test_a_pivot_exactly_at_the_tolerance_is_on_the_ground() -> None:
+    """The pivot joints 0 and 1 at height exactly ``atol`` (2^-20 m) in both frames, a roll
+    that lands neither 2 nor 3: only a joint higher than ``atol`` counts as in the air, so
+    the pivot does not pass for a landing."""
+    atol = 2.0**-20
+    lifted = TET + np.array([0, 0, atol])
+    half = _rot_x(lifted, LAND / 2, h=atol)
+    assert half[0, 2] == atol and half[1, 2] == atol  # the pivot stays exactly there
+    r = _rolls([lifted, half], atol=atol)["roll_lands"]
+    i = 2 + int(np.argmin(half[2:, 2]))
+    assert not r.ok and r.members == (i,) and r.worst == pytest.approx(-half[i, 2], abs=1e-15)
+
+
+def test_rolls_are_checked_against_the_recorded_terrain() -> None:
+    """The landing roll lifted by 0.3 m onto flat ground at z = 0.3: the same verdicts and
+    values as at z = 0 (the heights are taken above the terrain)."""
+    landed = _rot_x(TET, LAND)
+    base = _rolls([TET, landed])
+    lift = np.array([0, 0, 0.3])
+    up = _rolls([TET + lift, landed + lift], terrain={"type": "flat", "z0": 0.3})
+    for name in ("roll_lengths", "roll_rigid", "roll_lands", "ground_between"):
+        assert up[name].ok == base[name].ok, name
+        assert up[name].members == base[name].members, name
+        assert up[name].worst == pytest.approx(base[name].worst, abs=1e-12), name
+    assert up["roll_lands"].ok and up["roll_lands"].members == (2,)
+
+
+def test_each_pair_has_its_own_rate_bound(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Pair 0-1 / 2-3 holds still (0.3 m apart); far from it, actuator 6-7 moves 2 m away
+    from 4-5 (0.3 m to 2.3 m). Each pair's rate bound is its own motion: the still pair's
+    is 0, and the moving pair's distance grows, so both are certified from the step's two
+    ends (one evaluation of both rows at s = 0, one at s = 1)."""
+    calls = _counting(monkeypatch)
+    near = [[0, 0, 1.0], [1, 0, 1.0], [0, 0.3, 1.0], [1, 0.3, 1.0]]
+    f0 = np.array([*near, [0, 10, 1.0], [1, 10, 1.0], [0, 10.3, 1.0], [1, 10.3, 1.0]])
+    f1 = f0.copy()
+    f1[6:, 1] += 2.0
+    r = check_trajectory(traj([f0, f1], [[0, 1], [2, 3], [4, 5], [6, 7]]))["clearance_between"]
+    assert r.ok and r.members == (0, 1) and r.worst == pytest.approx(0.3 - 0.05, abs=1e-12)
+    assert calls == [2, 2]
+
+
+def test_a_crossing_between_frames_is_described_exactly() -> None:
+    """Actuator 2-3 rises through 0-1 (they touch half way): the text names both actuators
+    by index and joints, and the parameter of the contact."""
+    A = [[0, 0, 1.0], [1, 0, 1.0]]
+    f0 = [*A, [0.5, -0.5, 0.8], [0.5, 0.5, 0.8]]
+    f1 = [*A, [0.5, -0.5, 1.2], [0.5, 0.5, 1.2]]
+    r = check_trajectory(traj([f0, f1], [[0, 1], [2, 3]]))["clearance_between"]
+    assert r.where == "actuator 0 (0-1) and actuator 1 (2-3) at s=0.500, between frames 0 and 1"
