@@ -577,3 +577,73 @@ def test_a_crossing_between_frames_is_described_exactly() -> None:
     f1 = [*A, [0.5, -0.5, 1.2], [0.5, 0.5, 1.2]]
     r = check_trajectory(traj([f0, f1], [[0, 1], [2, 3]]))["clearance_between"]
     assert r.where == "actuator 0 (0-1) and actuator 1 (2-3) at s=0.500, between frames 0 and 1"
+
+
+# --- the transitions (check_between.check_between, _clearance_between) -----------------------------
+
+
+def test_the_small_path_keeps_its_lower_bound_up_to_the_pair_count(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Two actuators 4 m apart, one pair: with ``_ALL_PAIRS_MAX`` = 1 (the pair count) the
+    all-pairs path reports its documented lower bound (a finite value, 'a lower bound; no
+    pair comes close'); at 0 the large path finds no pair within reach (empty class)."""
+    import larkit.check_common as common
+
+    f0 = [[0, 0, 1.0], [1, 0, 1.0], [0, 4.0, 1.0], [1, 4.0, 1.0]]
+    t = traj([f0, f0], [[0, 1], [2, 3]])
+    monkeypatch.setattr(common, "_ALL_PAIRS_MAX", 1)
+    small = check_trajectory(t)["clearance_between"]
+    assert small.ok and math.isfinite(small.worst) and small.worst <= 4.0 - 0.05
+    assert "a lower bound; no pair comes close" in small.where
+    monkeypatch.setattr(common, "_ALL_PAIRS_MAX", 0)
+    large = check_trajectory(t)["clearance_between"]
+    assert large.ok and large.worst == math.inf and large.where == "no transition of this kind"
+
+
+def test_format_1_checks_its_straight_steps_and_skips_its_rolled_frames() -> None:
+    """Format 1: frame 1 is a straight step (actuator 0-1 sweeps to half its length and
+    back: 0.6 m at s = 0.5, below min_length 0.8), frame 2 a rolled frame (a step and a roll
+    mixed: skipped). The step is checked, the rolled transition is not, rolls are not
+    checked, and the ground between frames sees only the step."""
+    f0 = [[0, 0, 0.5], [1, 0.6, 0.5]]
+    f1 = [[0, 0, 0.5], [-1, 0.6, 0.5]]
+    f2 = [[0, 0, 0.5], [0.6, 1.0, 0.5]]  # a "rolled" frame that would shorten 0-1 on the way
+    t = traj([f0, f1, f2], [[0, 1]], rolled=np.array([False, False, True]), format_version=1, min_length=0.8)
+    rep = check_trajectory(t)
+    r = rep["min_length_between"]
+    assert not r.ok and r.frame == 0 and r.n_violations == 1 and r.worst == pytest.approx(0.6 - 0.8, abs=1e-12)
+    assert r.where == "actuator 0 (0-1) at s=0.500, between frames 0 and 1"
+    assert rep.notes == ["1 rolled frame(s) of a format-1 file mix a step and a roll: not checked between"]
+    assert "roll_lengths" not in {c.name for c in rep.results}
+    assert rep["ground_between"].where == "no transition of this kind"  # flat ground: the frames decide
+
+
+def test_the_ground_between_frames_follows_the_runs_ground_flag() -> None:
+    """A trajectory recorded with the ground enforced (extra ``ground`` True) is checked
+    between frames on its terrain; with it off, neither ground class is reported."""
+    step = {"type": "step", "height_m": 0.1, "position": 0.0, "ramp": 0.01}
+    f0 = [[-3, 0, 0.5], [-1, 0, 0.01]]
+    f1 = [[-3, 0, 0.5], [1, 0, 0.12]]
+    # the flag as saved (a 1-element array), as a scalar, as one value a frame
+    for flag in (np.array([True]), np.array(True), np.array([True, True])):
+        on = check_trajectory(traj([f0, f1], [[0, 1]], terrain=step, max_length=10.0, extra={"ground": flag}))
+        assert not on["ground_between"].ok and on["ground_between"].members == (1,)
+        assert on["ground"].ok  # the frames themselves are above the step
+    off = traj([f0, f1], [[0, 1]], terrain=step, max_length=10.0, extra={"ground": np.array([False])})
+    assert {"ground", "ground_between"} & {c.name for c in check_trajectory(off).results} == set()
+
+
+def test_the_rate_from_positions_is_described_exactly() -> None:
+    """The perpendicular motion of test_check_between: 2.236 m/s at the step's end."""
+    f0 = [[0, 0, 0.5], [1, 0, 0.5]]
+    f1 = [[0, 0, 0.5], [1, 0.5, 0.5]]
+    r = check_trajectory(traj([f0, f1], [[0, 1]], rate_limit=0.87))["rate_from_positions"]
+    exact = 0.25 / math.hypot(1, 0.5) / 0.1
+    assert r.where == f"actuator 0 (0-1): |dL/dt| up to {exact:.4g} m/s, between frames 0 and 1"
+
+
+def test_a_value_of_exactly_zero_between_frames_is_satisfied_and_not_counted() -> None:
+    """An actuator held at exactly its minimum length (1 m, min_length 1): g = 0 in every
+    frame and between them, satisfied, no violation counted."""
+    f = [[0, 0, 0.5], [1.0, 0, 0.5]]
+    r = check_trajectory(traj([f, f], [[0, 1]], min_length=1.0))["min_length_between"]
+    assert r.ok and r.worst == 0.0 and r.n_violations == 0
