@@ -647,3 +647,71 @@ def test_a_value_of_exactly_zero_between_frames_is_satisfied_and_not_counted() -
     f = [[0, 0, 0.5], [1.0, 0, 0.5]]
     r = check_trajectory(traj([f, f], [[0, 1]], min_length=1.0))["min_length_between"]
     assert r.ok and r.worst == 0.0 and r.n_violations == 0
+
+
+@pytest.mark.parametrize("large", [False, True])
+def test_a_crossing_out_and_back_is_found_in_both_steps(large: bool, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Frames 0, 1, 0 with actuator 2-3 rising through 0-1 and back: both steps cross, on
+    either path; each step is bounded by its own two frames."""
+    import larkit.check_common as common
+
+    if large:
+        monkeypatch.setattr(common, "_ALL_PAIRS_MAX", 0)
+    f0, f1 = _short_pair(0.6, 1.4)
+    r = check_trajectory(traj([f0, f1, f0], [[0, 1], [2, 3]]))["clearance_between"]
+    assert not r.ok and r.n_violations == 2 and r.frame == 0 and r.worst == pytest.approx(-0.05, abs=1e-6)
+
+
+def test_long_actuators_touching_near_their_ends_between_frames() -> None:
+    """Actuator 0-1 (4 m along x) and 2-3 (4 m along y, across x = 3.9) rising from 0.4 m
+    below it to 0.4 m above: they touch half way, near 0-1's end, while their midpoints stay
+    1.9 m apart; the bound from midpoints and half lengths must still send the pair to the
+    exact refinement."""
+    A = [[0, 0, 1.0], [4.0, 0, 1.0]]
+    f0 = [*A, [3.9, -2.0, 0.6], [3.9, 2.0, 0.6]]
+    f1 = [*A, [3.9, -2.0, 1.4], [3.9, 2.0, 1.4]]
+    rep = check_trajectory(traj([f0, f1], [[0, 1], [2, 3]], max_length=9.0))
+    assert rep["clearance"].ok
+    r = rep["clearance_between"]
+    assert not r.ok and r.members == (0, 1) and r.worst == pytest.approx(-0.05, abs=1e-6)
+
+
+@pytest.mark.parametrize("batch", [400_000, 1])
+def test_the_lower_bound_of_far_pairs_names_the_closest_step(batch: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    """No pair comes close: the class reports the smallest documented lower bound, at the
+    step and pair where it is (step 1 of 0, 1, 2: its pair comes from 5 m to 4 m; step 2
+    repeats step 1 backwards, the same bound: the first is named), with the exact text."""
+    import larkit.check_between as cb
+
+    monkeypatch.setattr(cb, "_BATCH", batch)
+    A = [[0, 0, 1.0], [1, 0, 1.0]]
+    f0 = [*A, [-0.5, 0.5, 6.0], [-0.5, -0.5, 6.0]]
+    f1 = [*A, [-0.5, 0.5, 5.0], [-0.5, -0.5, 5.0]]
+    f2 = [*A, [0.5, 0.5, 5.0], [0.5, -0.5, 5.0]]
+    r = check_trajectory(traj([f0, f1, f2, f1], [[0, 1], [2, 3]]))["clearance_between"]
+    # step 1: lb = (|c_a - c_b| - h_a - h_b at both ends - lip) / 2 - diameter (as in test_check_strength)
+    lb = 0.5 * ((math.sqrt(17.0) - 1.0) + (4.0 - 1.0) - 1.0) - 0.05
+    assert r.ok and r.worst == pytest.approx(lb, abs=1e-12) and r.frame == 1 and r.members == (0, 1)
+    assert r.where == (
+        "actuator 0 (0-1) and actuator 1 (2-3) (a lower bound; no pair comes close), between frames 1 and 2"
+    )
+
+
+def test_a_pair_bounded_above_minus_atol_is_not_refined() -> None:
+    """With a coarse tolerance (3 m) the far pair of the test above has a lower bound of
+    2.5 m >= -atol: it is certified by the bound, which is reported, not refined to 3.95 m."""
+    A = [[0, 0, 1.0], [1, 0, 1.0]]
+    f1 = [*A, [-0.5, 0.5, 5.0], [-0.5, -0.5, 5.0]]
+    f2 = [*A, [0.5, 0.5, 5.0], [0.5, -0.5, 5.0]]
+    r = check_trajectory(traj([f1, f2], [[0, 1], [2, 3]]), 3.0)["clearance_between"]
+    lb = 0.5 * ((math.sqrt(17.0) - 1.0) + (4.0 - 1.0) - 1.0) - 0.05
+    assert r.ok and r.worst == pytest.approx(lb, abs=1e-12) and "a lower bound" in r.where
+
+
+@pytest.mark.parametrize(("atol", "ok"), [(0.25, True), (0.125, False)])
+def test_a_value_exactly_at_the_tolerance_between_frames(atol: float, ok: bool) -> None:
+    """An actuator held at 0.75 m, min_length 1 m: g = -0.25 exactly, between frames too:
+    satisfied at atol 0.25, violated (and counted) at 0.125."""
+    f = [[0, 0, 0.5], [0.75, 0, 0.5]]
+    r = check_trajectory(traj([f, f], [[0, 1]], min_length=1.0), atol)["min_length_between"]
+    assert r.worst == -0.25 and r.ok == ok and r.n_violations == (0 if ok else 1)
