@@ -715,3 +715,50 @@ def test_a_value_exactly_at_the_tolerance_between_frames(atol: float, ok: bool) 
     f = [[0, 0, 0.5], [0.75, 0, 0.5]]
     r = check_trajectory(traj([f, f], [[0, 1]], min_length=1.0), atol)["min_length_between"]
     assert r.worst == -0.25 and r.ok == ok and r.n_violations == (0 if ok else 1)
+
+
+# --- the ground between frames (check_between._ground) ---------------------------------------------
+
+STEP = {"type": "step", "height_m": 0.1, "position": 0.0, "ramp": 0.01}  # Lipschitz constant 15
+
+
+def _rows_after_the_ends(monkeypatch: pytest.MonkeyPatch) -> list[np.ndarray]:
+    """The rows ``lipschitz_minimum`` evaluates in ``check_between``, call by call."""
+    import larkit.check_between as cb
+
+    seen: list[np.ndarray] = []
+    orig = cb.lipschitz_minimum
+
+    def spy(g, lip, atol, max_depth=cb.MAX_DEPTH):  # type: ignore[no-untyped-def]
+        def recorded(r: np.ndarray, s: np.ndarray) -> np.ndarray:
+            seen.append(np.asarray(r).copy())
+            return g(r, s)
+
+        return orig(recorded, lip, atol, max_depth)
+
+    monkeypatch.setattr(cb, "lipschitz_minimum", spy)
+    return seen
+
+
+def test_the_ground_bound_of_a_joint_is_its_own_motion(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Over stepped ground (slope up to 15): joint 0 holds still 0.5 m up, joint 1 rises
+    straight up by 0.2 m (its height above the ground is linear in s), joint 2 crosses the
+    step's ramp 0.3 m up. Each joint's rate bound is its own motion, |dz| + Lip(h) |dxy|:
+    joints 0 and 1 are decided from the step's two ends, only joint 2 is bisected; the
+    certified value is at least the minimum that dense sampling finds."""
+    seen = _rows_after_the_ends(monkeypatch)
+    f0 = [[-2.0, 0, 0.5], [-1.0, 0, 0.5], [-1.0, 1.0, 0.4]]
+    f1 = [[-2.0, 0, 0.5], [-1.0, 0, 0.7], [1.0, 1.0, 0.4]]
+    rep = check_trajectory(traj([f0, f1], [[0, 1], [1, 2]], terrain=STEP, max_length=9.0))
+    r = rep["ground_between"]
+    later = np.concatenate(seen[2:]) if len(seen) > 2 else np.zeros(0, dtype=int)
+    assert seen[0].tolist() == [0, 1, 2] and seen[1].tolist() == [0, 1, 2]  # the two ends of every joint
+    assert later.size > 0 and set(later.tolist()) == {2}  # only joint 2 is bisected
+    from larkit.terrain import terrain_from_spec
+
+    ter = terrain_from_spec(json.dumps(STEP))
+    s = np.linspace(0, 1, 100_001)[:, None]
+    p = np.asarray(f0)[2] + s * (np.asarray(f1)[2] - np.asarray(f0)[2])
+    brute = float(np.min(p[:, 2] - ter.height(p[:, :2])))
+    # certified: the value is a sample, so at least the true minimum (dense sampling, to 1e-6)
+    assert r.ok and r.members == (2,) and brute - 1e-6 <= r.worst <= 0.4 and brute > 0.29
