@@ -23,6 +23,7 @@ import json
 import os
 import re
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -220,15 +221,23 @@ def run_module(
         # With one rayon thread there is no pool to lose (OpenBLAS likewise).
         env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "RAYON_NUM_THREADS": "1", "MPLBACKEND": "Agg"}
         t0 = time.perf_counter()
+        # its own process group: a stop ends mutmut and every forked worker, not only mutmut
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "mutmut", "run", "--max-children", str(children), *(only or [])],
+            cwd=work,
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            start_new_session=True,
+        )
         try:
-            run = subprocess.run(
-                [sys.executable, "-m", "mutmut", "run", "--max-children", str(children), *(only or [])],
-                cwd=work,
-                env=env,
-                capture_output=True,
-                text=True,
-            )
+            out, err = proc.communicate()
+            run = subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
         except KeyboardInterrupt:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
             # mutmut records each mutant's verdict as it goes (mutants/**/*.meta); keep them
             # outside the scratch copy so a stopped run's table can still be read (--from-meta)
             kept = ROOT / "out" / f"mutation-partial-{module.name}"
@@ -381,6 +390,10 @@ def _wall(seconds: float) -> str:
     return f"{seconds:.0f}" if seconds == seconds else "–"  # NaN: read from records, not timed
 
 
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--module", action="append", choices=[m.name for m in MODULES], help="only these modules")
@@ -413,6 +426,10 @@ def main(argv: list[str] | None = None) -> int:
         help="with one --module: the table of a (possibly stopped) run from a copy of its mutants/ directory",
     )
     args = ap.parse_args(argv)
+    # A job started in the background by a non-interactive shell inherits SIGINT ignored, and
+    # `kill` sends SIGTERM: both stop the run as Ctrl-C does, keeping what it checked.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, _interrupt)
     equivalents = load_equivalents()
     chosen = [m for m in MODULES if (m.name in args.module if args.module else m.default)]
     rows, results = [], []
