@@ -72,7 +72,7 @@ def test_a_joint_angle_closing_and_reopening() -> None:
 
 def test_a_joint_dipping_below_stepped_ground_on_a_straight_line() -> None:
     ramp = 0.01
-    step = {"type": "step", "height_m": 0.1, "position": 0.0, "ramp": ramp}
+    step = {"type": "step", "height": 0.1, "position": 0.0, "ramp": ramp}
     # vertex 1 from (-1, 0.01) to (1, 0.12); the ground rises to 0.1 at x = ramp/2
     f0 = [[-3, 0, 0.5], [-1, 0, 0.01]]
     f1 = [[-3, 0, 0.5], [1, 0, 0.12]]

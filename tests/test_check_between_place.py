@@ -21,7 +21,7 @@ from larkit.terrain import terrain_from_spec
 from larkit.trajectory import Trajectory
 
 S = np.linspace(0.0, 1.0, 100_001)  # dense samples of the straight line between frames 1 and 2
-STEP = {"type": "step", "height_m": 0.1, "position": 0.0, "ramp": 0.01}
+STEP = {"type": "step", "height": 0.1, "position": 0.0, "ramp": 0.01}
 
 
 def four_frames(f0, f1, edges, **kw) -> Trajectory:

@@ -620,7 +620,7 @@ def test_format_1_checks_its_straight_steps_and_skips_its_rolled_frames() -> Non
 def test_the_ground_between_frames_follows_the_runs_ground_flag() -> None:
     """A trajectory recorded with the ground enforced (extra ``ground`` True) is checked
     between frames on its terrain; with it off, neither ground class is reported."""
-    step = {"type": "step", "height_m": 0.1, "position": 0.0, "ramp": 0.01}
+    step = {"type": "step", "height": 0.1, "position": 0.0, "ramp": 0.01}
     f0 = [[-3, 0, 0.5], [-1, 0, 0.01]]
     f1 = [[-3, 0, 0.5], [1, 0, 0.12]]
     # the flag as saved (a 1-element array), as a scalar, as one value a frame
@@ -719,7 +719,7 @@ def test_a_value_exactly_at_the_tolerance_between_frames(atol: float, ok: bool) 
 
 # --- the ground between frames (check_between._ground) ---------------------------------------------
 
-STEP = {"type": "step", "height_m": 0.1, "position": 0.0, "ramp": 0.01}  # Lipschitz constant 15
+STEP = {"type": "step", "height": 0.1, "position": 0.0, "ramp": 0.01}  # Lipschitz constant 15
 
 
 def _rows_after_the_ends(monkeypatch: pytest.MonkeyPatch) -> list[np.ndarray]:

@@ -433,7 +433,7 @@ def test_between_frames_against_dense_sampling(seed: int, large: bool, monkeypat
     T = 4
     P = OCTA[None] + 0.35 * rng.normal(size=(T, 6, 3))
     P[..., 2] += 0.05
-    step = {"type": "step", "height_m": 0.08, "position": 0.1, "ramp": 0.3}
+    step = {"type": "step", "height": 0.08, "position": 0.1, "ramp": 0.3}
     from larkit.terrain import terrain_from_spec
 
     ter = terrain_from_spec(json.dumps(step))
