@@ -55,6 +55,7 @@ MODULES = (
             "tests/test_obstacles.py",
             "tests/test_force_constraints.py",
             "tests/test_constraints_strength.py",
+            "tests/test_constraints_kernels.py",
         ),
     ),
     Module(
