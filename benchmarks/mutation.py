@@ -56,6 +56,7 @@ MODULES = (
             "tests/test_force_constraints.py",
             "tests/test_constraints_strength.py",
             "tests/test_constraints_kernels.py",
+            "tests/test_constraints_blocks.py",
         ),
     ),
     Module(

@@ -1,0 +1,224 @@
+"""The constraint layer's assembly, clearance and force rows against independent computations.
+
+The unchecked CSR construction's self-test against matrices broken in one way each; the
+clearance block against every pair's distance by brute force; the force rows against the
+equilibrium they are functionals of.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+import larkit.constraints._block as block
+
+
+def _wrong(kind: str):
+    """An ``_unchecked_csr`` whose matrix is right except in one respect (``kind``)."""
+
+    class Broken(sp.csr_matrix):
+        @property
+        def shape(self):  # a list: unpacks like the shape, but is not equal to the tuple
+            return list(self._shape) if kind == "shape" else self._shape
+
+        def toarray(self, order=None, out=None):
+            a = super().toarray(order, out)
+            return a + 1.0 if kind == "toarray" else a
+
+        def _matmul_vector(self, other):
+            y = super()._matmul_vector(other)
+            return y + 1.0 if kind == "matvec" else y
+
+        def transpose(self, axes=None, copy=False):
+            t = super().transpose(axes, copy)
+            return 2.0 * t if kind == "transpose" else t
+
+    def make(data, indices, indptr, shape):
+        if kind == "raise":
+            raise AttributeError("scipy moved its internals")
+        return Broken((np.asarray(data, float), np.asarray(indices), np.asarray(indptr)), shape=shape)
+
+    return make
+
+
+def test_fast_path_self_test_accepts_scipy_and_rejects_each_broken_layout(monkeypatch: pytest.MonkeyPatch) -> None:
+    assert block._fast_path_works() is True  # the installed scipy: the fast path is valid
+    assert block._FAST_OK is True
+    for kind in ("raise", "shape", "toarray", "matvec", "transpose"):
+        with monkeypatch.context() as mp:
+            mp.setattr(block, "_unchecked_csr", _wrong(kind))
+            assert block._fast_path_works() is False, kind
+    with monkeypatch.context() as mp:  # a faithful replacement passes
+        mp.setattr(block, "_unchecked_csr", _wrong("none"))
+        assert block._fast_path_works() is True
+
+
+def _disjoint_min_distance(x: np.ndarray, edges: np.ndarray) -> float:
+    """Smallest distance between two actuators sharing no joint, pair by pair (brute force)."""
+    from larkit.constraints.segments import _segment_distance_numpy
+
+    best = np.inf
+    for a in range(len(edges)):
+        for b in range(a + 1, len(edges)):
+            if set(edges[a]) & set(edges[b]):
+                continue
+            p, q, r, w = (x[v][None] for v in (*edges[a], *edges[b]))
+            best = min(best, float(_segment_distance_numpy(p, q, r, w).distance[0]))
+    return best
+
+
+@pytest.mark.parametrize("far", [False, True])
+def test_min_clearance_against_brute_force(far: bool) -> None:
+    """Near pairs (the broad phase at 1 m) and pairs all farther than 1 m (every pair)."""
+    from larkit.constraints.clearance import min_clearance
+
+    if far:  # three parallel actuators 1.5 m apart, a fourth continuing one of them
+        x = np.array([[0.0, 0, 0], [0, 0, 1], [1.5, 0, 0], [1.5, 0, 1], [0, 1.5, 0], [0, 1.5, 1], [0, 0, 2]])
+        edges = np.array([[0, 1], [2, 3], [4, 5], [1, 6]])
+    else:
+        x = np.random.default_rng(3).uniform(0, 1.5, size=(9, 3))
+        edges = np.array([[0, 1], [2, 3], [4, 5], [6, 7], [0, 8], [3, 8]])
+    want = _disjoint_min_distance(x, edges)
+    assert (want > 1.0) == far
+    for d in (0.05, 0.2):
+        assert min_clearance(x, edges, d) == pytest.approx(want, rel=0, abs=1e-12)
+
+
+def test_min_clearance_without_disjoint_actuators_is_inf() -> None:
+    from larkit.constraints.clearance import min_clearance
+
+    x = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]])
+    assert min_clearance(x, np.array([[0, 1], [1, 2], [0, 2]]), 0.05) == np.inf
+
+
+def test_violated_is_strict_at_the_tolerance() -> None:
+    """A vertex exactly on the ground (g = 0) is not violated at atol 0; one 1 mm below is."""
+    from larkit.constraints import ConstraintKind, ConstraintOptions, evaluate_constraints
+    from larkit.model import ActuatorLimits, Robot
+
+    x = np.array([[0.0, 0, 0], [1, 0, 0.5], [0, 1, 0.5], [0, 0, 1.0]])
+    edges = np.array([[0, 1], [0, 2], [0, 3], [1, 2], [1, 3], [2, 3]])
+    robot = Robot("tet", x, edges, ActuatorLimits(0.5, 2.0, 0.05))
+    cs = evaluate_constraints(robot, x, ConstraintOptions(clearance=False))
+    ground = cs.of_kind(ConstraintKind.GROUND)
+    assert cs.values[ground[0]] == 0.0
+    assert cs.violated(0.0).size == 0
+    y = x.copy()
+    y[0, 2] = -1e-3
+    cs = evaluate_constraints(robot, y, ConstraintOptions(clearance=False))
+    assert cs.violated(0.0).tolist() == [ground[0]]
+    assert cs.violated(1e-3).size == 0 and cs.violated(0.999e-3).tolist() == [ground[0]]
+
+
+def test_with_held_contacts_names_the_fully_held_vertices() -> None:
+    from larkit.constraints import ConstraintOptions, ForceOptions
+    from larkit.constraints.forces import with_held_contacts
+
+    opts = ConstraintOptions(forces=ForceOptions(mu=0.3))
+    free = np.ones((5, 3))
+    free[1] = 0.0  # held in x, y and z
+    free[3] = 0.0
+    free[4, 2] = 0.0  # held in z only: not a contact
+    out = with_held_contacts(opts, free.reshape(-1))
+    assert out.forces.contacts == (1, 3)
+    assert out.forces.mu == 0.3 and out.ground == opts.ground  # the rest unchanged
+    assert opts.forces.contacts is None  # a copy, the input untouched
+    assert with_held_contacts(opts, np.ones(15)) is opts  # nothing held (a morph): as given
+
+
+def test_describe_force_names_each_quantity() -> None:
+    from larkit.constraints.forces import (
+        FORCE_COMPRESSION,
+        FORCE_FRICTION,
+        FORCE_NORMAL,
+        FORCE_RIGID,
+        FORCE_TENSION,
+        describe_force,
+    )
+
+    def name(k: int) -> str:
+        return f"<{k}>"
+
+    assert describe_force(np.array([FORCE_COMPRESSION, 4, -1]), name) == "compression limit actuator <4>"
+    assert describe_force(np.array([FORCE_TENSION, 7, -1]), name) == "tension limit actuator <7>"
+    assert describe_force(np.array([FORCE_FRICTION, 2, 5]), name) == "friction cone at contact vertex 2 (facet 5)"
+    assert describe_force(np.array([FORCE_NORMAL, 3, -1]), name) == "contact vertex 3 must push (f_n >= 0)"
+    assert (
+        describe_force(np.array([FORCE_RIGID, -1, -1]), name)
+        == "statics: the framework with its contacts is not infinitesimally rigid"
+    )
+
+
+def _tripod_on(terrain) -> tuple:
+    """A tetrahedron standing on its base triangle, the base on ``terrain``, apex above."""
+    from larkit.model import ActuatorLimits, Robot
+
+    base = np.array([[np.cos(a), np.sin(a), 0.0] for a in (0.0, 2 * np.pi / 3, 4 * np.pi / 3)])
+    base[:, 2] = terrain.height(base[:, :2])
+    apex = np.array([0.1, -0.05, float(base[:, 2].mean()) + 1.2])
+    pos = np.vstack([base, apex])
+    edges = np.array([[0, 1], [1, 2], [0, 2], [0, 3], [1, 3], [2, 3]])
+    lim = ActuatorLimits(0.1, 5.0, 0.01, max_compression=100.0, max_tension=50.0)
+    return Robot("tripod", pos, edges, lim, np.array([1.0, 1.0, 1.0, 3.0])), pos
+
+
+def test_force_rows_on_a_slope_use_its_contacts_and_normals() -> None:
+    """On a slope the contacts are the vertices on it and each normal row is ``f . n / W_c``
+    with ``n`` the slope's normal (not ``+z``); each friction facet bounds the exact cone."""
+    from larkit.constraints import ConstraintKind, ConstraintOptions, ForceOptions, evaluate_constraints
+    from larkit.constraints.forces import FORCE_COMPRESSION, FORCE_FRICTION, FORCE_NORMAL, FORCE_TENSION
+    from larkit.statics import solve_statics
+    from larkit.terrain import Slope
+
+    slope = Slope((0.25, -0.1), 0.3)
+    robot, pos = _tripod_on(slope)
+    n = np.array([-0.25, 0.1, 1.0]) / np.linalg.norm([-0.25, 0.1, 1.0])
+    mu = 0.6
+    opts = ConstraintOptions(clearance=False, terrain=slope, forces=ForceOptions(mu=mu))
+    cs = evaluate_constraints(robot, pos, opts)
+    rows = cs.of_kind(ConstraintKind.FORCE)
+    g, mem = cs.values[rows], cs.members[rows]
+    s = solve_statics(robot, pos, [0, 1, 2], normals=np.tile(n, (3, 1)))
+    f = s.contact_force[[0, 1, 2]]
+    Wc = s.weight / 3
+    assert abs(f @ n).min() > 1.0  # the feet carry the weight
+    fn = f @ n
+    nrm = mem[:, 0] == FORCE_NORMAL
+    assert mem[nrm, 1].tolist() == [0, 1, 2]
+    np.testing.assert_allclose(g[nrm], fn / Wc, rtol=0, atol=1e-9)
+    assert not np.allclose(g[nrm], f[:, 2] / Wc, rtol=0, atol=1e-6)  # +z would differ
+    ft = np.linalg.norm(f - fn[:, None] * n, axis=1)
+    exact = (mu * fn - ft) / Wc
+    fr = mem[:, 0] == FORCE_FRICTION
+    for j in range(3):
+        facets = g[fr & (mem[:, 1] == j)]
+        assert facets.size == 8
+        assert facets.min() <= exact[j] + 1e-9
+        assert facets.min() >= exact[j] - mu * fn[j] * (1 - np.cos(np.pi / 8)) / Wc - 1e-9
+    comp = mem[:, 0] == FORCE_COMPRESSION
+    np.testing.assert_allclose(g[comp], 1 + s.axial_force / 100.0, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(g[mem[:, 0] == FORCE_TENSION], 1 - s.axial_force / 50.0, rtol=0, atol=1e-9)
+    # the Jacobian has the state's width (3 n columns) and matches central differences
+    J = cs.jacobian[rows].toarray()
+    assert J.shape == (rows.size, 3 * robot.n_vertices)
+    v = np.random.default_rng(0).normal(size=pos.shape)
+    v[:3] = 0.0  # the feet stay on the slope (contacts found as the vertices on it)
+    h = 1e-6
+
+    def vals(x):
+        c = evaluate_constraints(robot, x, opts)
+        return c.values[c.of_kind(ConstraintKind.FORCE)]
+
+    np.testing.assert_allclose(J @ v.reshape(-1), (vals(pos + h * v) - vals(pos - h * v)) / (2 * h), atol=1e-5)
+
+
+def test_force_rows_with_no_contacts_given_are_one_violated_row() -> None:
+    from larkit.constraints import ConstraintKind, ConstraintOptions, ForceOptions, evaluate_constraints
+    from larkit.constraints.forces import FORCE_RIGID
+    from larkit.terrain import Slope
+
+    robot, pos = _tripod_on(Slope((0.0, 0.0), 0.0))
+    cs = evaluate_constraints(robot, pos, ConstraintOptions(clearance=False, forces=ForceOptions(contacts=())))
+    rows = cs.of_kind(ConstraintKind.FORCE)
+    assert cs.values[rows].tolist() == [-1.0] and cs.members[rows[0], 0] == FORCE_RIGID
