@@ -222,3 +222,63 @@ def test_force_rows_with_no_contacts_given_are_one_violated_row() -> None:
     cs = evaluate_constraints(robot, pos, ConstraintOptions(clearance=False, forces=ForceOptions(contacts=())))
     rows = cs.of_kind(ConstraintKind.FORCE)
     assert cs.values[rows].tolist() == [-1.0] and cs.members[rows[0], 0] == FORCE_RIGID
+
+
+def _well_formed(J: sp.csr_matrix, rows: int, cols: int) -> None:
+    assert J.shape == (rows, cols)
+    J.check_format(full_check=True)  # scipy's own validation of the arrays
+    assert J.indptr[-1] == J.indices.size == J.data.size
+
+
+def test_force_rows_members_and_jacobian_by_case() -> None:
+    """Each case's FORCE rows have the documented members ``(quantity, edge or vertex,
+    facet)`` (int64, -1 where unused) and the assembled Jacobian is a valid (k, 3n) matrix:
+    limits only; friction and pressure off; a flexible support (one row, no gradient); a
+    tip with unilateral contacts (no rows); unilateral contacts of which one lifts and the
+    rest still carry it (rows of the carrying contacts)."""
+    from larkit.constraints import ConstraintKind, ConstraintOptions, ForceOptions, evaluate_constraints
+    from larkit.constraints.forces import FORCE_COMPRESSION, FORCE_NORMAL, FORCE_RIGID, FORCE_TENSION
+    from larkit.robots import get_robot
+    from larkit.statics import solve_statics
+
+    cube = get_robot("braced-cube").with_limits(max_compression=500.0, max_tension=400.0)
+    feet = tuple(int(v) for v in np.flatnonzero(cube.positions[:, 2] < 1e-9))
+    m, N = cube.n_edges, 3 * cube.n_vertices
+
+    def force_rows(pos, **kw):
+        cs = evaluate_constraints(cube, pos, ConstraintOptions(clearance=False, forces=ForceOptions(**kw)))
+        _well_formed(cs.jacobian, len(cs), N)
+        assert cs.members.dtype == np.int64
+        rows = cs.of_kind(ConstraintKind.FORCE)
+        return cs.values[rows], cs.members[rows], cs
+
+    g, mem, _ = force_rows(cube.positions, contacts=feet, friction=False, pressure=False)
+    s = solve_statics(cube, cube.positions, feet)
+    assert mem.tolist() == [[FORCE_COMPRESSION, k, -1] for k in range(m)] + [[FORCE_TENSION, k, -1] for k in range(m)]
+    np.testing.assert_allclose(g, np.concatenate([1 + s.axial_force / 500.0, 1 - s.axial_force / 400.0]), atol=1e-12)
+
+    # the options' gravity is the statics': every force scales with it
+    g_moon, _, _ = force_rows(cube.positions, contacts=feet, friction=False, pressure=False, gravity=1.62)
+    s_moon = solve_statics(cube, cube.positions, feet, gravity=1.62)
+    np.testing.assert_allclose(s_moon.axial_force, s.axial_force * 1.62 / 9.81, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(g_moon[:m], 1 + s_moon.axial_force / 500.0, atol=1e-12)
+
+    g, mem, cs = force_rows(cube.positions, contacts=feet[:1])  # one foot cannot hold it
+    assert g.tolist() == [-1.0] and mem.tolist() == [[FORCE_RIGID, -1, -1]]
+    assert np.all(cs.jacobian[cs.of_kind(ConstraintKind.FORCE)].toarray() == 0.0)
+
+    tipped = cube.positions.copy()
+    tipped[:, 0] += 2.0 * tipped[:, 2]  # CoM far past the feet: it tips, a roll
+    g, mem, _ = force_rows(tipped, contacts=feet, contact_model="unilateral")
+    assert g.size == 0 and mem.shape == (0, 3)
+
+    leaning = cube.positions.copy()
+    leaning[:, 0] += 0.7 * leaning[:, 2]  # one foot would pull: it lifts, the other three carry
+    s = solve_statics(cube, leaning, feet, contact_model="unilateral")
+    assert s.rigid and len(s.lifted) == 1
+    g, mem, _ = force_rows(leaning, contacts=feet, contact_model="unilateral")
+    carrying = sorted(set(feet) - {int(v) for v in s.lifted})
+    nrm = mem[:, 0] == FORCE_NORMAL
+    assert mem[nrm, 1].tolist() == carrying
+    np.testing.assert_allclose(g[nrm], s.contact_force[carrying, 2] / (s.weight / 3), atol=1e-9)
+    assert np.all(g[nrm] > 0)  # the carrying feet push
