@@ -282,3 +282,26 @@ def test_force_rows_members_and_jacobian_by_case() -> None:
     assert mem[nrm, 1].tolist() == carrying
     np.testing.assert_allclose(g[nrm], s.contact_force[carrying, 2] / (s.weight / 3), atol=1e-9)
     assert np.all(g[nrm] > 0)  # the carrying feet push
+
+
+@pytest.mark.parametrize("jit", [False, True])
+def test_length_blocks_of_zero_and_underflowing_actuators_warn_nothing(jit: bool) -> None:
+    """A zero-length actuator (0 / 0) and one whose squared length underflows to 0 (x / 0)
+    get ``L = 0`` and ``u = 0``, silently: no RuntimeWarning reaches the user."""
+    import warnings
+
+    from larkit import kernels
+    from larkit.constraints.lengths import length_blocks
+
+    if jit and not kernels.available():
+        pytest.skip("numba not installed")
+    x = np.array([[0.0, 0, 0], [0, 0, 0], [1e-170, 0, 0], [1.0, 2.0, 2.0]])
+    edges = np.array([[0, 1], [2, 0], [0, 3]])
+    with kernels.use_jit(jit), warnings.catch_warnings():
+        warnings.simplefilter("error")
+        lo, hi = length_blocks(x, edges, 0.5, 2.0)
+    np.testing.assert_array_equal(lo.values, [-0.5, -0.5, 2.5])
+    np.testing.assert_array_equal(hi.values, [2.0, 2.0, -1.0])
+    u = np.array([1.0, 2.0, 2.0]) / 3.0
+    np.testing.assert_allclose(lo.vals, [[0] * 6, [0] * 6, [*-u, *u]], rtol=0, atol=1e-15)
+    assert lo.members.dtype == np.int64 and hi.members.dtype == np.int64
