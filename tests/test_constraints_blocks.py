@@ -196,6 +196,27 @@ def test_force_rows_on_a_slope_use_its_contacts_and_normals() -> None:
         assert facets.size == 8
         assert facets.min() <= exact[j] + 1e-9
         assert facets.min() >= exact[j] - mu * fn[j] * (1 - np.cos(np.pi / 8)) / Wc - 1e-9
+    # each facet i is the documented row: (mu cos(pi/F) f_n - f_t . (cos a_i t1 + sin a_i t2)) / W_c,
+    # a_i = 2 pi i / F, with the tangents t1 = n x e_x / |n x e_x| and t2 = n x t1
+    t1 = np.cross(n, [1.0, 0.0, 0.0])
+    t1 /= np.linalg.norm(t1)
+    t2 = np.cross(n, t1)
+    a = 2 * np.pi * np.arange(8) / 8
+    for j in range(3):
+        want = (mu * np.cos(np.pi / 8) * fn[j] - (f[j] @ t1) * np.cos(a) - (f[j] @ t2) * np.sin(a)) / Wc
+        sel = fr & (mem[:, 1] == j)
+        assert mem[sel, 2].tolist() == list(range(8))
+        np.testing.assert_allclose(g[sel], want, rtol=0, atol=1e-9)
+    assert mem[nrm, 2].tolist() == [-1, -1, -1]
+    # friction and pressure each on their own
+    for friction, pressure in ((True, False), (False, True)):
+        o = ConstraintOptions(
+            clearance=False, terrain=slope, forces=ForceOptions(mu=mu, friction=friction, pressure=pressure)
+        )
+        c2 = evaluate_constraints(robot, pos, o)
+        kinds = c2.members[c2.of_kind(ConstraintKind.FORCE), 0]
+        assert np.count_nonzero(kinds == FORCE_FRICTION) == (24 if friction else 0)
+        assert np.count_nonzero(kinds == FORCE_NORMAL) == (3 if pressure else 0)
     comp = mem[:, 0] == FORCE_COMPRESSION
     np.testing.assert_allclose(g[comp], 1 + s.axial_force / 100.0, rtol=0, atol=1e-9)
     np.testing.assert_allclose(g[mem[:, 0] == FORCE_TENSION], 1 - s.axial_force / 50.0, rtol=0, atol=1e-9)
@@ -262,6 +283,14 @@ def test_force_rows_members_and_jacobian_by_case() -> None:
     s_moon = solve_statics(cube, cube.positions, feet, gravity=1.62)
     np.testing.assert_allclose(s_moon.axial_force, s.axial_force * 1.62 / 9.81, rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(g_moon[:m], 1 + s_moon.axial_force / 500.0, atol=1e-12)
+
+    # no limits, no friction, no pressure: no FORCE rows at all
+    free = get_robot("braced-cube")
+    assert free.limits.max_compression is None and free.limits.max_tension is None
+    opts = ConstraintOptions(clearance=False, forces=ForceOptions(contacts=feet, friction=False, pressure=False))
+    cs = evaluate_constraints(free, free.positions, opts)
+    assert cs.of_kind(ConstraintKind.FORCE).size == 0
+    _well_formed(cs.jacobian, len(cs), N)
 
     g, mem, cs = force_rows(cube.positions, contacts=feet[:1])  # one foot cannot hold it
     assert g.tolist() == [-1.0] and mem.tolist() == [[FORCE_RIGID, -1, -1]]
