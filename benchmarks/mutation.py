@@ -57,6 +57,7 @@ MODULES = (
             "tests/test_constraints_strength.py",
             "tests/test_constraints_kernels.py",
             "tests/test_constraints_blocks.py",
+            "tests/test_segments_strength.py",
         ),
     ),
     Module(
