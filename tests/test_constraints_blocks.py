@@ -292,6 +292,17 @@ def test_force_rows_members_and_jacobian_by_case() -> None:
     assert cs.of_kind(ConstraintKind.FORCE).size == 0
     _well_formed(cs.jacobian, len(cs), N)
 
+    # within below every force row's value: none is kept (the force block's empty case)
+    opts = ConstraintOptions(forces=ForceOptions(contacts=feet))
+    full = evaluate_constraints(cube, cube.positions, opts)
+    gmin = float(full.values[full.of_kind(ConstraintKind.FORCE)].min())
+    assert gmin > 0.01
+    for within in (0.5 * gmin, 1e-3):
+        cs = evaluate_constraints(cube, cube.positions, opts, within=within)
+        _well_formed(cs.jacobian, len(cs), N)
+        assert cs.members.dtype == np.int64
+        assert cs.of_kind(ConstraintKind.FORCE).size == 0 and np.all(cs.values < within)
+
     g, mem, cs = force_rows(cube.positions, contacts=feet[:1])  # one foot cannot hold it
     assert g.tolist() == [-1.0] and mem.tolist() == [[FORCE_RIGID, -1, -1]]
     assert np.all(cs.jacobian[cs.of_kind(ConstraintKind.FORCE)].toarray() == 0.0)
