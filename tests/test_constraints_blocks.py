@@ -273,8 +273,12 @@ def test_force_rows_members_and_jacobian_by_case() -> None:
         rows = cs.of_kind(ConstraintKind.FORCE)
         return cs.values[rows], cs.members[rows], cs
 
-    g, mem, _ = force_rows(cube.positions, contacts=feet, friction=False, pressure=False)
+    g, mem, cs = force_rows(cube.positions, contacts=feet, friction=False, pressure=False)
     s = solve_statics(cube, cube.positions, feet)
+    rows = cs.of_kind(ConstraintKind.FORCE)
+    a, b = cube.edges[2]
+    assert cs.describe(int(rows[2])) == f"compression limit actuator 2 ({a}-{b})"
+    assert cs.describe(int(rows[m + 2])) == f"tension limit actuator 2 ({a}-{b})"
     assert mem.tolist() == [[FORCE_COMPRESSION, k, -1] for k in range(m)] + [[FORCE_TENSION, k, -1] for k in range(m)]
     np.testing.assert_allclose(g, np.concatenate([1 + s.axial_force / 500.0, 1 - s.axial_force / 400.0]), atol=1e-12)
 
