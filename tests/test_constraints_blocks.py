@@ -349,3 +349,29 @@ def test_length_blocks_of_zero_and_underflowing_actuators_warn_nothing(jit: bool
     u = np.array([1.0, 2.0, 2.0]) / 3.0
     np.testing.assert_allclose(lo.vals, [[0] * 6, [0] * 6, [*-u, *u]], rtol=0, atol=1e-15)
     assert lo.members.dtype == np.int64 and hi.members.dtype == np.int64
+
+
+@pytest.mark.parametrize("jit", [False, True])
+def test_angle_rows_of_a_zero_length_actuator_on_either_side(jit: bool) -> None:
+    """A zero-length actuator as the first (lower-numbered) or the second actuator of a
+    joint's pair: theta = 0 and a zero gradient, silently; the other rows are the arccos
+    angles."""
+    import warnings
+
+    from larkit import kernels
+    from larkit.constraints.angles import angle_block
+
+    if jit and not kernels.available():
+        pytest.skip("numba not installed")
+    pos = np.array([[0.0, 0, 0], [0, 0, 0], [1, 0, 0], [0, 1, 1]])
+    edges = np.array([[0, 1], [0, 2], [3, 0]])  # actuator 0 has zero length
+    with kernels.use_jit(jit), warnings.catch_warnings():
+        warnings.simplefilter("error")
+        blk = angle_block(pos, edges, 0.1)
+    rows = {tuple(int(v) for v in m): i for i, m in enumerate(blk.members)}
+    for pair in ((0, 0, 1), (0, 0, 2)):  # the zero-length actuator first
+        i = rows[pair]
+        assert blk.values[i] == -0.1 and np.all(blk.vals[i] == 0.0)
+    i = rows[(0, 1, 2)]
+    assert blk.values[i] + 0.1 == pytest.approx(np.pi / 2, abs=1e-12)
+    assert np.all(np.isfinite(blk.vals))
