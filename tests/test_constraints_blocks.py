@@ -375,3 +375,29 @@ def test_angle_rows_of_a_zero_length_actuator_on_either_side(jit: bool) -> None:
     i = rows[(0, 1, 2)]
     assert blk.values[i] + 0.1 == pytest.approx(np.pi / 2, abs=1e-12)
     assert np.all(np.isfinite(blk.vals))
+
+
+def test_all_pairs_of_fewer_than_two_actuators_is_empty() -> None:
+    from larkit.constraints.broadphase import all_pairs
+
+    for edges in (np.zeros((0, 2), np.int64), np.array([[0, 1]])):
+        pairs = all_pairs(edges)
+        assert pairs.shape == (0, 2) and pairs.dtype == np.int64
+
+
+def test_obstacle_specs_round_trip() -> None:
+    """A box's spec builds the same box through the scene reader; a cylinder's spec holds
+    its fields as given."""
+    import math
+
+    from larkit.constraints.obstacles import Box, Cylinder
+    from larkit.scene import _obstacle
+    from larkit.terrain import FlatGround
+
+    box = Box((1.0, -2.0, 0.5), (0.2, 3.0, 1.0), math.radians(30.0))
+    spec = box.to_spec()
+    assert spec == {"type": "box", "center": [1.0, -2.0, 0.5], "size": [0.2, 3.0, 1.0], "yaw_deg": pytest.approx(30.0)}
+    again = _obstacle(spec, "scene", "obstacles[0]", FlatGround())
+    assert again.center == box.center and again.size == box.size and again.yaw == pytest.approx(box.yaw, abs=1e-15)
+    cyl = Cylinder((0.5, 1.5), 0.25, -0.1, 2.0)
+    assert cyl.to_spec() == {"type": "cylinder", "center": [0.5, 1.5], "radius": 0.25, "z_lo": -0.1, "z_hi": 2.0}
