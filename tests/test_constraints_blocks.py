@@ -352,10 +352,10 @@ def test_length_blocks_of_zero_and_underflowing_actuators_warn_nothing(jit: bool
 
 
 @pytest.mark.parametrize("jit", [False, True])
-def test_angle_rows_of_a_zero_length_actuator_on_either_side(jit: bool) -> None:
+def test_angle_rows_of_degenerate_joints_warn_nothing(jit: bool) -> None:
     """A zero-length actuator as the first (lower-numbered) or the second actuator of a
-    joint's pair: theta = 0 and a zero gradient, silently; the other rows are the arccos
-    angles."""
+    joint's pair: theta = 0 and a zero gradient; a closed joint (theta = 0) and a straight
+    one (theta = pi): finite gradients; all silently. The other rows are the arccos angles."""
     import warnings
 
     from larkit import kernels
@@ -363,17 +363,19 @@ def test_angle_rows_of_a_zero_length_actuator_on_either_side(jit: bool) -> None:
 
     if jit and not kernels.available():
         pytest.skip("numba not installed")
-    pos = np.array([[0.0, 0, 0], [0, 0, 0], [1, 0, 0], [0, 1, 1]])
-    edges = np.array([[0, 1], [0, 2], [3, 0]])  # actuator 0 has zero length
+    pos = np.array([[0.0, 0, 0], [0, 0, 0], [1, 0, 0], [0, 1, 1], [2, 0, 0], [-1, 0, 0]])
+    edges = np.array([[0, 2], [0, 1], [3, 0], [4, 0], [0, 5]])  # actuator 1 has zero length
     with kernels.use_jit(jit), warnings.catch_warnings():
         warnings.simplefilter("error")
         blk = angle_block(pos, edges, 0.1)
     rows = {tuple(int(v) for v in m): i for i, m in enumerate(blk.members)}
-    for pair in ((0, 0, 1), (0, 0, 2)):  # the zero-length actuator first
+    for pair in ((0, 0, 1), (0, 1, 2), (0, 1, 3), (0, 1, 4)):  # the zero-length actuator second, then first
         i = rows[pair]
         assert blk.values[i] == -0.1 and np.all(blk.vals[i] == 0.0)
-    i = rows[(0, 1, 2)]
-    assert blk.values[i] + 0.1 == pytest.approx(np.pi / 2, abs=1e-12)
+    assert blk.values[rows[(0, 0, 2)]] + 0.1 == pytest.approx(np.pi / 2, abs=1e-12)
+    assert blk.values[rows[(0, 0, 3)]] == pytest.approx(-0.1, abs=1e-12)  # closed: 2 along 4
+    assert blk.values[rows[(0, 0, 4)]] == pytest.approx(np.pi - 0.1, abs=1e-12)  # straight: 2 against 5
+    assert np.linalg.norm(blk.vals[rows[(0, 0, 3)]]) > 0.5  # the closed joint opens
     assert np.all(np.isfinite(blk.vals))
 
 
