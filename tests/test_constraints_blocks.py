@@ -270,6 +270,7 @@ def test_force_rows_members_and_jacobian_by_case() -> None:
         cs = evaluate_constraints(cube, pos, ConstraintOptions(clearance=False, forces=ForceOptions(**kw)))
         _well_formed(cs.jacobian, len(cs), N)
         assert cs.members.dtype == np.int64
+        assert cs.members.shape == (len(cs), 3) and cs.kind.shape == (len(cs),)
         rows = cs.of_kind(ConstraintKind.FORCE)
         return cs.values[rows], cs.members[rows], cs
 
@@ -304,7 +305,7 @@ def test_force_rows_members_and_jacobian_by_case() -> None:
     for within in (0.5 * gmin, 1e-3):
         cs = evaluate_constraints(cube, cube.positions, opts, within=within)
         _well_formed(cs.jacobian, len(cs), N)
-        assert cs.members.dtype == np.int64
+        assert cs.members.dtype == np.int64 and cs.members.shape == (len(cs), 3)
         assert cs.of_kind(ConstraintKind.FORCE).size == 0 and np.all(cs.values < within)
 
     g, mem, cs = force_rows(cube.positions, contacts=feet[:1])  # one foot cannot hold it
