@@ -296,6 +296,7 @@ def test_force_rows_members_and_jacobian_by_case() -> None:
     cs = evaluate_constraints(free, free.positions, opts)
     assert cs.of_kind(ConstraintKind.FORCE).size == 0
     _well_formed(cs.jacobian, len(cs), N)
+    assert cs.members.dtype == np.int64 and cs.members.shape == (len(cs), 3)
 
     # within below every force row's value: none is kept (the force block's empty case)
     opts = ConstraintOptions(forces=ForceOptions(contacts=feet))
@@ -404,3 +405,14 @@ def test_obstacle_specs_round_trip() -> None:
     assert again.center == box.center and again.size == box.size and again.yaw == pytest.approx(box.yaw, abs=1e-15)
     cyl = Cylinder((0.5, 1.5), 0.25, -0.1, 2.0)
     assert cyl.to_spec() == {"type": "cylinder", "center": [0.5, 1.5], "radius": 0.25, "z_lo": -0.1, "z_hi": 2.0}
+
+
+def test_force_options_refuse_a_zero_friction_and_an_unknown_contact_model() -> None:
+    from larkit.constraints import ForceOptions
+    from larkit.errors import InputError
+
+    with pytest.raises(InputError, match=r"^--mu: must be a positive number, got 0\.0$"):
+        ForceOptions(mu=0.0)
+    with pytest.raises(InputError, match=r"^forces.contact_model: expected 'pinned' or 'unilateral', got 'glued'$"):
+        ForceOptions(contact_model="glued")
+    assert ForceOptions(mu=1e-9).mu == 1e-9
