@@ -416,3 +416,32 @@ def test_force_options_refuse_a_zero_friction_and_an_unknown_contact_model() -> 
     with pytest.raises(InputError, match=r"^forces.contact_model: expected 'pinned' or 'unilateral', got 'glued'$"):
         ForceOptions(contact_model="glued")
     assert ForceOptions(mu=1e-9).mu == 1e-9
+
+
+def test_verlet_pairs_through_reuse_outgrowth_and_backoff_equal_the_tree_pairs() -> None:
+    """A sequence of calls that reuses the neighbour list (small moves), outgrows it at once
+    (a jump), backs off to the trees and rebuilds: every call returns the trees' pairs,
+    which hold every pair whose exact distance is below the threshold."""
+    from larkit.constraints.broadphase import _VERLET, all_pairs, candidate_pairs
+    from larkit.constraints.segments import segment_distance
+    from larkit.robots import octet_lattice
+
+    robot = octet_lattice(2, 2, 2)
+    e = robot.edges
+    pairs = all_pairs(e)
+    rng = np.random.default_rng(11)
+    x = robot.positions.copy()
+    _VERLET.clear()
+    steps = [0.001] * 2 + [0.5] + [0.001] * 10 + [0.5, 0.5] + [0.002] * 3
+    seen_reuse = seen_backoff = False
+    ea, eb = e[pairs[:, 0]], e[pairs[:, 1]]
+    for k, step in enumerate(steps):
+        x = x + step * rng.normal(size=x.shape)
+        got = candidate_pairs(x, e, 0.2, method="verlet")
+        assert np.array_equal(got, candidate_pairs(x, e, 0.2, method="tree")), k
+        d = segment_distance(x[ea[:, 0]], x[ea[:, 1]], x[eb[:, 0]], x[eb[:, 1]]).distance
+        assert {tuple(p) for p in pairs[d < 0.2]} <= {tuple(p) for p in got}, k
+        (st,) = _VERLET.values()
+        seen_reuse |= st.uses > 0
+        seen_backoff |= st.backoff > 0
+    assert seen_reuse and seen_backoff  # both policies were exercised
