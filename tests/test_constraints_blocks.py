@@ -432,8 +432,10 @@ def test_verlet_pairs_through_reuse_outgrowth_and_backoff_equal_the_tree_pairs()
     rng = np.random.default_rng(11)
     x = robot.positions.copy()
     _VERLET.clear()
-    steps = [0.001] * 2 + [0.5] + [0.001] * 10 + [0.5, 0.5] + [0.002] * 3
-    seen_reuse = seen_backoff = False
+    # small moves (reuse), a jump (rebuild), two jumps (outgrown at once: back off), small
+    # moves past the back-off (rebuilt with a wider skin, then reused again)
+    steps = [0.001] * 2 + [0.5] + [0.001] * 3 + [0.5, 0.5] + [0.001] * 11
+    seen_reuse = seen_backoff = reuse_after_backoff = False
     ea, eb = e[pairs[:, 0]], e[pairs[:, 1]]
     for k, step in enumerate(steps):
         x = x + step * rng.normal(size=x.shape)
@@ -443,5 +445,18 @@ def test_verlet_pairs_through_reuse_outgrowth_and_backoff_equal_the_tree_pairs()
         assert {tuple(p) for p in pairs[d < 0.2]} <= {tuple(p) for p in got}, k
         (st,) = _VERLET.values()
         seen_reuse |= st.uses > 0
-        seen_backoff |= st.backoff > 0
-    assert seen_reuse and seen_backoff  # both policies were exercised
+        if st.backoff > 0:
+            seen_backoff = True
+        elif seen_backoff and st.uses > 0:
+            reuse_after_backoff = True
+    assert seen_reuse and seen_backoff and reuse_after_backoff  # every policy was exercised
+
+
+def test_incident_pairs_are_remembered_per_graph_and_read_only() -> None:
+    from larkit.constraints.angles import _cached_incident_pairs, incident_pairs
+
+    e = np.array([[0, 1], [1, 2], [2, 0], [2, 3]])
+    a = _cached_incident_pairs(e)
+    assert _cached_incident_pairs(e.copy()) is a  # the same graph: remembered
+    assert not a.flags.writeable
+    np.testing.assert_array_equal(a, incident_pairs(e))
