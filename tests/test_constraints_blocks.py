@@ -460,3 +460,18 @@ def test_incident_pairs_are_remembered_per_graph_and_read_only() -> None:
     assert _cached_incident_pairs(e.copy()) is a  # the same graph: remembered
     assert not a.flags.writeable
     np.testing.assert_array_equal(a, incident_pairs(e))
+
+
+def test_evaluate_constraints_names_the_bad_coordinate() -> None:
+    from larkit.constraints import evaluate_constraints
+    from larkit.errors import InputError
+    from larkit.model import ActuatorLimits, Robot
+
+    x = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1.0]])
+    robot = Robot("tet", x, np.array([[0, 1], [0, 2], [0, 3], [1, 2], [1, 3], [2, 3]]), ActuatorLimits(0.5, 2.0, 0.05))
+    bad = x.copy()
+    bad[2, 1] = np.nan
+    with pytest.raises(InputError, match=r"^positions\[2\]\[1\]: coordinate is not finite \(nan\)$"):
+        evaluate_constraints(robot, bad)
+    with pytest.raises(InputError, match=r"^positions: expected shape \(n, 3\), got \(4, 2\)$"):
+        evaluate_constraints(robot, x[:, :2])
