@@ -432,9 +432,9 @@ def test_verlet_pairs_through_reuse_outgrowth_and_backoff_equal_the_tree_pairs()
     rng = np.random.default_rng(11)
     x = robot.positions.copy()
     _VERLET.clear()
-    # small moves (reuse), a jump (rebuild), two jumps (outgrown at once: back off), small
-    # moves past the back-off (rebuilt with a wider skin, then reused again)
-    steps = [0.001] * 2 + [0.5] + [0.001] * 3 + [0.5, 0.5] + [0.001] * 11
+    # a jump right after the first build (outgrown at once: back off), small moves past the
+    # back-off (rebuilt with a wider skin, then reused), a jump (rebuild), small moves (reuse)
+    steps = [0.001, 0.5] + [0.001] * 11 + [0.5] + [0.001] * 2
     seen_reuse = seen_backoff = reuse_after_backoff = False
     ea, eb = e[pairs[:, 0]], e[pairs[:, 1]]
     for k, step in enumerate(steps):
