@@ -463,7 +463,7 @@ def test_incident_pairs_are_remembered_per_graph_and_read_only() -> None:
 
 
 def test_evaluate_constraints_names_the_bad_coordinate() -> None:
-    from larkit.constraints import evaluate_constraints
+    from larkit.constraints import ConstraintOptions, evaluate_constraints
     from larkit.errors import InputError
     from larkit.model import ActuatorLimits, Robot
 
@@ -475,3 +475,9 @@ def test_evaluate_constraints_names_the_bad_coordinate() -> None:
         evaluate_constraints(robot, bad)
     with pytest.raises(InputError, match=r"^positions: expected shape \(n, 3\), got \(4, 2\)$"):
         evaluate_constraints(robot, x[:, :2])
+    with pytest.raises(InputError, match=r"^positions: expected 4 vertices, got 5$"):
+        evaluate_constraints(robot, np.zeros((5, 3)))
+    with pytest.raises(InputError, match=r"^options.terrain: expected a larkit.terrain.Terrain, got str$"):
+        evaluate_constraints(robot, x, ConstraintOptions(terrain="flat"))  # type: ignore[arg-type]
+    with pytest.raises(InputError, match=r"^within: must be a number or inf, got nan$"):
+        evaluate_constraints(robot, x, within=float("nan"))
