@@ -481,3 +481,7 @@ def test_evaluate_constraints_names_the_bad_coordinate() -> None:
         evaluate_constraints(robot, x, ConstraintOptions(terrain="flat"))  # type: ignore[arg-type]
     with pytest.raises(InputError, match=r"^within: must be a number or inf, got nan$"):
         evaluate_constraints(robot, x, within=float("nan"))
+    for bad_angle in (4.0, np.pi, -0.1, np.inf):  # finite but too large, the excluded end, negative, infinite
+        with pytest.raises(InputError, match=r"^min_angle: must be in \[0, pi\) rad, got "):
+            evaluate_constraints(robot, x, ConstraintOptions(min_angle=bad_angle))
+    assert len(evaluate_constraints(robot, x, ConstraintOptions(min_angle=np.nextafter(np.pi, 0)))) > 0
