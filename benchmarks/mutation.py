@@ -57,6 +57,9 @@ MODULES = (
             "tests/test_obstacles.py",
             "tests/test_force_constraints.py",
             "tests/test_constraints_strength.py",
+            "tests/test_constraints_kernels.py",
+            "tests/test_constraints_blocks.py",
+            "tests/test_segments_strength.py",
         ),
     ),
     Module(
