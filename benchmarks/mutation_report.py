@@ -45,8 +45,9 @@ def _file_of(name: str) -> str:
 
 def collect(module: str, before: list[Path], recheck: list[Path], commands: list[str], full_after: bool) -> Path:
     status_before: dict[str, str] = {}
-    for p in before:
-        status_before.update(_statuses(p, "status"))
+    for p in before:  # parts of a module, in order: a checked status is never undone by a later "not checked"
+        got = _statuses(p, "status")
+        status_before.update({n: s for n, s in got.items() if s != "not checked" or n not in status_before})
     after = {} if full_after else dict(status_before)
     for p in recheck:  # a stopped re-check holds only the mutants it reached
         got = _statuses(p, "recheck")
@@ -101,12 +102,12 @@ def _pct(part: int, whole: int) -> str:
 def _row(label: str, data: dict[str, dict[str, str]], keep: Callable[[str], bool], equivalents: dict[str, str]) -> str:
     b = _tally(data["before"], [n for n in data["before"] if keep(n)], {})
     a = _tally(data["after"], [n for n in data["after"] if keep(n)], equivalents)
-    left = a["survived"] + a["no_tests"] + a["unrun"]
+    b_run, a_run = b["mutants"] - b["unrun"], a["mutants"] - a["unrun"]
+    caught = a["killed"] + a["equivalent"]
     return (
-        f"| {label} | {b['mutants']} | {b['killed']} | {b['mutants'] - b['killed']} "
-        f"| {_pct(b['killed'], b['mutants'])} "
-        f"| {a['mutants']} | {a['killed']} ({a['timeout']}) | {a['equivalent']} | {left} "
-        f"| {_pct(a['killed'] + a['equivalent'], a['mutants'])} |"
+        f"| {label} | {b['mutants']} | {b_run} | {b['killed']} | {_pct(b['killed'], b_run)} "
+        f"| {a['mutants']} | {a_run} | {a['killed']} ({a['timeout']}) | {a['equivalent']} "
+        f"| {a['survived'] + a['no_tests']} | {_pct(caught, a_run)} | {_pct(caught, a['mutants'])} |"
     )
 
 
@@ -120,10 +121,11 @@ def block() -> str:
         lines.append(f"| {m.name} | {src} | {tests} | {'yes' if m.default else 'no (a part of another)'} |")
     lines.append("")
     head = (
-        "| module | mutants | before: killed | before: not killed | before: score "
-        "| after: mutants | after: killed (of which timeouts) | after: equivalent | after: left | after: score |"
+        "| module | mutants | before: run | before: killed | before: score of run "
+        "| after: mutants | after: run | after: killed (timeouts) | after: equivalent | after: left "
+        "| after: score of run | after: score of all |"
     )
-    sep = "|---|---|---|---|---|---|---|---|---|---|"
+    sep = "|---|---|---|---|---|---|---|---|---|---|---|---|"
     runs = sorted(RESULTS.glob("*.json"))
     order = {m.name: i for i, m in enumerate(MODULES)}
     datas = sorted((json.loads(p.read_text()) for p in runs), key=lambda d: order.get(d["module"], 99))
@@ -144,10 +146,10 @@ def block() -> str:
         (d["module"], n, d["after"][n])
         for d in datas
         for n in sorted(d["after"])
-        if d["after"][n] not in KILLED and not (d["after"][n] == "survived" and n in equivalents)
+        if d["after"][n] in ("survived", "no tests") and n not in equivalents
     ]
     if left:
-        lines += ["", "Neither killed nor explained:", ""]
+        lines += ["", "Run, and neither killed nor explained (the mutants not run are counted in the tables):", ""]
         lines += [f"- {m}: `{n}` ({s})" for m, n, s in left]
     lines += ["", "### Equivalent mutants and why each cannot change behaviour", ""]
     for path in sorted(EQUIVALENTS.glob("*.toml")):

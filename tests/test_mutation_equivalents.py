@@ -40,3 +40,16 @@ def test_every_equivalent_names_a_mutant_of_its_module_with_a_reason() -> None:
             assert name not in seen, f"{name} listed in {seen.get(name)} and {path.name}"
             seen[name] = path.name
     assert mutation.load_equivalents().keys() == seen.keys()
+
+
+def test_the_docs_hold_the_generated_mutation_tables() -> None:
+    """docs/testing.md's tables and equivalents come from docs/results/mutation/ and the
+    equivalents files: regenerate with ``benchmarks/mutation_report.py --write docs/testing.md``."""
+    import mutation_report
+
+    text = (ROOT / "docs" / "testing.md").read_text()
+    _, _, rest = text.partition(mutation_report.BEGIN)
+    block, _, _ = rest.partition(mutation_report.END)
+    assert mutation_report.BEGIN + block + mutation_report.END == mutation_report.block(), (
+        "docs/testing.md is stale: run benchmarks/mutation_report.py --write docs/testing.md"
+    )
