@@ -109,13 +109,19 @@ MODULES = (
     Module(
         "constraints-small",
         tuple(f"src/larkit/constraints/{f}.py" for f in ("ground", "lengths", "bisection", "subset")),
-        ("tests/test_constraints.py", "tests/test_constraints_strength.py"),
+        ("tests/test_constraints.py", "tests/test_constraints_strength.py", "tests/test_constraints_kernels.py"),
         default=False,
     ),
     Module(
         "constraints-segments",
         ("src/larkit/constraints/segments.py",),
-        ("tests/test_segments.py", "tests/test_constraints.py", "tests/test_constraints_strength.py"),
+        (
+            "tests/test_segments.py",
+            "tests/test_constraints.py",
+            "tests/test_constraints_strength.py",
+            "tests/test_constraints_kernels.py",
+            "tests/test_segments_strength.py",
+        ),
         default=False,
     ),
     Module(
