@@ -170,6 +170,12 @@ def test_options_are_checked():
         ({"cost": "fast"}, "--cost"),
         ({"max_steps": 0}, "--max-steps"),
         ({"fail_actuator": 99}, "--fail-actuator"),
+        # values a damaged run.json can hold (found by test_fuzz_rundir: a TypeError before)
+        ({"fail_actuator": 0.5}, "--fail-actuator: must be an actuator index, got 0.5"),
+        ({"fail_actuator": [1]}, "--fail-actuator: must be an actuator index"),
+        ({"fail_actuator": True}, "--fail-actuator: must be an actuator index"),
+        ({"fail_actuator": 1, "fail_time": "2"}, "the failure time must be seconds, got '2'"),
+        ({"min_sigma": "0.1"}, "--min-sigma: must be a positive number"),
     ):
         with pytest.raises(InputError, match=pattern):
             LocomotionOptions(**bad).check(robot)

@@ -114,7 +114,9 @@ class LocomotionOptions:
                 raise InputError(f"--{name.replace('_', '-')}: must be a positive number, got {value!r}")
         if not (isinstance(self.max_steps, int) and self.max_steps >= 1):
             raise InputError(f"--max-steps: must be a positive integer, got {self.max_steps!r}")
-        if self.min_sigma is not None and not (math.isfinite(self.min_sigma) and self.min_sigma > 0):
+        if self.min_sigma is not None and not (
+            _is_number(self.min_sigma) and math.isfinite(self.min_sigma) and self.min_sigma > 0
+        ):
             raise InputError(
                 f"--min-sigma: must be a positive number (0 on the command line: off), got {self.min_sigma!r}"
             )
@@ -123,6 +125,12 @@ class LocomotionOptions:
         if self.contact_model not in ("pinned", "unilateral"):
             raise InputError(f"--contact-model: expected pinned or unilateral, got {self.contact_model!r}")
         if self.fail_actuator is not None:
+            # a run folder's options are read back as they were written: a damaged value
+            # must be named here, not fail later as an index
+            if not (isinstance(self.fail_actuator, int) and not isinstance(self.fail_actuator, bool)):
+                raise InputError(f"--fail-actuator: must be an actuator index, got {self.fail_actuator!r}")
+            if not _is_number(self.fail_time):
+                raise InputError(f"--fail-actuator: the failure time must be seconds, got {self.fail_time!r}")
             if not 0 <= self.fail_actuator < robot.n_edges:
                 raise InputError(
                     f"--fail-actuator: actuator {self.fail_actuator} does not exist "
@@ -133,6 +141,10 @@ class LocomotionOptions:
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
+
+
+def _is_number(value: object) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
 def make_objective(name: str, robot: Robot, positions: np.ndarray, nominal: np.ndarray) -> Any:
