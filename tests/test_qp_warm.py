@@ -16,6 +16,7 @@ import scipy.sparse as sp
 
 from larkit.qp import QPProblem, clarabel_backend
 from larkit.qp.schur import SchurQP
+from larkit.tolerances import TOL
 
 KEY0 = 100  # row keys that are not row indices, so a call that drops them would show
 
@@ -175,3 +176,23 @@ def test_the_cold_retry_keeps_the_call_options() -> None:
     assert full is not None
     np.testing.assert_allclose(full[0], [1.0, 1.5], atol=1e-12)
     assert full[2].keys() == {KEY0 + 1}
+
+
+def test_complementarity_bounds_are_inclusive(solve_calls: list[bool]) -> None:
+    """The complementarity check's two bounds, like the primal one, accept equality: a
+    multiplier of exactly qp_dual_atol (1e-12) counts as zero, and a row with a positive
+    multiplier at slack exactly tol counts as active. Both warm starts are accepted on the
+    fast path (one call), with their working set (by hand: x = (1, 2) - (0, w))."""
+    P = sp.identity(2, format="csr")
+    q = np.array([-1.0, -2.0])
+    A, b = sp.csr_matrix((0, 2)), np.zeros(0)
+    G = sp.identity(2, format="csr")
+    out = SchurQP(P, q, A, b).solve(G, np.array([5.0, 5.0]), warm={1: TOL.qp_dual_atol})
+    assert solve_calls == [True] and out is not None
+    assert out[2] == {1: TOL.qp_dual_atol}
+    solve_calls.clear()
+    # w = 0.5: x_1 = 1.5, h_1 = 1.75, slack 0.25 = tol exactly (all binary fractions)
+    out = SchurQP(P, q, A, b).solve(G, np.array([5.0, 1.75]), warm={1: 0.5}, tol=0.25)
+    assert solve_calls == [True] and out is not None
+    np.testing.assert_array_equal(out[0], [1.0, 1.5])
+    assert out[2] == {1: 0.5}
