@@ -91,7 +91,12 @@ DAMAGES: dict[str, tuple[str, Callable[[Path], None], str, str]] = {
     "morph-run-nan-option": (
         "morph", _edit_run(_set(("options",), {"": float("nan")})), "morph", "NaN is not",
     ),
-    "loco-run-fault-string": ("loco", _edit_run(_set(("options", "fail_actuator"), "x")), "locomote", "TypeError"),
+    "loco-run-fault-string": (
+        "loco",
+        _edit_run(_set(("options", "fail_actuator"), "x")),
+        "locomote",
+        "--fail-actuator: must be an actuator index, got 'x'",
+    ),
     "loco-run-terrain-bad": ("loco", _edit_run(_set(("terrain",), {"kind": "moon"})), "locomote", "run.json"),
     "loco-run-version": ("loco", _edit_run(_set(("version",), 2)), "locomote", "unsupported version 2"),
     "loco-run-neither-task": ("loco", _edit_run(lambda r: {"version": 1}), "locomote", "neither a locomotion run"),
