@@ -8,6 +8,12 @@ Two steps, so that every number in the docs comes from a file that is committed:
     before (the full run of the tree as it was) and after (its last re-check with the newer
     tests, else its before status), and the commands that made them.
 
+``--update MODULE --recheck RUN.json ... [--command "..."]``
+    applies newer re-checks (``--mutant`` runs, or a stopped run's ``mutants/``
+    directory) to the after of the recorded ``docs/results/mutation/MODULE.json``, and adds
+    the commands: for a module whose earlier run files are gone. A name the record does
+    not hold (the source was edited, so mutmut renumbered) is an error: collect again.
+
 ``--write docs/testing.md``
     replaces the block between the markers with the per-module and per-file tables of
     every ``docs/results/mutation/*.json`` and the list of equivalent mutants of
@@ -62,6 +68,25 @@ def collect(module: str, before: list[Path], recheck: list[Path], commands: list
 #: One letter per status, so a module's statuses fit in a few kB (``.``: no mutant of that number).
 CODE = {"killed": "K", "timeout": "T", "segfault": "C", "survived": "S", "no tests": "N", "not checked": "U"}
 STATUS = {v: k for k, v in CODE.items()}
+
+
+def update(module: str, recheck: list[Path], commands: list[str]) -> Path:
+    out = RESULTS / f"{module}.json"
+    data = json.loads(out.read_text())
+    after = decode(data["after"])
+    for p in recheck:
+        got = {n: s for n, s in _statuses(p, "recheck").items() if s != "not checked"}
+        unknown = sorted(set(got) - set(after))
+        if unknown:
+            raise SystemExit(
+                f"{p}: {len(unknown)} mutants not in {out} (first: {unknown[0]}); "
+                "the source changed since it was recorded: --collect the module again"
+            )
+        after.update(got)
+    data["after"] = encode(after)
+    data["commands"] = data["commands"] + commands
+    out.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
+    return out
 
 
 def encode(status: dict[str, str]) -> dict[str, str]:
@@ -172,6 +197,7 @@ def replace_block(text: str, new: str) -> str:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--collect", choices=[m.name for m in MODULES], help="record this module's runs")
+    ap.add_argument("--update", choices=[m.name for m in MODULES], help="apply --recheck runs to this record")
     ap.add_argument("--before", type=Path, action="append", default=[], help="a full run's --json (or mutants/ dir)")
     ap.add_argument("--recheck", type=Path, action="append", default=[], help="a --mutant re-check's --json")
     ap.add_argument(
@@ -186,6 +212,11 @@ def main(argv: list[str] | None = None) -> int:
         if not args.before:
             ap.error("--collect needs --before")
         print(collect(args.collect, args.before, args.recheck, args.command, args.full_after))
+        return 0
+    if args.update:
+        if not args.recheck:
+            ap.error("--update needs --recheck")
+        print(update(args.update, args.recheck, args.command))
         return 0
     new = block()
     if args.write:
