@@ -130,7 +130,11 @@ MODULES = (
         ("tests/test_obstacles.py", "tests/test_constraints.py", "tests/test_obstacles_strength.py"),
         default=False,
     ),
-    Module("qp-schur", ("src/larkit/qp/schur.py",), ("tests/test_qp.py", "tests/test_qp_strength.py")),
+    Module(
+        "qp-schur",
+        ("src/larkit/qp/schur.py",),
+        ("tests/test_qp.py", "tests/test_qp_strength.py", "tests/test_qp_warm.py"),
+    ),
     # Statics: the equilibrium solve, its sensitivity and the carrying SOCP (figure.py draws;
     # history.py tabulates per frame for ``larkit forces``).
     Module(

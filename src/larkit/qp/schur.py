@@ -325,7 +325,8 @@ class SchurQP:
             Stable identifiers of the rows, so cached columns and multipliers carry over
             between calls that add rows (default ``arange(r)``).
         warm : dict key -> multiplier, optional
-            Working set of a previous call.
+            Working set of a previous call (its multipliers are the first iterate; if they do not
+            certify the optimum, the call is repeated cold).
         tol : float
             Largest accepted violation of a row (in the units of h).
 
@@ -374,9 +375,12 @@ class SchurQP:
                     np.all(lam >= -TOL.qp_dual_atol)
                     and (r == 0 or np.max(G @ x - h) <= tol)
                     and self.equality_ok(x, tol)
+                    and _complementary(G, h, x, F, lam, tol)
                 ):
                     return x, z, {int(keys[i]): float(v) for i, v in zip(F, lam, strict=True)}
-                return None
+                # Warm multipliers are taken as they are: stale ones (another h) can pass every
+                # check but complementarity. Solve again cold; a cold failure returns None.
+                return self.solve(G, h, keys=keys, tol=tol, max_iter=max_iter) if warm else None
             # Add the most violated rows, several at once when many are violated (new
             # multipliers start at 0, which keeps the dual feasible; the inner loop below
             # restores lam >= 0 whatever the batch).
@@ -417,6 +421,26 @@ class SchurQP:
             if not np.all(np.isfinite(lam)):
                 return None
         return None
+
+
+def _complementary(G: sp.csr_matrix, h: np.ndarray, x: np.ndarray, F: list[int], lam: np.ndarray, tol: float) -> bool:
+    """Complementarity of a candidate optimum: every working-set row (indices ``F`` of the
+    rows of ``G``, multipliers ``lam``) with a multiplier above ``qp_dual_atol`` is active,
+    ``G_i x >= h_i - tol`` (with the primal check ``G_i x <= h_i + tol``: ``|G_i x - h_i| <= tol``).
+
+    Parameters
+    ----------
+    G, h : csr (r, N), ndarray (r,)
+    x : ndarray (N,)
+    F : list of int (k,)
+    lam : ndarray (k,)
+    tol : float
+        In the units of h.
+    """
+    if not F:
+        return True
+    rows = np.array(F)[lam > TOL.qp_dual_atol]
+    return bool(np.all(G[rows] @ x - h[rows] >= -tol))  # NaN fails too
 
 
 def solve(problem: QPProblem, *, tol: float = 1e-9) -> QPResult | None:
