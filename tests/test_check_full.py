@@ -18,20 +18,12 @@ from larkit.check import check_trajectory
 from larkit.check_common import _near_pairs
 from larkit.constraints import segment_distance
 from larkit.trajectory import Trajectory
+from test_check_strength import traj as strength_traj
 
 
-def traj(frames, edges, *, dt: float = 0.1, terrain=None, **kw) -> Trajectory:
-    P = np.asarray(frames, dtype=float)
-    return Trajectory(
-        positions=P,
-        edges=np.asarray(edges, dtype=np.int64),
-        time=dt * np.arange(len(P)),
-        min_length=kw.pop("min_length", 0.01),
-        max_length=kw.pop("max_length", 5.0),
-        diameter=kw.pop("diameter", 0.05),
-        terrain=None if terrain is None else json.dumps(terrain),
-        **kw,
-    )
+def traj(frames, edges, **kw) -> Trajectory:
+    """test_check_strength's trajectory, with actuators down to 1 cm."""
+    return strength_traj(frames, edges, **{"min_length": 0.01, **kw})
 
 
 def _brute_pairs(pos: np.ndarray, edges: np.ndarray, radius: float) -> set[tuple[int, int]]:

@@ -20,18 +20,13 @@ from larkit.constraints.clearance import clearance_block, pair_block
 from larkit.constraints.lengths import length_blocks
 from larkit.constraints.segments import segment_distance
 from larkit.model import ActuatorLimits, Robot
+from test_constraints_strength import random_robot
 
 pytestmark = pytest.mark.skipif(not kernels.available(), reason="numba not installed")
 
 
 def _robot(seed: int, n: int = 10, m: int = 24) -> Robot:
-    rng = np.random.default_rng(seed)
-    pos = rng.uniform(0, 1.5, size=(n, 3))
-    pairs = np.array([(i, j) for i in range(n) for j in range(i + 1, n)])
-    ring = np.array([(i, (i + 1) % n) for i in range(n)])
-    extra = pairs[rng.choice(len(pairs), m, replace=False)]
-    edges = np.unique(np.sort(np.concatenate([ring, extra]), axis=1), axis=0)
-    return Robot(f"k{seed}", pos, edges, ActuatorLimits(0.2, 2.5, 0.05, min_angle=0.2))
+    return random_robot(seed, n, m, span=1.5, limits=ActuatorLimits(0.2, 2.5, 0.05, min_angle=0.2))
 
 
 def _other(edges: np.ndarray, e: np.ndarray, v: np.ndarray) -> np.ndarray:

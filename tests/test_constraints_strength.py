@@ -159,14 +159,17 @@ def test_bisection_hard_cap_reports_unproven(monkeypatch: pytest.MonkeyPatch) ->
 # ---- evaluate_subset against the full evaluation ----------------------------------------
 
 
-def random_robot(seed: int, n: int = 10, m: int = 24) -> Robot:
+def random_robot(
+    seed: int, n: int = 10, m: int = 24, *, span: float = 2.0, limits: ActuatorLimits | None = None
+) -> Robot:
+    """A ring of ``n`` joints in a cube of side ``span`` plus ``m`` random chords (seeded)."""
     rng = np.random.default_rng(seed)
-    pos = rng.uniform(0, 2, size=(n, 3))
+    pos = rng.uniform(0, span, size=(n, 3))
     pairs = np.array([(i, j) for i in range(n) for j in range(i + 1, n)])
     ring = np.array([(i, (i + 1) % n) for i in range(n)])
     extra = pairs[rng.choice(len(pairs), m, replace=False)]
     edges = np.unique(np.sort(np.concatenate([ring, extra]), axis=1), axis=0)
-    return Robot(f"random{seed}", pos, edges, ActuatorLimits(0.3, 2.5, 0.05))
+    return Robot(f"random{seed}", pos, edges, limits or ActuatorLimits(0.3, 2.5, 0.05))
 
 
 OBSTACLES = (Box((1.0, 1.0, 1.0), (0.6, 0.4, 0.5), 0.3), Cylinder((0.5, 1.5), 0.3, 0.2, 1.4))
