@@ -49,7 +49,11 @@ def _file_of(name: str) -> str:
     return name.split(".x")[0]
 
 
-def collect(module: str, before: list[Path], recheck: list[Path], commands: list[str], full_after: bool) -> Path:
+def merge_runs(
+    before: list[Path], recheck: list[Path], full_after: bool = False
+) -> tuple[dict[str, str], dict[str, str]]:
+    """Every mutant's status before and after, from a module's runs (``--json`` files or
+    ``mutants/`` directories): the parts of the before in order, then each re-check's."""
     status_before: dict[str, str] = {}
     for p in before:  # parts of a module, in order: a checked status is never undone by a later "not checked"
         got = _statuses(p, "status")
@@ -58,6 +62,11 @@ def collect(module: str, before: list[Path], recheck: list[Path], commands: list
     for p in recheck:  # a stopped re-check holds only the mutants it reached
         got = _statuses(p, "recheck")
         after.update({n: s for n, s in got.items() if s != "not checked" and (full_after or n in after)})
+    return status_before, after
+
+
+def collect(module: str, before: list[Path], recheck: list[Path], commands: list[str], full_after: bool) -> Path:
+    status_before, after = merge_runs(before, recheck, full_after)
     out = RESULTS / f"{module}.json"
     out.parent.mkdir(parents=True, exist_ok=True)
     data = {"module": module, "commands": commands, "before": encode(status_before), "after": encode(after)}

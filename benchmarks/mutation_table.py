@@ -3,7 +3,8 @@
 ``--before`` is a full run of a module (every mutant's status; a stopped run's
 ``mutants/`` directory gives the mutants it reached, the score is over those); each ``--recheck`` a run
 with ``--mutant`` of that run's survivors against the newer tests (statuses of those
-mutants only). A mutant's "after" status is its last re-check's, else its "before" one;
+mutants only). A mutant's "after" status is its last re-check's, else its "before" one
+(``mutation_report.merge_runs``);
 survivors listed in ``tests/mutation_equivalents/*.toml`` count as equivalent. Prints a
 Markdown table (docs/testing.md)::
 
@@ -94,12 +95,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--recheck", type=Path, action="append", default=[], help="a --mutant run's --json output")
     ap.add_argument("--list-left", action="store_true", help="print the mutants neither killed nor explained")
     args = ap.parse_args(argv)
-    before: dict[str, str] = {}
-    for p in args.before:
-        before.update(_statuses(p, "status"))
-    after: dict[str, str] = {}
-    for p in args.recheck:  # a stopped re-check: only the mutants it reached
-        after.update({n: st for n, st in _statuses(p, "recheck").items() if st != "not checked"})
+    from mutation_report import merge_runs  # the report's merge rules (it imports _statuses from here)
+
+    before, after = merge_runs(args.before, args.recheck)
     table = rows(before, after, load_equivalents())
     head = ["file", "mutants", "before: run", "before: killed", "before: score", "after: killed", "after: equivalent"]
     print("| " + " | ".join([*head, "after: left", "after: not run", "after: score"]) + " |")
