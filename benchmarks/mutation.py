@@ -88,6 +88,7 @@ MODULES = (
             "tests/test_check_between.py",
             "tests/test_check_strength.py",
             "tests/test_check_full.py",
+            "tests/test_check_mutants.py",
         ),
     ),
     Module(
