@@ -116,10 +116,14 @@ def test_the_angle_names_its_joint_and_both_actuators() -> None:
     assert r.where == "vertex 2 between actuator 1 (2-3) and actuator 2 (2-4)"
 
 
-def test_the_obstacle_class_names_the_actuator_then_the_obstacle() -> None:
+@pytest.mark.parametrize("named", [True, False])
+def test_the_obstacle_class_names_the_actuator_then_the_obstacle(named: bool) -> None:
     """Actuator 1 (2-3) runs through the only obstacle, 0 (a cylinder at x = 2): the text
-    names actuator 1 and obstacle 0 (distinct indices, so neither can stand for the other)."""
-    scene = {"name": "t", "obstacles": [{"type": "cylinder", "center": [2.0, 0.0], "radius": 0.1, "height": 1.0}]}
+    names actuator 1 and obstacle 0 (distinct indices, so neither can stand for the other).
+    A scene needs no name (a valid spec without one is checked the same)."""
+    scene: dict = {"obstacles": [{"type": "cylinder", "center": [2.0, 0.0], "radius": 0.1, "height": 1.0}]}
+    if named:
+        scene["name"] = "t"
     f = [[0, 3, 0.5], [1, 3, 0.5], [1.5, 0, 0.5], [2.5, 0, 0.5]]
     rep = check_trajectory(traj([f], [[0, 1], [2, 3]], scene=scene, diameter=0.04), between=False)
     r = rep["obstacle"]
@@ -190,6 +194,44 @@ def test_clearance_between_bounds_the_motion_of_both_ends() -> None:
     assert -0.05 - 1e-9 <= r.worst <= -0.05 + 1e-6
 
 
+# A step found by a seeded random search: actuators 0 (0-1) and 1 (2-3), and two joints
+# without actuators (4, 5) that move the robot's mean; every end moves differently.
+_SKEW_STEP = [
+    [
+        [-0.97, 0.22, -0.65],
+        [-0.9, 0.67, 0.21],
+        [-0.95, 0.33, -0.79],
+        [-0.85, 0.31, -0.78],
+        [-0.87, 0.4, -0.92],
+        [0.26, 0.72, 0.44],
+    ],
+    [
+        [-2.19, 0.55, 2.3],
+        [-2.12, 0.62, 2.13],
+        [-0.57, -0.08, -1.55],
+        [-0.48, 0.14, -1.64],
+        [-1.43, 0.68, -0.36],
+        [-0.07, 0.08, 1.21],
+    ],
+]
+
+
+def test_clearance_between_never_reports_more_than_the_motion_takes() -> None:
+    """The pair's distance along the step (dense sampling) is smallest at its start, 0.178 m;
+    with a diameter of 0.3 m the step violates. Whatever the bound, the value reported
+    between frames (a certified lower bound, or a violation found within atol) is never
+    above a value the motion takes, here its start's."""
+    P = np.array(_SKEW_STEP)
+    s = np.linspace(0.0, 1.0, 20001)
+    X = P[0][None] + s[:, None, None] * (P[1] - P[0])[None]
+    dense = segment_distance(X[:, 0], X[:, 1], X[:, 2], X[:, 3]).distance
+    assert int(np.argmin(dense)) == 0 and dense[0] == pytest.approx(0.1785, abs=1e-4)
+    rep = check_trajectory(traj(P, [[0, 1], [2, 3]], diameter=0.3, max_length=2.0))
+    r = rep["clearance_between"]
+    assert not r.ok and r.members == (0, 1)
+    assert dense[0] - 0.3 - 1e-3 <= r.worst <= dense[0] - 0.3 + 1e-12
+
+
 def _count_calls(g, calls: list[int]):  # type: ignore[no-untyped-def]
     def counted(r: np.ndarray, s: np.ndarray) -> np.ndarray:
         calls.append(r.size)
@@ -203,11 +245,11 @@ def test_lipschitz_minimum_stops_at_a_bound_of_exactly_minus_atol() -> None:
     the row's smallest sample (dyadic values, exact). Row 0: g = 0.25 at both ends, lip
     0.5 + 2 atol: its bound is exactly -atol, so it is certified at once, its value the
     smallest sample 0.25 at s = 0 (the first of equal samples). Row 1: ends -atol and 0, lip
-    2 atol: its bound, -1.5 atol, is exactly atol below its smallest sample, so it is not
-    halved either. 4 evaluations in all."""
+    3 atol: its bound, (-atol + 0 - 3 atol) / 2 = -2 atol, is exactly atol below its smallest
+    sample, so it is not halved either. 4 evaluations in all."""
     atol = 2.0**-10
     ends = {0: (0.25, 0.25), 1: (-atol, 0.0)}
-    lip = np.array([0.5 + 2 * atol, 2 * atol])
+    lip = np.array([0.5 + 2 * atol, 3 * atol])
     calls: list[int] = []
 
     def g(r: np.ndarray, s: np.ndarray) -> np.ndarray:
@@ -218,9 +260,9 @@ def test_lipschitz_minimum_stops_at_a_bound_of_exactly_minus_atol() -> None:
     value, s_at = lipschitz_minimum(_count_calls(g, calls), lip, atol)
     assert sum(calls) == 4  # two rows, two ends each, no halving
     assert value[0] == 0.25 and s_at[0] == 0.0
-    # row 1: bound min(0.5 (-atol + 0 - 2 atol), -atol) = -1.5 atol, not certified; no sample
-    # is below -atol (the smallest is -atol itself): the value is the bound
-    assert value[1] == -1.5 * atol and s_at[1] == 0.0
+    # row 1: the bound -2 atol is not certified, and no sample is below -atol (the smallest
+    # is -atol itself): the value is the bound
+    assert value[1] == -2 * atol and s_at[1] == 0.0
 
 
 def test_lipschitz_minimum_reports_the_bound_when_the_smallest_sample_is_exactly_minus_atol() -> None:
@@ -290,11 +332,13 @@ def test_segment_pair_distance_of_short_nearly_parallel_segments() -> None:
 
 # --- the ground during rolls (check_between._ground) ---------------------------------------------
 
-# A tetrahedron on the 45-degree slope h = x, rolled about the axis parallel to y through
-# (0, *, ZC). Joint 2, 0.3 m from the axis in the xz plane, passes at s = 1/2 the point of
-# its circle deepest into the slope (direction (1, -1)/sqrt 2): g = ZC - 0.3 sqrt 2 = -0.01 m.
-_R2, _ZC, _HALF = 0.3, 0.3 * math.sqrt(2) - 0.01, 1.0
-_SLOPE = {"type": "slope", "gradient": [1.0, 0.0]}
+# A tetrahedron on the slope h = x + y / 2, rolled about the axis parallel to y through
+# (0, *, ZC). Joint 2, at y = 0.5 (h + 0.25) and 0.3 m from the axis in the xz plane, passes
+# the point of its circle deepest into the slope (direction (1, -1)/sqrt 2):
+# g = ZC - 0.25 - 0.3 sqrt 2 = -0.01 m. The slope rises along the axis too, so a joint's
+# position along the axis matters.
+_R2, _ZC, _HALF = 0.3, 0.3 * math.sqrt(2) - 0.01 + 0.25, 1.0
+_SLOPE = {"type": "slope", "gradient": [1.0, 0.5]}
 
 
 def _roll_tet(phi: float) -> np.ndarray:
@@ -314,7 +358,7 @@ def _dense_ground(frames: list[np.ndarray], angles: list[float]) -> tuple[float,
         for s in np.linspace(0, 1, 4001):
             rot = Rotation.from_rotvec([0, -s * ang, 0])  # about +y, turning x toward -z
             p = (frames[k] - [0, 0, _ZC]) @ rot.as_matrix().T + [0, 0, _ZC]
-            g = p[:, 2] - p[:, 0]
+            g = p[:, 2] - p[:, 0] - 0.5 * p[:, 1]
             if g.min() < best:
                 best, at_vertex, at_step = float(g.min()), int(np.argmin(g)), k
     return best, at_vertex, at_step
@@ -338,7 +382,7 @@ def test_a_roll_on_a_slope_that_dips_into_it_between_its_frames() -> None:
     frames = [_roll_tet(0.0), _roll_tet(0.0), _roll_tet(0.1), _roll_tet(0.1 + 2 * _HALF)]
     true_min, vertex, step = _dense_ground(frames[:-1], [0.0, 0.1, 2 * _HALF])
     assert true_min == pytest.approx(-0.01, abs=1e-7) and (vertex, step) == (2, 2)
-    g_frames = [float(np.min(f[:, 2] - f[:, 0])) for f in frames]
+    g_frames = [float(np.min(f[:, 2] - f[:, 0] - 0.5 * f[:, 1])) for f in frames]
     assert min(g_frames) > 0.05
     t = traj(frames, TET_E, terrain=_SLOPE, rolled=np.array([False, True, True, True]), format_version=2)
     r = check_trajectory(t)["ground_between"]
@@ -350,7 +394,7 @@ def test_a_roll_on_a_slope_that_dips_into_it_between_its_frames() -> None:
     assert found is not None and abs(float(found.group(1)) - 0.9) <= 2.2e-3
 
 
-@pytest.mark.parametrize(("terrain", "lip_h"), [(None, 0.0), (_SLOPE, 1.0)])
+@pytest.mark.parametrize(("terrain", "lip_h"), [(None, 0.0), (_SLOPE, math.hypot(1.0, 0.5))])
 def test_a_roll_is_bisected_with_the_documented_rate_bound(terrain, lip_h: float, monkeypatch) -> None:  # type: ignore[no-untyped-def]
     """The arc check's rate bound is |r_perp| theta (1 + Lip(h)) (module notes): joints 0, 1
     on the axis have r_perp 0; joint 2 is 0.3 m from it; joint 3 at (0.02, 0.05) from it.
