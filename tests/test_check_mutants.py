@@ -444,3 +444,28 @@ def test_a_half_turn_roll_gives_no_nan_and_the_next_roll_is_checked() -> None:
     r = rep["ground_between"]
     assert not r.ok and r.frame == 1 and r.members == (2,)
     assert dense - 1e-9 <= r.worst <= dense + 1e-6
+
+
+@pytest.mark.parametrize("length", [0.01, 1.0, 10.0])
+def test_segment_pair_distance_of_nearly_parallel_crossing_segments(length: float) -> None:
+    """Two segments of one length in the planes z = 0 and z = gap, crossing (seen from above)
+    at angles from 0 to 0.1 rad, the crossing anywhere inside both, turned and moved at
+    random: the distance is exactly the gap (by hand). The checker's distance is never
+    below it (beyond rounding) and at most 5e-8 of the length above it (Cramer's rule alone
+    was off by 1.4e-6 m for 1 m segments at 4e-6 rad; a parallel threshold of 1e-12 a c by
+    up to 5e-7 of the length)."""
+    rng = np.random.default_rng(7)
+    half = length / 2
+    excess = []
+    for ang in np.concatenate([[0.0], np.geomspace(1e-12, 0.1, 120)]):
+        for off in np.linspace(-0.45, 0.45, 7) * length:
+            gap = float(rng.choice([0.0, 0.02 * length]))
+            dirv = np.array([math.cos(ang), math.sin(ang), 0.0])
+            pts = np.array(
+                [[-half + off, 0, 0], [half + off, 0, 0], -half * dirv + [0, 0, gap], half * dirv + [0, 0, gap]]
+            )
+            turn = Rotation.random(random_state=rng).as_matrix()
+            p, q, r, w = (pts @ turn.T + rng.normal(size=3))[:, None, :]
+            excess.append(float(segment_pair_distance(p, q, r, w)[0]) - gap)
+    assert min(excess) >= -1e-14 * max(1.0, length)
+    assert max(excess) <= 5e-8 * length

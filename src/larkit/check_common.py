@@ -109,11 +109,14 @@ def segment_pair_distance(p: np.ndarray, q: np.ndarray, r: np.ndarray, w: np.nda
     dd = np.einsum("ij,ij->i", u, w0)
     e = np.einsum("ij,ij->i", v, w0)
     det = a * c - b * b
-    ok = det > 1e-12 * a * c
+    ok = det > 0  # nearly parallel too: the candidate below is only ever a true distance, min-ed with d
     with np.errstate(invalid="ignore", divide="ignore"):
         sden = np.where(ok, det, 1.0)
         s = (b * e - c * dd) / sden
-        t = (a * e - b * dd) / sden
+        # t from s, the foot of p + s u on the second line (c > 0 where ok): Cramer's t has an
+        # error of its own, which for nearly parallel segments leaves the valley of closest
+        # pairs (1 m segments at 4e-6 rad: 1.4e-6 m too far); s's error moves along it
+        t = (b * s + e) / np.where(ok, c, 1.0)
     inside = ok & (s > 0) & (s < 1) & (t > 0) & (t < 1)
     if np.any(inside):
         gap = w0[inside] + s[inside, None] * u[inside] - t[inside, None] * v[inside]
