@@ -89,6 +89,8 @@ MODULES = (
             "tests/test_check_strength.py",
             "tests/test_check_full.py",
             "tests/test_check_mutants.py",
+            "tests/test_check_degenerate.py",
+            "tests/test_check_between_place.py",
         ),
     ),
     Module(

@@ -12,7 +12,9 @@ Two steps, so that every number in the docs comes from a file that is committed:
     applies newer re-checks (``--mutant`` runs, or a stopped run's ``mutants/``
     directory) to the after of the recorded ``docs/results/mutation/MODULE.json``, and adds
     the commands: for a module whose earlier run files are gone. A name the record does
-    not hold (the source was edited, so mutmut renumbered) is an error: collect again.
+    not hold (the source was edited, so mutmut renumbered) is an error, unless its function
+    is named with ``--replace FUNCTION`` and the re-check holds all its mutants: they then
+    replace that function's after (its before stays the old code's).
 
 ``--write docs/testing.md``
     replaces the block between the markers with the per-module and per-file tables of
@@ -79,12 +81,18 @@ CODE = {"killed": "K", "timeout": "T", "segfault": "C", "survived": "S", "no tes
 STATUS = {v: k for k, v in CODE.items()}
 
 
-def update(module: str, recheck: list[Path], commands: list[str]) -> Path:
+def update(module: str, recheck: list[Path], commands: list[str], replace: tuple[str, ...] = ()) -> Path:
     out = RESULTS / f"{module}.json"
     data = json.loads(out.read_text())
     after = decode(data["after"])
     for p in recheck:
         got = {n: s for n, s in _statuses(p, "recheck").items() if s != "not checked"}
+        for fn in replace:  # an edited function: its new mutants replace the old ones in the after
+            new = sorted(int(n.rpartition("__mutmut_")[2]) for n in got if n.rpartition("__mutmut_")[0] == fn)
+            if new != list(range(1, len(new) + 1)):
+                raise SystemExit(f"{p}: --replace {fn} needs every mutant of the function (1..k), got {len(new)}")
+            after = {n: s for n, s in after.items() if n.rpartition("__mutmut_")[0] != fn}
+            after.update({n: s for n, s in got.items() if n.rpartition("__mutmut_")[0] == fn})
         unknown = sorted(set(got) - set(after))
         if unknown:
             raise SystemExit(
@@ -207,6 +215,13 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--collect", choices=[m.name for m in MODULES], help="record this module's runs")
     ap.add_argument("--update", choices=[m.name for m in MODULES], help="apply --recheck runs to this record")
+    ap.add_argument(
+        "--replace",
+        action="append",
+        default=[],
+        help="with --update: a function edited since (e.g. larkit.check.x_f); the re-check's mutants of it, "
+        "all of them, replace its after",
+    )
     ap.add_argument("--before", type=Path, action="append", default=[], help="a full run's --json (or mutants/ dir)")
     ap.add_argument("--recheck", type=Path, action="append", default=[], help="a --mutant re-check's --json")
     ap.add_argument(
@@ -225,7 +240,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.update:
         if not args.recheck:
             ap.error("--update needs --recheck")
-        print(update(args.update, args.recheck, args.command))
+        print(update(args.update, args.recheck, args.command, tuple(args.replace)))
         return 0
     new = block()
     if args.write:

@@ -7,7 +7,6 @@ motion; none is copied from the checker's output.
 
 from __future__ import annotations
 
-import json
 import math
 import re
 import warnings
@@ -23,21 +22,12 @@ from larkit.check_between import lipschitz_minimum, straight_line_rates
 from larkit.check_common import ClassResult, segment_pair_distance
 from larkit.constraints import segment_distance
 from larkit.trajectory import Trajectory
+from test_check_strength import traj as strength_traj
 
 
-def traj(frames, edges, *, dt: float = 0.1, terrain=None, scene=None, **kw) -> Trajectory:
-    P = np.asarray(frames, dtype=float)
-    return Trajectory(
-        positions=P,
-        edges=np.asarray(edges, dtype=np.int64),
-        time=dt * np.arange(len(P)),
-        min_length=kw.pop("min_length", 0.01),
-        max_length=kw.pop("max_length", 9.0),
-        diameter=kw.pop("diameter", 0.05),
-        terrain=None if terrain is None else json.dumps(terrain),
-        scene=None if scene is None else json.dumps(scene),
-        **kw,
-    )
+def traj(frames, edges, **kw) -> Trajectory:
+    """test_check_strength's trajectory, with actuators from 1 cm to 9 m."""
+    return strength_traj(frames, edges, **{"min_length": 0.01, "max_length": 9.0, **kw})
 
 
 def _brute_min_distance(P: np.ndarray, edges: np.ndarray) -> tuple[float, tuple[int, int]]:

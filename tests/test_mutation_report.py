@@ -67,3 +67,25 @@ def test_update_refuses_a_renumbered_mutant(tmp_path: Path, monkeypatch: pytest.
     with pytest.raises(SystemExit, match=r"1 mutants not in .*collect the module again"):
         mutation_report.main(["--update", "checker", "--recheck", str(rc)])
     assert record.read_text() == old
+
+
+def test_update_replaces_an_edited_function_whole(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    record = _record(tmp_path, monkeypatch)
+    rc = _recheck(tmp_path, {"larkit.check.x_f__mutmut_1": "killed", "larkit.check.x_f__mutmut_2": "killed"})
+    args = ["--update", "checker", "--recheck", str(rc), "--replace", "larkit.check.x_f"]
+    assert mutation_report.main(args) == 0
+    data = json.loads(record.read_text())
+    assert mutation_report.decode(data["after"]) == {  # the old mutant 3 is gone with the old code
+        "larkit.check.x_f__mutmut_1": "killed",
+        "larkit.check.x_f__mutmut_2": "killed",
+    }
+    assert mutation_report.decode(data["before"])["larkit.check.x_f__mutmut_2"] == "survived"
+
+
+def test_update_replace_needs_every_mutant_of_the_function(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    record = _record(tmp_path, monkeypatch)
+    old = record.read_text()
+    rc = _recheck(tmp_path, {"larkit.check.x_f__mutmut_2": "killed"})  # mutant 1 missing
+    with pytest.raises(SystemExit, match="needs every mutant"):
+        mutation_report.main(["--update", "checker", "--recheck", str(rc), "--replace", "larkit.check.x_f"])
+    assert record.read_text() == old

@@ -270,7 +270,7 @@ def check_trajectory(traj: Trajectory, atol: float = TOL.feasibility_atol, *, be
     if traj.length_rates is not None and traj.rate_limit is not None:
         g = traj.rate_limit - np.abs(traj.length_rates)
         results.append(_result("rate_limit", g, members_e, one_edge, atol, "m/s"))
-    if between and T > 1:  # every transition too: straight-line steps and rigid rolls (check_between.py)
+    if between:  # every transition too (none in one frame: its classes are then empty, listed all the same)
         from .check_between import check_between
 
         results.extend(check_between(traj, atol, notes))

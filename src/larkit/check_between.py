@@ -124,11 +124,14 @@ def straight_line_rates(P0: np.ndarray, P1: np.ndarray, edges: np.ndarray, dt: n
     d0 = P0[:, edges[:, 0]] - P0[:, edges[:, 1]]
     d1 = P1[:, edges[:, 0]] - P1[:, edges[:, 1]]
     D = d1 - d0
+    n0, n1, nD = (np.linalg.norm(d, axis=2) for d in (d0, d1, D))
     with np.errstate(invalid="ignore", divide="ignore"):
-        f0 = np.abs(np.sum(d0 * D, axis=2)) / np.linalg.norm(d0, axis=2)
-        f1 = np.abs(np.sum(d1 * D, axis=2)) / np.linalg.norm(d1, axis=2)
+        # At a zero-length end L = s |D| nearby, so the rate there is |D|, not 0/0. A NaN
+        # position (Trajectory rejects them; a direct caller may not) counts as moving, at inf.
+        f0 = np.where(n0 > 0, np.abs(np.sum(d0 * D, axis=2)) / n0, nD)
+        f1 = np.where(n1 > 0, np.abs(np.sum(d1 * D, axis=2)) / n1, nD)
         per_s = np.maximum(np.nan_to_num(f0, nan=np.inf), np.nan_to_num(f1, nan=np.inf))
-        moved = np.linalg.norm(D, axis=2) > 0
+        moved = nD != 0
         rate = np.where(moved, per_s / dt[:, None], 0.0)
     return np.where(moved & (dt[:, None] <= 0), np.inf, rate)
 
