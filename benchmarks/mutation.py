@@ -60,6 +60,8 @@ MODULES = (
             "tests/test_constraints_kernels.py",
             "tests/test_constraints_blocks.py",
             "tests/test_segments_strength.py",
+            "tests/test_constraints_core_mutants.py",
+            "tests/test_sweep_mutants.py",
         ),
     ),
     Module(
