@@ -11,8 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from larkit.constraints import ConstraintKind, ConstraintOptions, ForceOptions, evaluate_constraints
-from larkit.constraints import broadphase
+from larkit.constraints import ConstraintKind, ConstraintOptions, ForceOptions, broadphase, evaluate_constraints
 from larkit.constraints.obstacles import Box, Cylinder
 from larkit.errors import InputError
 from larkit.model import ActuatorLimits, Robot
