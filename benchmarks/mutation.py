@@ -62,6 +62,7 @@ MODULES = (
             "tests/test_segments_strength.py",
             "tests/test_constraints_core_mutants.py",
             "tests/test_sweep_mutants.py",
+            "tests/test_broadphase_mutants.py",
         ),
     ),
     Module(
