@@ -593,3 +593,43 @@ def test_an_actuator_through_zero_length_gives_no_warning() -> None:
         stuck = certify_motion(robot, still, still, opts)
     assert not cert.ok and not cert.classes["min_length"].certified
     assert not stuck.ok and not stuck.classes["min_length"].certified
+
+
+def _dot(x: np.ndarray, y: np.ndarray) -> float:
+    return float(np.einsum("ij,ij->i", x[None], y[None])[0])
+
+
+def test_t_safe_stays_in_zero_one_when_a_length_crosses_at_an_end() -> None:
+    """With atol = 0, a length starting exactly at its lower limit and shortening crosses at
+    t = 0, and one ending an ulp above its upper limit crosses at t = 1 (to round-off). The
+    quadratic's roots then fall just outside [0, 1] in floating point for some directions
+    (found by a seeded search below); t_safe, a fraction of the motion, must not."""
+    opts = ConstraintOptions(ground=False, clearance=False)
+    rng = np.random.default_rng(0)
+    low = high = 0
+    for _ in range(400):
+        u = rng.normal(size=3)
+        u /= np.linalg.norm(u)
+        P0 = np.array([[0, 0, 1.0], [0, 0, 1.0]])
+        P0[0] += rng.uniform(0.8, 1.2) * u
+        d0 = P0[0] - P0[1]
+        lo = float(np.sqrt(_dot(d0, d0)))
+        if lo * lo > _dot(d0, d0) and low < 3:  # the smaller root is computed below 0
+            P1 = P0.copy()
+            P1[0] -= 0.1 * d0
+            robot = Robot("bar", P0, np.array([[0, 1]]), ActuatorLimits(lo, 5.0, 0.01))
+            cert = certify_motion(robot, P0, P1, opts, atol=0.0)
+            assert not cert.ok and 0.0 <= cert.t_safe <= 1e-12
+            low += 1
+        P1 = P0.copy()
+        P1[0] += rng.uniform(0.05, 0.3) * u
+        d1 = P1[0] - P1[1]
+        hi = float(np.nextafter(np.linalg.norm(d1[None], axis=1)[0], 0.0))
+        dd = d1 - d0
+        a, b, c = _dot(dd, dd), _dot(d0, dd), _dot(d0, d0)
+        if (-b + np.sqrt(max(b * b - a * (c - hi * hi), 0.0))) / a > 1.0 and high < 3:  # the larger root above 1
+            robot = Robot("bar", P0, np.array([[0, 1]]), ActuatorLimits(0.1, hi, 0.01))
+            cert = certify_motion(robot, P0, P1, opts, atol=0.0)
+            assert not cert.ok and 1.0 - 1e-12 <= cert.t_safe <= 1.0
+            high += 1
+    assert low == high == 3  # both cases occurred
