@@ -133,6 +133,22 @@ MODULES = (
         ("tests/test_obstacles.py", "tests/test_constraints.py", "tests/test_obstacles_strength.py"),
         default=False,
     ),
+    # certify_motion, the broad phase and the assembly against the tests reaching them
+    # (re-checks of their survivors without the step-level tests of the whole module).
+    Module(
+        "constraints-sweep",
+        tuple(f"src/larkit/constraints/{f}.py" for f in ("sweep", "broadphase", "_core")),
+        (
+            "tests/test_sweep.py",
+            "tests/test_broadphase.py",
+            "tests/test_constraints.py",
+            "tests/test_constraints_blocks.py",
+            "tests/test_sweep_mutants.py",
+            "tests/test_broadphase_mutants.py",
+            "tests/test_constraints_core_mutants.py",
+        ),
+        default=False,
+    ),
     Module("qp-schur", ("src/larkit/qp/schur.py",), ("tests/test_qp.py", "tests/test_qp_strength.py")),
     # Statics: the equilibrium solve, its sensitivity and the carrying SOCP (figure.py draws;
     # history.py tabulates per frame for ``larkit forces``).
