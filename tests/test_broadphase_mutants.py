@@ -115,3 +115,48 @@ def test_verlet_list_through_repeated_back_offs() -> None:
         np.testing.assert_array_equal(a, candidate_pairs(pos, edges, 0.1, method="tree"))
         lengths.append(broadphase._VERLET[key].backoff_len)
     assert len(set(lengths)) >= 3  # backed off at least twice, each time longer
+
+
+def _box_gap(positions: np.ndarray, edges: np.ndarray, pairs: np.ndarray) -> np.ndarray:
+    """Gap between the two actuators' axis-aligned bounding boxes, a lower bound of their distance."""
+    lo = np.minimum(positions[edges[:, 0]], positions[edges[:, 1]])
+    hi = np.maximum(positions[edges[:, 0]], positions[edges[:, 1]])
+    a, b = pairs[:, 0], pairs[:, 1]
+    return np.linalg.norm(np.maximum(0.0, np.maximum(lo[b] - hi[a], lo[a] - hi[b])), axis=1)
+
+
+@pytest.mark.parametrize("threshold", [-0.1, -1e-12, 0.0, 0.05, 0.5])
+def test_every_candidate_may_be_closer_than_the_threshold(threshold: float) -> None:
+    """The broad phase drops pairs that cannot be closer than the threshold: no candidate's
+    box gap exceeds it (beyond round-off), and a negative threshold leaves none."""
+    rng = np.random.default_rng(1)
+    m = 40
+    centre = rng.uniform(0, 3, size=(m, 3))
+    d = rng.normal(size=(m, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    half = rng.uniform(0.05, 0.4, size=m)[:, None]
+    pos = np.concatenate([centre - half * d, centre + half * d])
+    edges = np.stack([np.arange(m), np.arange(m, 2 * m)], axis=1)
+    for method in METHODS:
+        pairs = candidate_pairs(pos, edges, threshold, method=method)
+        if threshold < 0:
+            assert pairs.shape == (0, 2), method
+        else:
+            assert len(pairs) > 0 and np.all(_box_gap(pos, edges, pairs) <= threshold + 1e-9), method
+            assert _near(pos, edges, threshold) <= {tuple(p) for p in pairs.tolist()}, method
+
+
+def test_an_infinite_threshold_gives_every_disjoint_pair() -> None:
+    pos = np.array([[0, 0, 0], [1, 0, 0], [0, 5, 0], [1, 5, 0], [9, 9, 9], [9, 9, 8]], float)
+    edges = np.array([[0, 1], [2, 3], [4, 5], [1, 2]])
+    want = [[0, 1], [0, 2], [1, 2], [2, 3]]  # actuator 3 (1-2) touches actuators 0 and 1
+    for method in ("auto", *METHODS):
+        assert candidate_pairs(pos, edges, np.inf, method=method).tolist() == want, method
+
+
+@pytest.mark.parametrize("m", [0, 1])
+def test_no_pair_without_two_actuators(m: int) -> None:
+    pos = np.array([[0, 0, 0], [1, 0, 0]], float)
+    edges = np.array([[0, 1]][:m], dtype=np.int64).reshape(m, 2)
+    for method in ("auto", *METHODS):
+        assert candidate_pairs(pos, edges, 0.5, method=method).shape == (0, 2), method
