@@ -425,8 +425,14 @@ def _displacement_radius(V: np.ndarray) -> float:
 def test_candidates_are_the_pairs_within_diameter_two_d_and_the_margin() -> None:
     from larkit.constraints.broadphase import candidate_pairs
 
-    robot, P0 = lifted_octet()
     rng = np.random.default_rng(2)
+    m = 60  # random actuators: their distances spread continuously (a lattice's are a few values)
+    centre = rng.uniform(0, 3, size=(m, 3)) + np.array([0, 0, 1.0])
+    d = rng.normal(size=(m, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    P0 = np.concatenate([centre - 0.3 * d, centre + 0.3 * d])
+    edges = np.stack([np.arange(m), np.arange(m, 2 * m)], axis=1)
+    robot = Robot("sticks", P0, edges, ActuatorLimits(0.1, 2.0, 0.05))
     cw = 0.05
     for V in (np.tile([0.3, -0.2, 0.1], (len(P0), 1)), 0.02 * rng.normal(size=P0.shape)):
         cert = certify_motion(robot, P0, P0 + V, clearance_within=cw)
@@ -434,14 +440,9 @@ def test_candidates_are_the_pairs_within_diameter_two_d_and_the_margin() -> None
         assert (D == 0.0) == bool(np.all(V == V[0]))  # a common translation moves nothing relative
         want = candidate_pairs(P0, robot.edges, robot.limits.diameter + 2 * D + cw)
         assert cert.n_candidates == len(want) > 0
+        wider = candidate_pairs(P0, robot.edges, robot.limits.diameter + 2 * D + cw + 0.02)
+        assert len(wider) > len(want)  # the count tells the threshold to within 2 cm
     assert certify_motion(robot, P0, P0 + V, ConstraintOptions(clearance=False)).n_candidates == 0
-
-
-def lifted_octet():
-    robot = get_robot("octet-2x2x2")
-    pos = robot.positions.copy()
-    pos[:, 2] += 0.05 - pos[:, 2].min()
-    return robot, pos
 
 
 def test_clearance_without_bisection_is_the_documented_lipschitz_bound() -> None:
