@@ -160,3 +160,19 @@ def test_no_pair_without_two_actuators(m: int) -> None:
     edges = np.array([[0, 1]][:m], dtype=np.int64).reshape(m, 2)
     for method in ("auto", *METHODS):
         assert candidate_pairs(pos, edges, 0.5, method=method).shape == (0, 2), method
+
+
+def test_auto_takes_the_cached_list_up_to_small_pairs_and_the_verlet_list_above() -> None:
+    """The documented choice: 'all' (the cached pair list) while m (m - 1) / 2 <= SMALL_PAIRS,
+    the Verlet list above (the all-pairs list costs O(m^2) memory)."""
+    rng = np.random.default_rng(5)
+    for m, big in ((int(np.sqrt(2 * broadphase.SMALL_PAIRS)), False), (220, True)):
+        assert (m * (m - 1) // 2 > broadphase.SMALL_PAIRS) == big
+        centre = rng.uniform(0, 6, size=(m, 3))
+        pos = np.concatenate([centre, centre + 0.2])
+        edges = np.stack([np.arange(m), np.arange(m, 2 * m)], axis=1)
+        broadphase._VERLET.clear()
+        broadphase._PAIR_CACHE.clear()
+        auto = candidate_pairs(pos, edges, 0.1)
+        np.testing.assert_array_equal(auto, candidate_pairs(pos, edges, 0.1, method="tree"))
+        assert (len(broadphase._VERLET), len(broadphase._PAIR_CACHE)) == ((1, 0) if big else (0, 1))
