@@ -166,7 +166,7 @@ def test_auto_takes_the_cached_list_up_to_small_pairs_and_the_verlet_list_above(
     """The documented choice: 'all' (the cached pair list) while m (m - 1) / 2 <= SMALL_PAIRS,
     the Verlet list above (the all-pairs list costs O(m^2) memory)."""
     rng = np.random.default_rng(5)
-    for m, big in ((int(np.sqrt(2 * broadphase.SMALL_PAIRS)), False), (220, True)):
+    for m, big in ((200, False), (201, True)):  # 19,900 and 20,100 pairs: either side of 20,000
         assert (m * (m - 1) // 2 > broadphase.SMALL_PAIRS) == big
         centre = rng.uniform(0, 6, size=(m, 3))
         pos = np.concatenate([centre, centre + 0.2])
