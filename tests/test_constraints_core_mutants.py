@@ -90,3 +90,47 @@ def test_verlet_list_is_not_reused_for_a_threshold_above_it(monkeypatch: pytest.
     got = broadphase.candidate_pairs(pos, edges, asked, method="verlet")
     assert got.tolist() == [[0, 1]]  # at distance gap < asked
     assert broadphase.candidate_pairs(pos, edges, asked, method="tree").tolist() == [[0, 1]]
+
+
+def test_rows_name_their_constraint_word_for_word_and_kinds_are_int8() -> None:
+    robot, pos, opts = _scene()
+    cs = evaluate_constraints(robot, pos + 0.01, opts)
+    assert cs.kind.dtype == np.int8  # documented
+    e = robot.edges
+
+    def edge(k: int) -> str:
+        return f"{k} ({e[k, 0]}-{e[k, 1]})"
+
+    seen = set()
+    for i in range(len(cs)):
+        kind = ConstraintKind(int(cs.kind[i]))
+        a, b, c = (int(v) for v in cs.members[i])
+        want = {
+            ConstraintKind.MIN_LENGTH: f"min length actuator {edge(a)}",
+            ConstraintKind.MAX_LENGTH: f"max length actuator {edge(a)}",
+            ConstraintKind.CLEARANCE: f"clearance actuators {edge(a)} and {edge(b)}",
+            ConstraintKind.GROUND: f"ground vertex {a}",
+            ConstraintKind.OBSTACLE: f"obstacle {b} actuator {edge(a)}",
+            ConstraintKind.ANGLE: f"angle at vertex {a} between actuators {edge(b)} and {edge(c)}",
+        }.get(kind)
+        if want is not None:
+            assert cs.describe(i) == want, (i, kind)
+            seen.add(kind)
+    assert len(seen) == 6
+
+
+def test_ground_rows_follow_the_terrain_and_within_is_strict() -> None:
+    """GROUND rows are z - h(x, y) of the options' terrain; ``within`` keeps g < within only,
+    and ``violated()`` is g < 0 by default (dyadic values: exact in binary)."""
+    slope = Slope((0.5, 0.25), 0.125)
+    P = np.array([[0.0, 0.0, 0.375], [1.0, 0.0, 0.25], [0.0, 1.0, 1.0]])
+    robot = Robot("tri", P, np.array([[0, 1], [1, 2], [0, 2]]), ActuatorLimits(0.1, 5.0, 0.01))
+    opts = ConstraintOptions(terrain=slope, clearance=False)
+    cs = evaluate_constraints(robot, P, opts)
+    rows = cs.of_kind(ConstraintKind.GROUND)
+    want = P[:, 2] - slope.height(P[:, :2])  # 0.25, -0.375, 0.625
+    np.testing.assert_array_equal(cs.values[rows], want)
+    assert cs.violated().tolist() == [int(rows[1])]  # g = -0.375 < 0
+    kept = evaluate_constraints(robot, P, opts, within=0.25)  # g = 0.25 is not below 0.25
+    g = kept.values[kept.of_kind(ConstraintKind.GROUND)]
+    assert g.tolist() == [-0.375]
