@@ -92,9 +92,10 @@ def test_int32_edges_give_the_pairs_of_their_own_graph() -> None:
     disjoint = np.array([[1, 2], [3, 4]], dtype=np.int64)
     star = np.array([[1, 0], [2, 0], [3, 0], [4, 0]], dtype=np.int32)
     assert disjoint.tobytes() == star.tobytes()
-    assert candidate_pairs(pos, disjoint, 5.0, method="all").tolist() == [[0, 1]]
-    assert candidate_pairs(pos, star, 5.0, method="all").tolist() == []  # every actuator meets at 0
-    assert candidate_pairs(pos, star.astype(np.int64), 5.0, method="all").tolist() == []
+    for method in METHODS:
+        assert candidate_pairs(pos, disjoint, 5.0, method=method).tolist() == [[0, 1]], method
+        assert candidate_pairs(pos, star, 5.0, method=method).tolist() == [], method  # all meet at 0
+        assert candidate_pairs(pos, star.astype(np.int64), 5.0, method=method).tolist() == [], method
 
 
 def test_verlet_list_through_repeated_back_offs() -> None:
@@ -125,6 +126,14 @@ def _box_gap(positions: np.ndarray, edges: np.ndarray, pairs: np.ndarray) -> np.
     return np.linalg.norm(np.maximum(0.0, np.maximum(lo[b] - hi[a], lo[a] - hi[b])), axis=1)
 
 
+def _sphere_gap(positions: np.ndarray, edges: np.ndarray, pairs: np.ndarray) -> np.ndarray:
+    """|c_a - c_b| - h_a - h_b: the bounding spheres' gap, the other lower bound of the distance."""
+    c = 0.5 * (positions[edges[:, 0]] + positions[edges[:, 1]])
+    h = 0.5 * np.linalg.norm(positions[edges[:, 1]] - positions[edges[:, 0]], axis=1)
+    a, b = pairs[:, 0], pairs[:, 1]
+    return np.linalg.norm(c[a] - c[b], axis=1) - h[a] - h[b]
+
+
 @pytest.mark.parametrize("threshold", [-0.1, -1e-12, 0.0, 0.05, 0.5])
 def test_every_candidate_may_be_closer_than_the_threshold(threshold: float) -> None:
     """The broad phase drops pairs that cannot be closer than the threshold: no candidate's
@@ -143,6 +152,7 @@ def test_every_candidate_may_be_closer_than_the_threshold(threshold: float) -> N
             assert pairs.shape == (0, 2), method
         else:
             assert len(pairs) > 0 and np.all(_box_gap(pos, edges, pairs) <= threshold + 1e-9), method
+            assert np.all(_sphere_gap(pos, edges, pairs) <= threshold + 1e-9), method
             assert _near(pos, edges, threshold) <= {tuple(p) for p in pairs.tolist()}, method
 
 
@@ -176,3 +186,30 @@ def test_auto_takes_the_cached_list_up_to_small_pairs_and_the_verlet_list_above(
         auto = candidate_pairs(pos, edges, 0.1)
         np.testing.assert_array_equal(auto, candidate_pairs(pos, edges, 0.1, method="tree"))
         assert (len(broadphase._VERLET), len(broadphase._PAIR_CACHE)) == ((1, 0) if big else (0, 1))
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_equal_actuators_just_inside_the_threshold(method: str) -> None:
+    """Collinear actuators of equal length 1e-13 closer than the threshold: their midpoints are
+    exactly 2 h + gap apart, at the edge of the trees' search radius 2 max(h) + threshold."""
+    pos = np.array([[0.0, 0, 0], [1.0, 0, 0], [1.25, 0, 0], [2.25, 0, 0], [0.0, 3.0, 0], [1.0, 3.0, 0]])
+    edges = np.array([[0, 1], [2, 3], [4, 5]])
+    threshold = 0.25 + 1e-13
+    assert _near(pos, edges, threshold) == {(0, 1)}
+    assert candidate_pairs(pos, edges, threshold, method=method).tolist() == [[0, 1]]
+
+
+def test_verlet_list_after_a_far_translation_and_a_larger_threshold() -> None:
+    """Built near the origin, then the robot translated 1e5 m (no relative motion) and asked for
+    a threshold just above the pair's distance: the list, which stops 5e-8 m short of the pair,
+    may not be reused (the round-off slack grows with the coordinates)."""
+    pos, edges = np.array([[0, 0, 0], [1, 0, 0], [1.5, 0, 0], [2.5, 0, 0]], float), np.array([[0, 1], [2, 3]])
+    gap = 0.5
+    slack = 1e-12 * (1.0 + 2.5)
+    reach = 4.0 * broadphase.VERLET_SKIN * 0.5
+    assert candidate_pairs(pos, edges, gap - reach - slack - 5e-8, method="verlet").shape == (0, 2)
+    far = pos + np.array([1e5, 0.0, 0.0])
+    asked = gap + 1e-8
+    assert _near(far, edges, asked) == {(0, 1)}
+    for method in METHODS:
+        assert candidate_pairs(far, edges, asked, method=method).tolist() == [[0, 1]], method
