@@ -60,6 +60,8 @@ MODULES = (
             "tests/test_constraints_kernels.py",
             "tests/test_constraints_blocks.py",
             "tests/test_segments_strength.py",
+            "tests/test_segments_mutants.py",
+            "tests/test_block_mutants.py",
         ),
     ),
     Module(
@@ -121,6 +123,7 @@ MODULES = (
             "tests/test_constraints_strength.py",
             "tests/test_constraints_kernels.py",
             "tests/test_segments_strength.py",
+            "tests/test_segments_mutants.py",
         ),
         default=False,
     ),
