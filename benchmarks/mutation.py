@@ -62,6 +62,7 @@ MODULES = (
             "tests/test_segments_strength.py",
             "tests/test_segments_mutants.py",
             "tests/test_block_mutants.py",
+            "tests/test_obstacles_mutants.py",
         ),
     ),
     Module(
@@ -130,7 +131,12 @@ MODULES = (
     Module(
         "constraints-obstacles",
         ("src/larkit/constraints/obstacles.py",),
-        ("tests/test_obstacles.py", "tests/test_constraints.py", "tests/test_obstacles_strength.py"),
+        (
+            "tests/test_obstacles.py",
+            "tests/test_constraints.py",
+            "tests/test_obstacles_strength.py",
+            "tests/test_obstacles_mutants.py",
+        ),
         default=False,
     ),
     Module("qp-schur", ("src/larkit/qp/schur.py",), ("tests/test_qp.py", "tests/test_qp_strength.py")),

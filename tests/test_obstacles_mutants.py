@@ -1,0 +1,351 @@
+"""Segment-obstacle distances, closest points, normals and the obstacle rows, against
+independent computations.
+
+The obstacle's closest point to a point is written here from the solid's definition (a
+box clamps in its own frame, a cylinder clamps the radius and the height); the segment's
+minimum is found by dense sampling refined by a bounded scalar search (the distance along
+a segment is convex). On seeded random and hand-made segments (parallel to faces and to
+the axis, crossing the rim, touching, entering) the tests check the distance, that the
+returned parameter attains it, that the normal is the unit vector from the obstacle's
+closest point, the middle of a flat stretch, the gradient by central differences, the
+bounding boxes, the broad phase and the block's rows.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import minimize_scalar
+
+from larkit.constraints.obstacles import (
+    Box,
+    Cylinder,
+    candidate_obstacle_pairs,
+    obstacle_block,
+    pair_values,
+    segment_obstacle_distance,
+    segment_values,
+)
+from larkit.errors import InputError
+
+
+def closest_point(p: np.ndarray, obstacle: Box | Cylinder) -> np.ndarray:
+    """The point of the solid nearest to each row of ``p`` ``(k, 3)``."""
+    if isinstance(obstacle, Box):
+        c, s = math.cos(obstacle.yaw), math.sin(obstacle.yaw)
+        rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])  # local axes as columns
+        local = (p - np.asarray(obstacle.center)) @ rot
+        half = 0.5 * np.asarray(obstacle.size)
+        return np.asarray(obstacle.center) + np.clip(local, -half, half) @ rot.T
+    rel = p[:, :2] - np.asarray(obstacle.center)
+    r = np.linalg.norm(rel, axis=1)
+    shrink = np.where(r > obstacle.radius, obstacle.radius / np.where(r > 0, r, 1.0), 1.0)
+    xy = np.asarray(obstacle.center) + rel * shrink[:, None]
+    return np.column_stack([xy, np.clip(p[:, 2], obstacle.z_lo, obstacle.z_hi)])
+
+
+def point_distance(p: np.ndarray, obstacle: Box | Cylinder) -> np.ndarray:
+    return np.linalg.norm(p - closest_point(p, obstacle), axis=1)
+
+
+def segment_minimum(a: np.ndarray, b: np.ndarray, obstacle: Box | Cylinder) -> tuple[float, float, float]:
+    """``(d, t_first, t_last)``: the minimum distance over the segment by dense sampling and
+    a bounded search around the best sample, and the first and last sampled parameters
+    within 1e-9 m of the best sample (the flat stretch, where there is one)."""
+    t = np.linspace(0.0, 1.0, 2001)
+    d = point_distance(a + t[:, None] * (b - a), obstacle)
+    k = int(np.argmin(d))
+    res = minimize_scalar(
+        lambda s: float(point_distance((a + s * (b - a))[None], obstacle)[0]),
+        bounds=(t[max(k - 1, 0)], t[min(k + 1, t.size - 1)]),
+        method="bounded",
+        options={"xatol": 1e-13},
+    )
+    best = float(min(d[k], res.fun))
+    near = np.flatnonzero(d <= d[k] + 1e-9)
+    return best, float(t[near[0]]), float(t[near[-1]])
+
+
+def _random_case(rng: np.random.Generator, k: int) -> tuple[np.ndarray, np.ndarray, Box | Cylinder]:
+    if k % 2:
+        obstacle: Box | Cylinder = Box(
+            tuple(rng.normal(size=3)), tuple(rng.uniform(0.2, 2.0, 3)), float(rng.uniform(-np.pi, np.pi))
+        )
+    else:
+        z = float(rng.normal())
+        obstacle = Cylinder(tuple(rng.normal(size=2)), float(rng.uniform(0.2, 1.0)), z, z + float(rng.uniform(0.2, 2)))
+    a = 2.0 * rng.normal(size=3)
+    kind = (k // 2) % 4
+    if kind == 0:
+        b = 2.0 * rng.normal(size=3)
+    elif kind == 1:  # vertical: along the cylinder's axis, along four box faces
+        b = a + np.array([0.0, 0.0, rng.uniform(-2.0, 2.0)])
+    elif kind == 2:  # horizontal: along the box's top and bottom
+        b = a + np.array([rng.normal(), rng.normal(), 0.0])
+    else:  # through or past the obstacle's centre
+        lo, hi = obstacle.aabb()
+        centre = 0.5 * (lo + hi)
+        b = centre + rng.uniform(0.2, 1.5) * (centre - a)
+    return a, b, obstacle
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_distance_parameter_and_normal_against_the_solids_closest_point(seed: int) -> None:
+    """Per random pair: the distance is the sampled minimum, the returned parameter's point
+    is at that distance, the normal is the unit vector from the solid's closest point to
+    it, and it is exactly zero where the segment touches or enters the solid."""
+    rng = np.random.default_rng(seed)
+    for k in range(60):
+        a, b, obstacle = _random_case(rng, k)
+        od = segment_obstacle_distance(a, b, obstacle)
+        want, _, _ = segment_minimum(a, b, obstacle)
+        assert od.distance[0] == pytest.approx(want, abs=1e-9), (k, obstacle, a, b)
+        assert 0.0 <= od.t[0] <= 1.0
+        p = a + od.t[0] * (b - a)
+        c = closest_point(p[None], obstacle)[0]
+        assert np.linalg.norm(p - c) == pytest.approx(od.distance[0], abs=1e-12)
+        if od.distance[0] > 1e-9:
+            np.testing.assert_allclose(od.normal[0], (p - c) / np.linalg.norm(p - c), rtol=0, atol=1e-9)
+        else:
+            np.testing.assert_array_equal(od.normal[0], 0.0)
+
+
+def test_many_segments_in_one_call_equal_one_at_a_time() -> None:
+    """Rows are independent: a batch of pairs (some inside, some parallel to faces) gives
+    each row what the row alone gives."""
+    rng = np.random.default_rng(7)
+    for obstacle in (Box((0.3, -0.2, 0.5), (1.0, 0.6, 0.8), 0.4), Cylinder((0.2, 0.1), 0.5, 0.0, 1.0)):
+        a = rng.uniform(-2, 2, size=(40, 3))
+        b = rng.uniform(-2, 2, size=(40, 3))
+        b[::4] = a[::4] + np.array([0.0, 0.0, 1.5])
+        b[1::4] = a[1::4] + np.array([1.5, 0.0, 0.0])
+        batch = segment_obstacle_distance(a, b, obstacle)
+        for i in range(40):
+            one = segment_obstacle_distance(a[i], b[i], obstacle)
+            assert batch.distance[i] == pytest.approx(one.distance[0], abs=1e-12)
+            assert batch.t[i] == pytest.approx(one.t[0], abs=1e-9)
+            np.testing.assert_allclose(batch.normal[i], one.normal[0], rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("seed", range(2))
+def test_gradient_matches_central_differences(seed: int) -> None:
+    """dd/da and dd/db (envelope theorem) against central differences of the distance,
+    where the segment is clear of the solid by 1 cm or more."""
+    rng = np.random.default_rng(20 + seed)
+    h = 1e-6
+    checked = 0
+    for k in range(40):
+        a, b, obstacle = _random_case(rng, k)
+        od = segment_obstacle_distance(a, b, obstacle)
+        if od.distance[0] < 1e-2:
+            continue
+        x = np.concatenate([a, b])
+        fd = np.zeros(6)
+        for i in range(6):
+            e = np.zeros(6)
+            e[i] = h
+            plus = segment_obstacle_distance((x + e)[:3], (x + e)[3:], obstacle).distance[0]
+            minus = segment_obstacle_distance((x - e)[:3], (x - e)[3:], obstacle).distance[0]
+            fd[i] = (plus - minus) / (2 * h)
+        np.testing.assert_allclose(od.gradient()[0], fd, rtol=0, atol=2e-5)
+        checked += 1
+    assert checked >= 15
+
+
+BOX = Box((0.0, 0.0, 0.5), (2.0, 1.0, 1.0), 0.0)  # |x| <= 1, |y| <= 0.5, 0 <= z <= 1
+CYL = Cylinder((0.0, 0.0), 0.5, 0.0, 1.0)
+
+
+@pytest.mark.parametrize(
+    ("a", "b", "obstacle", "distance", "t_from", "t_to"),
+    [
+        # along the box's +y face, 1 m beside it, from x = -3 to x = 0.5: flat for x in [-1, 0.5]
+        ([-3.0, 1.5, 0.5], [0.5, 1.5, 0.5], BOX, 1.0, 2.0 / 3.5, 1.0),
+        # the same reversed, and over the top (z = 2) from x = 0 to x = 4: flat for x in [0, 1]
+        ([0.5, 1.5, 0.5], [-3.0, 1.5, 0.5], BOX, 1.0, 0.0, 1.5 / 3.5),
+        ([0.0, 0.0, 2.0], [4.0, 0.0, 2.0], BOX, 1.0, 0.0, 0.25),
+        # vertical beside the cylinder from z = -1 to z = 0.5: flat for z in [0, 0.5]
+        ([2.0, 0.0, -1.0], [2.0, 0.0, 0.5], CYL, 1.5, 2.0 / 3.0, 1.0),
+        # horizontal over the cylinder's top: flat over the disc, x in [-0.5, 0.5] of [-2, 1]
+        ([-2.0, 0.0, 1.25], [1.0, 0.0, 1.25], CYL, 0.25, 1.5 / 3.0, 2.5 / 3.0),
+    ],
+)
+def test_a_flat_stretch_takes_its_middle(a, b, obstacle, distance, t_from, t_to) -> None:
+    """Where the minimum is attained on a whole stretch, the parameter is its middle (its
+    gradient the average of the one-sided ones), the stretch found here by sampling."""
+    a, b = np.asarray(a), np.asarray(b)
+    od = segment_obstacle_distance(a, b, obstacle)
+    assert od.distance[0] == pytest.approx(distance, abs=1e-12)
+    _, first, last = segment_minimum(a, b, obstacle)
+    assert first == pytest.approx(t_from, abs=1e-3) and last == pytest.approx(t_to, abs=1e-3)
+    assert od.t[0] == pytest.approx(0.5 * (t_from + t_to), abs=1e-9)
+    p = a + od.t[0] * (b - a)
+    c = closest_point(p[None], obstacle)[0]
+    np.testing.assert_allclose(od.normal[0], (p - c) / distance, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("a", "b", "obstacle"),
+    [
+        ([-3.0, 0.0, 0.5], [3.0, 0.0, 0.5], BOX),  # through
+        ([0.0, 0.0, 0.5], [0.2, 0.1, 0.6], BOX),  # inside
+        ([-2.0, 0.5, 1.0], [2.0, 0.5, 1.0], BOX),  # along an edge
+        ([-1.0, 0.0, 0.5], [1.0, 0.0, 0.5], CYL),  # through
+        ([0.5, -1.0, 0.5], [0.5, 1.0, 0.5], CYL),  # tangent to the side
+        ([0.0, 0.0, 1.0], [0.0, 0.0, 3.0], CYL),  # from the top's centre upwards
+    ],
+)
+def test_touching_or_entering_gives_zero_distance_and_a_zero_gradient(a, b, obstacle) -> None:
+    od = segment_obstacle_distance(np.asarray(a, float), np.asarray(b, float), obstacle)
+    assert od.distance[0] == 0.0
+    np.testing.assert_array_equal(od.normal[0], 0.0)
+    np.testing.assert_array_equal(od.gradient()[0], 0.0)
+    p = np.asarray(a, float) + od.t[0] * (np.asarray(b, float) - np.asarray(a, float))
+    assert point_distance(p[None], obstacle)[0] == 0.0
+
+
+def test_rim_pieces_are_minimised_to_round_off() -> None:
+    """Segments passing beside and above a cylinder's rim, whose closest point is on the
+    rim circle (neither beside the side nor over a cap): the distance to 1e-12 of the
+    bounded search's."""
+    rng = np.random.default_rng(3)
+    cyl = Cylinder((0.1, -0.2), 0.4, 0.0, 1.0)
+    for _ in range(30):
+        ang = rng.uniform(0, 2 * np.pi)
+        out = np.array([np.cos(ang), np.sin(ang), 0.0])
+        side = np.array([-np.sin(ang), np.cos(ang), 0.0])
+        mid = np.array([0.1, -0.2, 1.0]) + (0.4 + rng.uniform(0.05, 0.5)) * out + [0, 0, rng.uniform(0.05, 0.5)]
+        tilt = rng.uniform(-0.3, 0.3) * out + rng.uniform(-0.3, 0.3) * np.array([0, 0, 1.0])
+        a, b = mid - (side + tilt), mid + (side + tilt)
+        od = segment_obstacle_distance(a, b, cyl)
+        want, _, _ = segment_minimum(a, b, cyl)
+        assert od.distance[0] == pytest.approx(want, abs=1e-12)
+        c = closest_point((a + od.t[0] * (b - a))[None], cyl)[0]  # on the rim: the premise holds
+        assert np.hypot(c[0] - 0.1, c[1] + 0.2) == pytest.approx(0.4, abs=1e-12) and c[2] == 1.0
+
+
+def test_bounding_boxes_hold_the_solid_tightly() -> None:
+    """Samples of the solid's surface lie within its bounds, and every face of the bounds
+    is touched by the solid (to 1e-12)."""
+    rng = np.random.default_rng(4)
+    for yaw in (0.0, 0.3, -1.2, 2.5, np.pi / 2):
+        box = Box((0.5, -1.0, 0.25), (2.0, 0.6, 0.5), yaw)
+        u = rng.uniform(-1, 1, size=(4000, 3))
+        u[np.arange(4000), rng.integers(0, 3, 4000)] = rng.choice([-1.0, 1.0], 4000)  # on the surface
+        corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
+        local = np.concatenate([u, corners]) * 0.5 * np.asarray(box.size)
+        c, s = math.cos(yaw), math.sin(yaw)
+        world = np.asarray(box.center) + local @ np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
+        lo, hi = box.aabb()
+        assert np.all(world >= lo - 1e-12) and np.all(world <= hi + 1e-12)
+        np.testing.assert_allclose(world.min(axis=0), lo, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(world.max(axis=0), hi, rtol=0, atol=1e-12)
+    cyl = Cylinder((0.5, -1.0), 0.3, -0.2, 0.7)
+    ang = np.linspace(0, 2 * np.pi, 3601)
+    rim = np.column_stack([0.5 + 0.3 * np.cos(ang), -1.0 + 0.3 * np.sin(ang)])
+    lo, hi = cyl.aabb()
+    np.testing.assert_allclose(lo, [*rim.min(axis=0), -0.2], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(hi, [*rim.max(axis=0), 0.7], rtol=0, atol=1e-12)
+
+
+def test_the_broad_phase_keeps_every_near_pair_and_drops_those_whose_bounds_are_apart() -> None:
+    """candidate_obstacle_pairs against brute force: every (edge, obstacle) pair closer than
+    thr is kept; a pair is dropped exactly when its axis-aligned boxes are thr or more apart."""
+    rng = np.random.default_rng(9)
+    positions = rng.uniform(-3, 3, size=(30, 3))
+    edges = np.array([(i, j) for i in range(30) for j in range(i + 1, 30) if rng.uniform() < 0.08])
+    obstacles = (Box((0.0, 0.0, 0.0), (1.0, 2.0, 0.5), 0.7), Cylinder((1.5, -1.0), 0.4, -1.0, 0.5))
+    for thr in (0.05, 0.4, 1.5):
+        got = {tuple(p) for p in candidate_obstacle_pairs(positions, edges, obstacles, thr)}
+        for e, (i, j) in enumerate(edges):
+            seg_lo, seg_hi = np.minimum(positions[i], positions[j]), np.maximum(positions[i], positions[j])
+            for o, obstacle in enumerate(obstacles):
+                d = segment_obstacle_distance(positions[i], positions[j], obstacle).distance[0]
+                lo, hi = obstacle.aabb()
+                gap = np.linalg.norm(np.maximum(0.0, np.maximum(lo - seg_hi, seg_lo - hi)))
+                if d < thr:
+                    assert (e, o) in got
+                assert ((e, o) in got) == (gap < thr + 1e-8), (thr, e, o, gap)
+    every = candidate_obstacle_pairs(positions, edges, obstacles, np.inf)
+    assert every.dtype == np.int64
+    assert {tuple(p) for p in every} == {(e, o) for e in range(len(edges)) for o in range(2)}
+    for empty in (
+        candidate_obstacle_pairs(positions, edges, (), 1.0),
+        candidate_obstacle_pairs(positions, np.zeros((0, 2), np.int64), obstacles, 1.0),
+    ):
+        assert empty.shape == (0, 2) and empty.dtype == np.int64
+
+
+def test_block_rows_values_members_columns_and_gradients() -> None:
+    """obstacle_block: one row per (edge, obstacle) with d - diameter / 2 < within, the
+    value and gradient of that pair's distance, members (edge, obstacle, -1), the columns
+    of the edge's two vertices; pair_values and segment_values agree with it."""
+    rng = np.random.default_rng(12)
+    positions = rng.uniform(-2, 2, size=(12, 3))
+    edges = np.array([(i, (i + 1) % 12) for i in range(12)] + [(0, 6), (3, 9)])
+    obstacles = (Box((0.5, 0.0, 0.0), (1.0, 1.0, 1.0), 0.2), Cylinder((-1.0, 0.5), 0.3, -2.0, 0.0))
+    diameter = 0.1
+    for within in (np.inf, 0.5, 1.2):
+        blk = obstacle_block(positions, edges, obstacles, diameter, within)
+        want = {}
+        for e, (i, j) in enumerate(edges):
+            for o, obstacle in enumerate(obstacles):
+                od = segment_obstacle_distance(positions[i], positions[j], obstacle)
+                if od.distance[0] - 0.05 < within:
+                    want[(e, o)] = (od.distance[0] - 0.05, od.gradient()[0])
+        got = [tuple(m[:2]) for m in blk.members]
+        assert sorted(got) == sorted(want) and len(got) == len(want)
+        assert np.all(blk.members[:, 2] == -1) and blk.members.dtype == np.int64
+        for row, key in enumerate(got):
+            value, grad = want[key]
+            assert blk.values[row] == pytest.approx(value, abs=1e-12)
+            np.testing.assert_allclose(blk.vals[row], grad, rtol=0, atol=1e-12)
+            i, j = edges[key[0]]
+            np.testing.assert_array_equal(blk.cols[row], [3 * i, 3 * i + 1, 3 * i + 2, 3 * j, 3 * j + 1, 3 * j + 2])
+    pairs = np.array([[0, 1], [5, 0], [0, 0], [13, 1], [2, 1]])
+    values, grads = pair_values(positions, edges, obstacles, pairs, diameter)
+    for row, (e, o) in enumerate(pairs):
+        od = segment_obstacle_distance(positions[edges[e, 0]], positions[edges[e, 1]], obstacles[o])
+        assert values[row] == pytest.approx(od.distance[0] - 0.05, abs=1e-12)
+        np.testing.assert_allclose(grads[row], od.gradient()[0], rtol=0, atol=1e-12)
+    v2, g2 = segment_values(
+        positions[edges[pairs[:, 0], 0]], positions[edges[pairs[:, 0], 1]], pairs[:, 1], obstacles, diameter
+    )
+    np.testing.assert_array_equal(v2, values)
+    np.testing.assert_array_equal(g2, grads)
+    far = obstacle_block(positions, edges, (Box((50.0, 0, 0), (1, 1, 1)),), diameter, 0.5)
+    assert far.values.shape == (0,) and far.members.shape == (0, 3) and far.cols.shape == (0, 6)
+
+
+def test_no_segments_and_a_foreign_obstacle() -> None:
+    od = segment_obstacle_distance(np.zeros((0, 3)), np.zeros((0, 3)), BOX)
+    assert od.distance.shape == (0,) and od.t.shape == (0,) and od.normal.shape == (0, 3)
+    with pytest.raises(InputError, match=r"^obstacle: expected a Box or a Cylinder, got str$"):
+        segment_obstacle_distance(np.zeros(3), np.ones(3), "box")  # type: ignore[arg-type]
+
+
+def test_invalid_obstacles_are_refused_word_for_word() -> None:
+    with pytest.raises(InputError, match=r"^box: every size must be > 0 m, got \(1, 0, 1\)$"):
+        Box((0, 0, 0), (1, 0, 1))
+    with pytest.raises(
+        InputError, match=r"^box: center and size need 3 finite numbers each, got \(0, nan, 0\), \(1, 1, 1\)$"
+    ):
+        Box((0, float("nan"), 0), (1, 1, 1))
+    with pytest.raises(InputError, match=r"^box: center and size need 3 finite numbers each"):
+        Box((0, 0), (1, 1, 1))  # type: ignore[arg-type]
+    with pytest.raises(InputError, match=r"^box: center and size need 3 finite numbers each"):
+        Box((0, 0, 0), (1, 1, 1, 1))  # type: ignore[arg-type]
+    with pytest.raises(InputError, match=r"^cylinder: needs radius > 0 and z_hi > z_lo, got -1.0, 0.0..1.0$"):
+        Cylinder((0, 0), -1.0, 0.0, 1.0)
+    with pytest.raises(InputError, match=r"^cylinder: needs radius > 0 and z_hi > z_lo, got 1.0, 1.0..1.0$"):
+        Cylinder((0, 0), 1.0, 1.0, 1.0)
+    with pytest.raises(
+        InputError, match=r"^cylinder: center needs 2 finite numbers, radius and heights finite, got \(0, inf"
+    ):
+        Cylinder((0, float("inf")), 1.0, 0.0, 1.0)
+    with pytest.raises(InputError, match=r"^cylinder: center needs 2 finite numbers"):
+        Cylinder((0, 0, 0), 1.0, 0.0, 1.0)  # type: ignore[arg-type]
+    Box((0, 0, 0), (1e-9, 1e-9, 1e-9))  # any positive size is a box
+    Cylinder((0, 0), 1e-9, 0.0, 1e-9)
