@@ -14,6 +14,7 @@ bounding boxes, the broad phase and the block's rows.
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -77,9 +78,14 @@ def _random_case(rng: np.random.Generator, k: int) -> tuple[np.ndarray, np.ndarr
         z = float(rng.normal())
         obstacle = Cylinder(tuple(rng.normal(size=2)), float(rng.uniform(0.2, 1.0)), z, z + float(rng.uniform(0.2, 2)))
     a = 2.0 * rng.normal(size=3)
-    kind = (k // 2) % 4
+    kind = (k // 2) % 5
     if kind == 0:
         b = 2.0 * rng.normal(size=3)
+    elif kind == 4:  # short (5 to 60 cm), near the obstacle
+        lo, hi = obstacle.aabb()
+        a = 0.5 * (lo + hi) + rng.normal(size=3)
+        u = rng.normal(size=3)
+        b = a + rng.uniform(0.05, 0.6) * u / np.linalg.norm(u)
     elif kind == 1:  # vertical: along the cylinder's axis, along four box faces
         b = a + np.array([0.0, 0.0, rng.uniform(-2.0, 2.0)])
     elif kind == 2:  # horizontal: along the box's top and bottom
@@ -211,19 +217,21 @@ def test_rim_pieces_are_minimised_to_round_off() -> None:
     rim circle (neither beside the side nor over a cap): the distance to 1e-12 of the
     bounded search's."""
     rng = np.random.default_rng(3)
-    cyl = Cylinder((0.1, -0.2), 0.4, 0.0, 1.0)
-    for _ in range(30):
+    for _ in range(40):
+        centre = rng.uniform(-1.0, 1.0, size=2)
+        cyl = Cylinder(tuple(centre), 0.4, 0.0, 1.0)
         ang = rng.uniform(0, 2 * np.pi)
         out = np.array([np.cos(ang), np.sin(ang), 0.0])
         side = np.array([-np.sin(ang), np.cos(ang), 0.0])
-        mid = np.array([0.1, -0.2, 1.0]) + (0.4 + rng.uniform(0.05, 0.5)) * out + [0, 0, rng.uniform(0.05, 0.5)]
+        rim = np.array([*centre, 1.0]) + 0.4 * out
+        mid = rim + rng.uniform(0.05, 0.5) * out + np.array([0, 0, rng.uniform(0.05, 0.5)])
         tilt = rng.uniform(-0.3, 0.3) * out + rng.uniform(-0.3, 0.3) * np.array([0, 0, 1.0])
         a, b = mid - (side + tilt), mid + (side + tilt)
         od = segment_obstacle_distance(a, b, cyl)
         want, _, _ = segment_minimum(a, b, cyl)
         assert od.distance[0] == pytest.approx(want, abs=1e-12)
         c = closest_point((a + od.t[0] * (b - a))[None], cyl)[0]  # on the rim: the premise holds
-        assert np.hypot(c[0] - 0.1, c[1] + 0.2) == pytest.approx(0.4, abs=1e-12) and c[2] == 1.0
+        assert np.hypot(*(c[:2] - centre)) == pytest.approx(0.4, abs=1e-12) and c[2] == 1.0
 
 
 def test_bounding_boxes_hold_the_solid_tightly() -> None:
@@ -231,7 +239,7 @@ def test_bounding_boxes_hold_the_solid_tightly() -> None:
     is touched by the solid (to 1e-12)."""
     rng = np.random.default_rng(4)
     for yaw in (0.0, 0.3, -1.2, 2.5, np.pi / 2):
-        box = Box((0.5, -1.0, 0.25), (2.0, 0.6, 0.5), yaw)
+        box = Box((0.5, -1.0, 0.25), (1.4, 0.6, 0.5), yaw)
         u = rng.uniform(-1, 1, size=(4000, 3))
         u[np.arange(4000), rng.integers(0, 3, 4000)] = rng.choice([-1.0, 1.0], 4000)  # on the surface
         corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
@@ -349,3 +357,35 @@ def test_invalid_obstacles_are_refused_word_for_word() -> None:
         Cylinder((0, 0, 0), 1.0, 0.0, 1.0)  # type: ignore[arg-type]
     Box((0, 0, 0), (1e-9, 1e-9, 1e-9))  # any positive size is a box
     Cylinder((0, 0), 1e-9, 0.0, 1e-9)
+
+
+@pytest.mark.parametrize(
+    ("a", "b", "obstacle"),
+    [
+        ([-3.0, 0.5, 0.5], [3.0, 0.5, 0.5], BOX),  # in the plane of the +y face: 0/0 and x/0 crossings
+        ([-3.0, 2.0, 0.25], [-2.0, 2.0, 0.25], BOX),  # parallel to two faces
+        ([0.0, 0.0, 0.5], [0.5, 0.2, 0.5], BOX),  # inside: d = 0
+        ([1.0, 0.0, 0.5 + 1e-170], [1.0, 0.0, 0.5 + 1e-170], BOX),  # on a face: d = 0
+        ([1.0 + 1e-170, 0.0, 0.5], [1.0 + 1e-170, 0.3, 0.5], BOX),  # 1e-170 m off a face: d^2 underflows
+        ([3.0, 0.2, 0.5], [3.0 + 1e-170, 0.2, 0.5 - 1e-170], BOX),  # a point: |b - a|^2 underflows
+        ([-2.0, 0.0, 0.0], [2.0, 0.0, 0.0], CYL),  # in the bottom's plane, across it
+        ([-2.0, 0.3, 2.0], [2.0, 0.3, 2.0], CYL),  # horizontal, over the top
+        ([0.5, 0.0, -1.0], [0.5, 0.0, 2.0], CYL),  # vertical on the side surface: A = 0, disc = 0
+        ([1.0, 1.0, -1.0], [1.0, 1.0, 2.0], CYL),  # vertical beside it
+        ([0.0, 0.0, 0.5], [0.1, 0.1, 0.6], CYL),  # inside: d = 0
+        ([0.5 + 1e-170, 0.0, 0.5], [0.5 + 1e-170, 0.0, 0.7], CYL),  # 1e-170 m off the side
+        ([2.0, 0.0, 0.5], [2.0 + 1e-170, 1e-170, 0.5], CYL),  # a point
+    ],
+)
+def test_degenerate_segments_warn_nothing(a, b, obstacle) -> None:
+    """Segments in or parallel to face planes, along the cylinder's surface, inside the
+    solid, at a gap whose square underflows, and points: no floating-point warning, the
+    independent distance, and a unit normal or (where d = 0) a zero one."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        od = segment_obstacle_distance(a, b, obstacle)
+    want, _, _ = segment_minimum(a, b, obstacle)
+    assert od.distance[0] == pytest.approx(want, abs=1e-12)
+    norm = np.linalg.norm(od.normal[0])
+    assert norm == 0.0 if od.distance[0] == 0.0 else norm == pytest.approx(1.0, abs=1e-12)
