@@ -375,6 +375,11 @@ def test_invalid_obstacles_are_refused_word_for_word() -> None:
         ([0.0, 0.0, 0.5], [0.1, 0.1, 0.6], CYL),  # inside: d = 0
         ([0.5 + 1e-170, 0.0, 0.5], [0.5 + 1e-170, 0.0, 0.7], CYL),  # 1e-170 m off the side
         ([2.0, 0.0, 0.5], [2.0 + 1e-170, 1e-170, 0.5], CYL),  # a point
+        # solids 1e-160 m across (any size > 0 is valid), where squares underflow:
+        ([3e-170, 0.0, 0.0], [3e-170, 0.0, 0.0], Box((0.0, 0.0, 0.0), (2e-170,) * 3)),  # d^2 = 0, d > 0
+        ([1e-155, 0.0, 0.0], [1e-155 + 1e-165, 0.0, 0.0], Box((0.0, 0.0, 0.0), (1e-160,) * 3)),  # |w|^2 = 0
+        ([3e-170, 0.0, 0.5], [3e-170, 0.0, 0.5], Cylinder((0.0, 0.0), 2e-170, 0.0, 1.0)),
+        ([1e-155, 0.0, 0.5], [1e-155 + 1e-165, 0.0, 0.5], Cylinder((0.0, 0.0), 1e-160, 0.0, 1.0)),
     ],
 )
 def test_degenerate_segments_warn_nothing(a, b, obstacle) -> None:
