@@ -325,6 +325,7 @@ def test_block_rows_values_members_columns_and_gradients() -> None:
     np.testing.assert_array_equal(g2, grads)
     far = obstacle_block(positions, edges, (Box((50.0, 0, 0), (1, 1, 1)),), diameter, 0.5)
     assert far.values.shape == (0,) and far.members.shape == (0, 3) and far.cols.shape == (0, 6)
+    assert far.members.dtype == np.int64 and far.cols.dtype == np.int64  # as Block documents
 
 
 def test_no_segments_and_a_foreign_obstacle() -> None:
@@ -394,3 +395,63 @@ def test_degenerate_segments_warn_nothing(a, b, obstacle) -> None:
     assert od.distance[0] == pytest.approx(want, abs=1e-12)
     norm = np.linalg.norm(od.normal[0])
     assert norm == 0.0 if od.distance[0] == 0.0 else norm == pytest.approx(1.0, abs=1e-12)
+
+
+def _aabb_gap(a: np.ndarray, b: np.ndarray, obstacle: Box | Cylinder) -> float:
+    lo, hi = obstacle.aabb()
+    gap = np.maximum(0.0, np.maximum(lo - np.maximum(a, b), np.minimum(a, b) - hi))
+    return float(np.sqrt(gap @ gap))
+
+
+def test_the_broad_phase_keeps_pairs_just_inside_the_threshold() -> None:
+    """A segment parallel to a box face at a gap G (its distance and its bounds' gap, both
+    G) is kept for a threshold G + 1e-10, with another joint 100 m away; a one-actuator
+    robot gets its pair like any other."""
+    box = Box((0.0, 0.0, 0.5), (2.0, 1.0, 1.0))  # the face y = 0.5
+    positions = np.array([[-0.5, 0.8, 0.5], [0.5, 0.8, 0.5], [100.0, 0.0, 0.0]])
+    edges = np.array([[0, 1], [1, 2]])
+    gap = segment_obstacle_distance(positions[0], positions[1], box).distance[0]
+    assert gap == pytest.approx(0.3, abs=1e-15)
+    got = candidate_obstacle_pairs(positions, edges, (box,), gap + 1e-10)
+    assert [0, 0] in got.tolist()
+    one = candidate_obstacle_pairs(positions, edges[:1], (box,), 1.0)
+    assert one.tolist() == [[0, 0]]
+
+
+def test_the_broad_phase_keeps_a_near_pair_whose_bounds_gap_rounds_above_the_threshold() -> None:
+    """2000 km from the origin the bounds' gap, computed from rounded coordinates, can come
+    out above the segment's distance (it is a lower bound of it only in exact arithmetic):
+    with the threshold between the two, the pair is closer than the threshold and must be
+    kept. Such pairs are found among seeded random axis-parallel segments."""
+    rng = np.random.default_rng(0)
+    far = np.array([1e6, -2e6, 0.0])
+    found = 0
+    for _ in range(400):
+        box = Box(tuple(far + rng.normal(size=3)), tuple(rng.uniform(0.2, 2.0, 3)))
+        lo, hi = box.aabb()
+        a = 0.5 * (lo + hi) + 2.0 * rng.normal(size=3)
+        b = a.copy()
+        b[rng.integers(0, 3)] += rng.normal()
+        d = segment_obstacle_distance(a, b, box).distance[0]
+        g = _aabb_gap(a, b, box)
+        if not (d > 0 and g > d):
+            continue
+        found += 1
+        pairs = candidate_obstacle_pairs(np.array([a, b]), np.array([[0, 1]]), (box,), 0.5 * (d + g))
+        assert pairs.tolist() == [[0, 0]], (a, b, box, d, g)
+    assert found >= 5
+
+
+def test_the_block_keeps_values_strictly_below_within_for_any_diameter() -> None:
+    """A segment 1 m from a box face (exactly: dyadic coordinates): with diameter 0.5 its
+    value is 0.75, kept for within above it and not at it ("g < within"); with diameters
+    0 and 1.5 its row is kept whenever its value is below within."""
+    box = Box((0.0, 0.0, 0.5), (2.0, 1.0, 1.0))
+    positions = np.array([[-0.5, 1.5, 0.5], [0.5, 1.5, 0.5]])
+    edges = np.array([[0, 1]])
+    for diameter, within, rows in ((0.5, 0.75, 0), (0.5, 0.75 + 1e-12, 1), (0.0, 1.0 + 1e-12, 1), (1.5, 0.3, 1)):
+        blk = obstacle_block(positions, edges, (box,), diameter, within)
+        assert blk.values.shape == (rows,), (diameter, within)
+        if rows:
+            assert blk.values[0] == 1.0 - 0.5 * diameter
+        assert blk.members.dtype == np.int64 and blk.cols.dtype == np.int64
