@@ -455,3 +455,21 @@ def test_the_block_keeps_values_strictly_below_within_for_any_diameter() -> None
         if rows:
             assert blk.values[0] == 1.0 - 0.5 * diameter
         assert blk.members.dtype == np.int64 and blk.cols.dtype == np.int64
+
+
+@pytest.mark.parametrize("length", [0.2, 0.6, 0.95])
+def test_short_segments_beside_a_cylinder_reach_their_closest_approach_to_the_axis(length: float) -> None:
+    """Horizontal segments shorter than 1 m beside the cylinder's side, across the line to
+    its axis: the distance is the axis distance at the closest approach (by hand: the
+    perpendicular from the axis), minus the radius, at the parameter of that approach."""
+    cyl = Cylinder((0.3, -0.4), 0.5, 0.0, 1.0)
+    for ang in np.linspace(0.0, 2 * np.pi, 7)[:-1]:
+        out = np.array([np.cos(ang), np.sin(ang), 0.0])
+        along = np.array([-np.sin(ang), np.cos(ang), 0.0])
+        foot = np.array([0.3, -0.4, 0.5]) + 0.8 * out  # 0.3 m outside the side
+        a = foot - 0.3 * length * along
+        b = foot + 0.7 * length * along
+        od = segment_obstacle_distance(a, b, cyl)
+        assert od.distance[0] == pytest.approx(0.3, abs=1e-12)
+        assert od.t[0] == pytest.approx(0.3, abs=1e-9)
+        np.testing.assert_allclose(od.normal[0], out, rtol=0, atol=1e-9)
