@@ -473,3 +473,45 @@ def test_short_segments_beside_a_cylinder_reach_their_closest_approach_to_the_ax
         assert od.distance[0] == pytest.approx(0.3, abs=1e-12)
         assert od.t[0] == pytest.approx(0.3, abs=1e-9)
         np.testing.assert_allclose(od.normal[0], out, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("gap", [0.37, 130.3, 9870.1])
+def test_a_flat_stretch_takes_its_middle_far_from_the_solid(gap: float) -> None:
+    """Segments parallel to a yawed box's face, or to a cylinder's axis, about ``gap`` m
+    from it (up to 10 km, where the computed distances along the stretch differ by
+    round-off), at seeded random yaws and offsets: the parameter is still the middle of
+    the stretch beside the face, found by hand."""
+    rng = np.random.default_rng(int(gap))
+    for _ in range(20):
+        yaw, g = float(rng.uniform(-np.pi, np.pi)), gap * float(rng.uniform(0.9, 1.1))
+        centre = rng.normal(size=3)
+        box = Box(tuple(centre), (2.0, 1.0, 1.0), yaw)
+        along = np.array([math.cos(yaw), math.sin(yaw), 0.0])  # the box's local x axis
+        side = np.array([-math.sin(yaw), math.cos(yaw), 0.0])  # its local y axis
+        foot = centre + (0.5 + g) * side
+        a, b = foot - 3.0 * along, foot + 0.5 * along  # beside the face for local x in [-1, 0.5]
+        od = segment_obstacle_distance(a, b, box)
+        assert od.distance[0] == pytest.approx(g, rel=1e-12)
+        assert od.t[0] == pytest.approx(0.5 * (2.0 / 3.5 + 1.0), abs=1e-9)
+        cyl = Cylinder(tuple(centre[:2]), 0.5, centre[2], centre[2] + 1.0)
+        ang = rng.uniform(0, 2 * np.pi)
+        a = np.array([*(centre[:2] + (0.5 + g) * np.array([np.cos(ang), np.sin(ang)])), centre[2] - 1.0])
+        od = segment_obstacle_distance(a, a + np.array([0.0, 0.0, 1.5]), cyl)  # beside for z in [0, 0.5] up
+        assert od.distance[0] == pytest.approx(g, rel=1e-12)
+        assert od.t[0] == pytest.approx(0.5 * (1.0 / 1.5 + 1.0), abs=1e-9)
+
+
+@pytest.mark.parametrize("t_star", [1e-6, 3e-7])
+def test_a_unique_minimum_next_to_a_segment_end_is_found_exactly(t_star: float) -> None:
+    """A horizontal segment (its z breakpoints are infinite) passing a box's vertical edge
+    1 m away, closest at a parameter t* of 1e-6 or less: the end t = 0 is then within
+    5e-13 m of the minimum, but the minimum is unique (strictly convex), so t is t* and
+    the distance is the minimum itself, not the end's."""
+    box = Box((0.0, 0.0, 0.5), (2.0, 2.0, 1.0))  # the vertical edge x = y = 1
+    out = np.array([1.0, 1.0, 0.0]) / np.sqrt(2.0)
+    along = np.array([-1.0, 1.0, 0.0]) / np.sqrt(2.0)
+    foot = np.array([1.0, 1.0, 0.5]) + out  # 1 m from the edge
+    a = foot - t_star * along
+    od = segment_obstacle_distance(a, a + along, box)
+    assert od.t[0] == pytest.approx(t_star, abs=1e-12)
+    assert od.distance[0] == pytest.approx(1.0, abs=1e-15)
