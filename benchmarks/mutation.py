@@ -63,6 +63,7 @@ MODULES = (
             "tests/test_segments_mutants.py",
             "tests/test_block_mutants.py",
             "tests/test_obstacles_mutants.py",
+            "tests/test_clearance_mutants.py",
         ),
     ),
     Module(
