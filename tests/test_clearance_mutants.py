@@ -60,8 +60,10 @@ def test_clearance_rows_equal_the_brute_force_pairs(seed: int, jit: bool) -> Non
         every = _brute(x, edges, diameter)
         for within in (np.inf, 0.1, 0.5, 1.3):
             want = {k: v for k, v in every.items() if v[0] < within}
-            for broadphase in (True, False):
-                _check(clearance_block(x, edges, diameter, within, broadphase=broadphase), x, edges, want)
+            near, every_pair = (clearance_block(x, edges, diameter, within, broadphase=b) for b in (True, False))
+            _check(near, x, edges, want)
+            _check(every_pair, x, edges, want)
+            np.testing.assert_array_equal(near.members, every_pair.members)  # the same rows in the same order
         pairs = np.array(sorted(every))[::2]
         for within in (np.inf, 0.4):
             want = {tuple(p): every[tuple(p)] for p in pairs.tolist() if every[tuple(p)][0] < within}
@@ -80,6 +82,7 @@ def test_no_disjoint_pairs_give_empty_rows_of_the_right_shapes(jit: bool) -> Non
                     assert blk.values.shape == (0,) and blk.members.shape == (0, 3)
                     assert blk.cols.shape == (0, 12) and blk.vals.shape == (0, 12)
                     assert blk.members.dtype == np.int64 and blk.cols.dtype == np.int64
+                    assert blk.values.dtype == np.float64 and blk.vals.dtype == np.float64
             assert min_clearance(x, edges, 0.05) == np.inf
 
 
@@ -90,3 +93,16 @@ def test_min_clearance_with_the_nearest_pair_just_under_and_over_one_metre() -> 
         x = np.array([[0.0, 0, 0], [0, 0, 1], [gap, 0, 0], [gap, 0, 1], [10.0, 0, 0], [10.0, 0, 1]])
         edges = np.array([[0, 1], [2, 3], [4, 5]])
         assert min_clearance(x, edges, 0.05) == pytest.approx(gap, abs=1e-12)
+
+
+def test_rows_are_kept_strictly_below_within() -> None:
+    """Two parallel actuators exactly 1 m apart (dyadic coordinates, so d = 1 exactly) and
+    diameter 0.25: the value 0.75 is kept for within above it, not at it ("< within")."""
+    x = np.array([[0.0, 0, 0], [0, 0, 1], [1.0, 0, 0], [1.0, 0, 1]])
+    edges = np.array([[0, 1], [2, 3]])
+    pairs = np.array([[0, 1]])
+    for within, rows in ((0.75, 0), (0.75 + 1e-12, 1)):
+        for blk in (pair_block(x, edges, pairs, 0.25, within), clearance_block(x, edges, 0.25, within)):
+            assert blk.values.shape == (rows,)
+            if rows:
+                assert blk.values[0] == 0.75
