@@ -348,6 +348,8 @@ def test_invalid_obstacles_are_refused_word_for_word() -> None:
         Box((0, 0, 0), (1, 1, 1, 1))  # type: ignore[arg-type]
     with pytest.raises(InputError, match=r"^cylinder: needs radius > 0 and z_hi > z_lo, got -1.0, 0.0..1.0$"):
         Cylinder((0, 0), -1.0, 0.0, 1.0)
+    with pytest.raises(InputError, match=r"^cylinder: needs radius > 0 and z_hi > z_lo, got 0.0, 0.0..1.0$"):
+        Cylinder((0, 0), 0.0, 0.0, 1.0)
     with pytest.raises(InputError, match=r"^cylinder: needs radius > 0 and z_hi > z_lo, got 1.0, 1.0..1.0$"):
         Cylinder((0, 0), 1.0, 1.0, 1.0)
     with pytest.raises(
