@@ -329,8 +329,10 @@ def test_block_rows_values_members_columns_and_gradients() -> None:
 
 
 def test_no_segments_and_a_foreign_obstacle() -> None:
-    od = segment_obstacle_distance(np.zeros((0, 3)), np.zeros((0, 3)), BOX)
-    assert od.distance.shape == (0,) and od.t.shape == (0,) and od.normal.shape == (0, 3)
+    for obstacle in (BOX, CYL):
+        od = segment_obstacle_distance(np.zeros((0, 3)), np.zeros((0, 3)), obstacle)
+        assert od.distance.shape == (0,) and od.t.shape == (0,) and od.normal.shape == (0, 3)
+        assert od.distance.dtype == od.t.dtype == od.normal.dtype == np.float64
     with pytest.raises(InputError, match=r"^obstacle: expected a Box or a Cylinder, got str$"):
         segment_obstacle_distance(np.zeros(3), np.ones(3), "box")  # type: ignore[arg-type]
 
@@ -517,3 +519,16 @@ def test_a_unique_minimum_next_to_a_segment_end_is_found_exactly(t_star: float) 
     od = segment_obstacle_distance(a, a + along, box)
     assert od.t[0] == pytest.approx(t_star, abs=1e-12)
     assert od.distance[0] == pytest.approx(1.0, abs=1e-15)
+
+
+def test_integer_end_points_give_the_float_end_points_results_bit_for_bit() -> None:
+    """Endpoints given as integers (metres on a grid) are the same points as their float
+    copies: every output is identical."""
+    rng = np.random.default_rng(31)
+    a = rng.integers(-3, 4, size=(30, 3))
+    b = rng.integers(-3, 4, size=(30, 3))
+    for obstacle in (Box((0.25, -0.5, 0.5), (1.5, 1.0, 1.0), 0.3), Cylinder((0.5, 0.25), 0.75, 0.0, 1.5)):
+        ints = segment_obstacle_distance(a, b, obstacle)
+        floats = segment_obstacle_distance(a.astype(float), b.astype(float), obstacle)
+        for field in ("distance", "t", "normal"):
+            np.testing.assert_array_equal(getattr(ints, field), getattr(floats, field))
