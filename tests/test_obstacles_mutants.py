@@ -463,14 +463,15 @@ def test_the_block_keeps_values_strictly_below_within_for_any_diameter() -> None
 
 @pytest.mark.parametrize("length", [0.2, 0.6, 0.95])
 def test_short_segments_beside_a_cylinder_reach_their_closest_approach_to_the_axis(length: float) -> None:
-    """Horizontal segments shorter than 1 m beside the cylinder's side, across the line to
-    its axis: the distance is the axis distance at the closest approach (by hand: the
-    perpendicular from the axis), minus the radius, at the parameter of that approach."""
+    """Horizontal segments shorter than 1 m beside the cylinder's side (at mid-height and in
+    the planes of its caps), across the line to its axis: the distance is the axis
+    distance at the closest approach (by hand: the perpendicular from the axis), minus the
+    radius, at the parameter of that approach."""
     cyl = Cylinder((0.3, -0.4), 0.5, 0.0, 1.0)
-    for ang in np.linspace(0.0, 2 * np.pi, 7)[:-1]:
+    for ang, z in zip(np.linspace(0.0, 2 * np.pi, 13)[:-1], [0.5, 0.0, 1.0] * 4, strict=True):
         out = np.array([np.cos(ang), np.sin(ang), 0.0])
         along = np.array([-np.sin(ang), np.cos(ang), 0.0])
-        foot = np.array([0.3, -0.4, 0.5]) + 0.8 * out  # 0.3 m outside the side
+        foot = np.array([0.3, -0.4, z]) + 0.8 * out  # 0.3 m outside the side, at mid-height or a cap's
         a = foot - 0.3 * length * along
         b = foot + 0.7 * length * along
         od = segment_obstacle_distance(a, b, cyl)
