@@ -63,6 +63,10 @@ MODULES = (
             "tests/test_constraints_core_mutants.py",
             "tests/test_sweep_mutants.py",
             "tests/test_broadphase_mutants.py",
+            "tests/test_segments_mutants.py",
+            "tests/test_block_mutants.py",
+            "tests/test_obstacles_mutants.py",
+            "tests/test_clearance_mutants.py",
         ),
     ),
     Module(
@@ -127,13 +131,19 @@ MODULES = (
             "tests/test_constraints_strength.py",
             "tests/test_constraints_kernels.py",
             "tests/test_segments_strength.py",
+            "tests/test_segments_mutants.py",
         ),
         default=False,
     ),
     Module(
         "constraints-obstacles",
         ("src/larkit/constraints/obstacles.py",),
-        ("tests/test_obstacles.py", "tests/test_constraints.py", "tests/test_obstacles_strength.py"),
+        (
+            "tests/test_obstacles.py",
+            "tests/test_constraints.py",
+            "tests/test_obstacles_strength.py",
+            "tests/test_obstacles_mutants.py",
+        ),
         default=False,
     ),
     # certify_motion, the broad phase and the assembly against the tests reaching them
