@@ -213,6 +213,7 @@ def candidate_pairs(positions: np.ndarray, edges: np.ndarray, threshold: float, 
         return all_pairs(edges)
     if threshold < 0 or edges.shape[0] < 2:
         return np.zeros((0, 2), dtype=np.int64)
+    positions = np.asarray(positions, dtype=np.float64)  # the slack covers float64 round-off only
     # Round-off slack: the computed midpoints, half-lengths and the tree's distances are
     # each off by a few ulps of the coordinates' magnitude.
     slack = 1e-12 * (1.0 + float(np.max(np.abs(positions))))
