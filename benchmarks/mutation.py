@@ -66,6 +66,7 @@ MODULES = (
             "tests/test_broadphase_float32.py",
             "tests/test_segments_mutants.py",
             "tests/test_block_mutants.py",
+            "tests/test_block_csr.py",
             "tests/test_obstacles_mutants.py",
             "tests/test_clearance_mutants.py",
         ),
