@@ -89,6 +89,8 @@ def update(module: str, recheck: list[Path], commands: list[str], replace: tuple
         got = {n: s for n, s in _statuses(p, "recheck").items() if s != "not checked"}
         for fn in replace:  # an edited function: its new mutants replace the old ones in the after
             new = sorted(int(n.rpartition("__mutmut_")[2]) for n in got if n.rpartition("__mutmut_")[0] == fn)
+            if not new:  # this re-check is of other functions
+                continue
             if new != list(range(1, len(new) + 1)):
                 raise SystemExit(f"{p}: --replace {fn} needs every mutant of the function (1..k), got {len(new)}")
             after = {n: s for n, s in after.items() if n.rpartition("__mutmut_")[0] != fn}

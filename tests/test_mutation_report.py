@@ -72,7 +72,9 @@ def test_update_refuses_a_renumbered_mutant(tmp_path: Path, monkeypatch: pytest.
 def test_update_replaces_an_edited_function_whole(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     record = _record(tmp_path, monkeypatch)
     rc = _recheck(tmp_path, {"larkit.check.x_f__mutmut_1": "killed", "larkit.check.x_f__mutmut_2": "killed"})
-    args = ["--update", "checker", "--recheck", str(rc), "--replace", "larkit.check.x_f"]
+    other = tmp_path / "other.json"  # a re-check of other functions, applied after: leaves x_f alone
+    other.write_text(json.dumps({"results": [{"module": "checker", "recheck": {}}]}))
+    args = ["--update", "checker", "--recheck", str(rc), "--recheck", str(other), "--replace", "larkit.check.x_f"]
     assert mutation_report.main(args) == 0
     data = json.loads(record.read_text())
     assert mutation_report.decode(data["after"]) == {  # the old mutant 3 is gone with the old code
