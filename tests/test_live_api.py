@@ -273,13 +273,20 @@ def _read_line(proc: subprocess.Popen, pattern: str) -> re.Match:
     raise AssertionError(f"no line matching {pattern!r}; stderr: {proc.stderr.read() if proc.stderr else ''}")
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
-def test_cli_stops_cleanly_on_a_signal_and_saves_the_recording(tmp_path, sig):
+def _ignore_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # as a background job of a non-interactive shell starts
+
+
+@pytest.mark.parametrize(
+    ("sig", "started_ignoring_sigint"), [(signal.SIGINT, False), (signal.SIGINT, True), (signal.SIGTERM, False)]
+)
+def test_cli_stops_cleanly_on_a_signal_and_saves_the_recording(tmp_path, sig, started_ignoring_sigint):
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
     proc = subprocess.Popen(
         [sys.executable, "-m", "larkit", "live", "tetrahedron", "--port", "0", "--api-port", "0",
          "--record-dir", str(tmp_path)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+        preexec_fn=_ignore_sigint if started_ignoring_sigint else None,
     )  # fmt: skip
     try:
         port = int(_read_line(proc, r"API:\s+http://127\.0\.0\.1:(\d+)/").group(1))

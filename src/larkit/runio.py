@@ -59,7 +59,10 @@ def write_text_atomic(path: str | os.PathLike[str], text: str) -> None:
 
 @contextlib.contextmanager
 def sigterm_as_interrupt() -> Iterator[None]:
-    """SIGTERM raises KeyboardInterrupt in the main thread for the duration (restored after)."""
+    """SIGTERM raises KeyboardInterrupt in the main thread for the duration, and so does
+    SIGINT even when the process started with it ignored (a background job of a
+    non-interactive shell, where Python keeps it ignored and Ctrl-C or ``kill -INT``
+    would otherwise be lost); both restored after."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -68,10 +71,15 @@ def sigterm_as_interrupt() -> Iterator[None]:
         raise KeyboardInterrupt(f"signal {signum}")
 
     old = signal.signal(signal.SIGTERM, handler)
+    old_int = signal.getsignal(signal.SIGINT)
+    if old_int == signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         yield
     finally:
         signal.signal(signal.SIGTERM, old)
+        if old_int == signal.SIG_IGN:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def pause_hook_due(path: str | os.PathLike[str], n_frames: int) -> bool:
