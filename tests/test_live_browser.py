@@ -79,8 +79,15 @@ def _state(api: str) -> dict[str, Any]:
         return json.loads(r.read())
 
 
-def _set_number(b: Browser, label: str, value: float) -> None:
-    """Type ``value`` into the panel's number input labelled ``label`` (select all, type, Enter)."""
+def _set_number(b: Browser, label: str, value: float, handle: Any) -> None:
+    """Type ``value`` into the panel's number input labelled ``label`` (select all, type,
+    Enter), then wait until the server's ``handle`` holds it.
+
+    The wait is what keeps the page's messages apart: viser's panel sends every input's
+    updates through one sender throttled to 50 ms that keeps only the latest pending
+    message, so a value followed within the window by another input's message (a second
+    value, a click) never reaches the server. A message the server has is no longer pending.
+    """
     found = b.js(f"""(() => {{
         const lab = Array.from(document.querySelectorAll('label')).find(l => l.textContent === {json.dumps(label)});
         if (!lab) return false;
@@ -94,6 +101,7 @@ def _set_number(b: Browser, label: str, value: float) -> None:
     for kind in ("keyDown", "keyUp"):
         b.send("Input.dispatchKeyEvent", {"type": kind, "key": "Enter", "code": "Enter", "windowsVirtualKeyCode": 13})
     b.js("document.activeElement.blur()")  # a slider's number box commits on blur
+    _poll(lambda: abs(float(handle.value) - value) < 1e-9, f"the value typed into {label!r} reaches the server")
 
 
 def _select(b: Browser, label: str, option: str) -> None:
@@ -136,8 +144,8 @@ def test_page_loads_offline_goal_drives_the_com_and_a_recording_passes_check(bro
     # Drive: type a goal 0.6 m along +x, 0.3 m along +y, press the button.
     s0 = _state(api)
     goal = np.round(np.array(s0["com"][:2]) + np.array([0.6, 0.3]), 3)
-    _set_number(b, "goal x (m)", goal[0])
-    _set_number(b, "goal y (m)", goal[1])
+    _set_number(b, "goal x (m)", goal[0], ui._goal_x)
+    _set_number(b, "goal y (m)", goal[1], ui._goal_y)
     _click_button(b, "record start / stop")
     _poll(lambda: _state(api)["recording"], "the record button starts a recording")
     _click_button(b, "go to goal")
@@ -197,10 +205,8 @@ def test_actuator_and_morph_modes_from_the_page(browser, live):
     target = round(float(np.linalg.norm(pos[robot.edges[k, 0]] - pos[robot.edges[k, 1]])) + 0.1, 2)
     _select(b, "mode", "actuator")
     _poll(lambda: _state(api)["mode"] == "actuator", "the mode chosen in the page reaches the loop")
-    _set_number(b, "actuator", k)
-    _set_number(b, "length (m)", target)
-    # The page's edits reach the server as separate messages: wait for both before the click reads them.
-    _poll(lambda: int(ui._act.value) == k and abs(float(ui._len.value) - target) < 1e-9, "the page's values arrive")
+    _set_number(b, "actuator", k, ui._act)
+    _set_number(b, "length (m)", target, ui._len)
     _click_button(b, "command length")
     _poll(lambda: _state(api)["status"] == "at length", f"actuator {k} reaches {target} m")
     p = np.array(_state(api)["positions"])
