@@ -192,9 +192,16 @@ def _obstacle(spec: Any, where: str, field: str, terrain: Terrain) -> Obstacle:
         s = _vec(spec, "size", where, field, 3, positive=True)
         return Box((c[0], c[1], c[2]), (s[0], s[1], s[2]), math.radians(_num(spec, "yaw_deg", where, field, 0.0)))
     if kind == "cylinder":
-        _check_keys(spec, {"type", "center", "radius", "height"}, where, field)
+        _check_keys(spec, {"type", "center", "radius", "height", "z_lo", "z_hi"}, where, field)
         c = _vec(spec, "center", where, field, 2)
         r = _num(spec, "radius", where, field, positive=True)
+        if ("height" in spec) == ("z_lo" in spec or "z_hi" in spec):
+            raise _fail(where, field, "a cylinder needs either 'height' or both 'z_lo' and 'z_hi'")
+        if "height" not in spec:  # absolute bounds, the form Cylinder.to_spec writes
+            lo, hi = _num(spec, "z_lo", where, field), _num(spec, "z_hi", where, field)
+            if not hi > lo:
+                raise _fail(where, f"{field}.z_hi", f"must be > z_lo ({lo!r}), got {hi!r}")
+            return Cylinder((c[0], c[1]), r, lo, hi)
         h = _num(spec, "height", where, field, positive=True)
         ang = np.linspace(0, 2 * np.pi, 16, endpoint=False)
         ring = np.array(c) + np.concatenate([[[0.0, 0.0]], r * np.stack([np.cos(ang), np.sin(ang)], axis=1)])
