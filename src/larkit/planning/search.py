@@ -120,6 +120,25 @@ class Node:
     steps: int
 
 
+def _child(
+    index: int, parent: Node, parent_index: int, edge: EdgeResult, masses: np.ndarray, terrain: object | None
+) -> Node:
+    """The node an edge that rolled (or reached the goal) leads to from ``parent``."""
+    pos = edge.positions
+    assert pos is not None
+    return Node(
+        index,
+        pos,
+        tuple(int(v) for v in contact_vertices(pos, terrain)),
+        centre_of_mass(pos, masses)[:2],
+        parent.g + edge.path_length,
+        parent_index,
+        edge.frames,
+        parent.rolls + sum(f.rolled for f in edge.frames),
+        parent.steps + edge.steps,
+    )
+
+
 @dataclass
 class SearchResult:
     """Outcome of :func:`search`.
@@ -267,20 +286,8 @@ def search(
                 if edge.status not in ("rolled", "goal"):
                     rejected[edge.status] = rejected.get(edge.status, 0) + 1
                     continue
-                pos = edge.positions
-                assert pos is not None
-                com = centre_of_mass(pos, robot.masses)[:2]
-                child = Node(
-                    len(nodes),
-                    pos,
-                    tuple(int(v) for v in contact_vertices(pos, ctl.terrain)),
-                    com,
-                    node.g + edge.path_length,
-                    i,
-                    edge.frames,
-                    node.rolls + sum(f.rolled for f in edge.frames),
-                    node.steps + edge.steps,
-                )
+                child = _child(len(nodes), node, i, edge, robot.masses, ctl.terrain)
+                pos, com = child.positions, child.com
                 if edge.status == "goal":
                     nodes.append(child)
                     return result(True, "reached", child.index)

@@ -36,7 +36,7 @@ from ..kinematics import centre_of_mass, lengths
 from ..locomotion.contacts import contact_vertices
 from ..locomotion.controller import Controller
 from .primitives import drive
-from .search import Node, SearchOptions, SearchResult, _targets
+from .search import Node, SearchOptions, SearchResult, _child, _targets
 
 __all__ = ["tree_search"]
 
@@ -146,20 +146,8 @@ def tree_search(
             if edge.status not in ("rolled", "goal"):
                 rejected[edge.status] = rejected.get(edge.status, 0) + 1
                 continue
-            pos = edge.positions
-            assert pos is not None
-            com = centre_of_mass(pos, robot.masses)[:2]
-            child = Node(
-                len(nodes),
-                pos,
-                tuple(int(v) for v in contact_vertices(pos, ctl.terrain)),
-                com,
-                node.g + edge.path_length,
-                i,
-                edge.frames,
-                node.rolls + sum(f.rolled for f in edge.frames),
-                node.steps + edge.steps,
-            )
+            child = _child(len(nodes), node, i, edge, robot.masses, ctl.terrain)
+            pos, com = child.positions, child.com
             if edge.status == "goal":
                 nodes.append(child)
                 return result(True, "reached", child.index)
