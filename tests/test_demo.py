@@ -111,7 +111,13 @@ def test_sigterm_then_resume_finishes_the_demo(tmp_path: Path) -> None:
     where = f"{third.out.parent.name}/{third.out.name}/"
     proc = start_paused(args, tmp_path / "paused", 3, only_in=where, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     proc.send_signal(signal.SIGTERM)
-    assert proc.wait(timeout=120) == 130
+    try:
+        rc = proc.wait(timeout=120)
+    except subprocess.TimeoutExpired:  # say what it was doing (it printed its progress), then stop it
+        proc.kill()
+        said = proc.communicate()[0].decode(errors="replace")
+        raise AssertionError(f"the demo did not end within 120 s of SIGTERM; it printed:\n{said[-3000:]}") from None
+    assert rc == 130
     assert b"continue with --resume" in (proc.stdout.read() if proc.stdout else b"")
     first = json.loads((out / "results.json").read_text())
     finished = {r["key"] for r in first["experiments"]}
