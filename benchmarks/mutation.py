@@ -180,6 +180,7 @@ MODULES = (
             "tests/test_step_static.py",
             "tests/test_carrying.py",
             "tests/test_statics_strength.py",
+            "tests/test_carrying_inputs.py",
         ),
     ),
 )

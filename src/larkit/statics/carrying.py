@@ -95,7 +95,7 @@ def carriable(
     Raises
     ------
     InputError
-        Bad ``mu`` or contacts.
+        Bad ``mu``, ``gravity``, positions, contacts or normals (a shape, NaN, a zero normal).
     SolverError
         Clarabel failed in a way that is not a plain (in)feasibility.
     """
@@ -103,16 +103,23 @@ def carriable(
 
     if not (math.isfinite(mu) and mu > 0):
         raise InputError(f"mu: must be a positive number, got {mu!r}")
+    if not (math.isfinite(gravity) and gravity >= 0):
+        raise InputError(f"gravity: must be a finite number >= 0 m/s^2, got {gravity!r}")
     n, m = robot.n_vertices, robot.n_edges
+    pos = np.asarray(positions, dtype=np.float64)
+    if pos.shape != (n, 3) or not np.all(np.isfinite(pos)):
+        raise InputError(f"positions: expected a finite ({n}, 3) array, got shape {pos.shape}")
     c = _check_contacts(contacts, n)
     nc = len(c)
     nrm = np.tile([0.0, 0.0, 1.0], (nc, 1)) if normals is None else np.asarray(normals, dtype=np.float64)
+    if nrm.shape != (nc, 3) or not np.all(np.isfinite(nrm)) or not np.all(np.linalg.norm(nrm, axis=1) > 0):
+        raise InputError(f"normals: expected a finite ({nc}, 3) array of nonzero vectors, got shape {nrm.shape}")
     nrm = nrm / np.linalg.norm(nrm, axis=1, keepdims=True)
     t1, t2 = _tangents(nrm)
     lim = robot.limits
     limited = lim.max_tension is not None or lim.max_compression is not None
     nv = m + 3 * nc + (1 if limited else 0)
-    R = rigidity_matrix(np.asarray(positions, dtype=np.float64), robot.edges)
+    R = rigidity_matrix(pos, robot.edges)
     Sc = sp.csr_matrix((np.ones(3 * nc), ((3 * c[:, None] + np.arange(3)).ravel(), np.arange(3 * nc))), (3 * n, 3 * nc))
     blocks = [R.T, -Sc] + ([sp.csr_matrix((3 * n, 1))] if limited else [])
     A_rows = [sp.hstack(blocks, format="csc")]
