@@ -113,10 +113,15 @@ def test_sigterm_then_resume_finishes_the_demo(tmp_path: Path) -> None:
     proc.send_signal(signal.SIGTERM)
     try:
         rc = proc.wait(timeout=120)
-    except subprocess.TimeoutExpired:  # say what it was doing (it printed its progress), then stop it
-        proc.kill()
-        said = proc.communicate()[0].decode(errors="replace")
-        raise AssertionError(f"the demo did not end within 120 s of SIGTERM; it printed:\n{said[-3000:]}") from None
+    except subprocess.TimeoutExpired:  # say where it is stuck (SIGUSR1: every thread's stack), then stop it
+        proc.send_signal(signal.SIGUSR1)
+        try:
+            said = proc.communicate(timeout=10)[0]
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            said = proc.communicate()[0]
+        text = said.decode(errors="replace")
+        raise AssertionError(f"the demo did not end within 120 s of SIGTERM; it printed:\n{text[-6000:]}") from None
     assert rc == 130
     assert b"continue with --resume" in (proc.stdout.read() if proc.stdout else b"")
     first = json.loads((out / "results.json").read_text())

@@ -8,8 +8,10 @@ logic of their own. Heavy imports happen inside the command functions.
 from __future__ import annotations
 
 import argparse
+import faulthandler
 import importlib
 import pkgutil
+import signal
 import sys
 from collections.abc import Sequence
 
@@ -48,6 +50,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     parser = build_parser()
     args = parser.parse_args(argv)
+    if hasattr(signal, "SIGUSR1"):  # `kill -USR1 PID` prints every thread's stack to stderr: where a run is stuck
+        faulthandler.register(signal.SIGUSR1, all_threads=True)
     try:
         return int(args.func(args) or 0)
     except LarkitError as exc:
