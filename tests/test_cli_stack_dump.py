@@ -42,3 +42,25 @@ def test_sigusr1_prints_the_stacks_and_the_run_goes_on_to_a_clean_interrupt(tmp_
     assert "pause_hook_wait" in text and "(most recent call first)" in text, text
     assert rc == 130, text
     assert (out / "trajectory.npz").is_file()  # the interrupt saved what the run had done
+
+
+def test_a_stderr_without_a_file_descriptor_does_not_stop_the_cli(tmp_path: Path, monkeypatch) -> None:
+    """The demo runs each sub-run's ``main`` with stderr teed to its run.log, an object with no
+    fileno(): the stack-dump hook falls back to the process's stderr and the run goes on."""
+    from larkit.cli import main
+
+    class Tee:  # write() only, as the demo's tee
+        def __init__(self) -> None:
+            self.text = ""
+
+        def write(self, s: str) -> int:
+            self.text += s
+            return len(s)
+
+        def flush(self) -> None:
+            pass
+
+    tee = Tee()
+    monkeypatch.setattr(sys, "stderr", tee)
+    assert main(["check", str(tmp_path / "missing.npz")]) == 2  # an ordinary answer, not an internal error
+    assert "internal error" not in tee.text and "missing.npz" in tee.text

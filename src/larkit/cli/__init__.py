@@ -50,8 +50,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     parser = build_parser()
     args = parser.parse_args(argv)
-    if hasattr(signal, "SIGUSR1"):  # `kill -USR1 PID` prints every thread's stack to stderr: where a run is stuck
-        faulthandler.register(signal.SIGUSR1, all_threads=True)
+    _dump_stacks_on_sigusr1()
     try:
         return int(args.func(args) or 0)
     except LarkitError as exc:
@@ -62,6 +61,22 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     except BrokenPipeError:
         return 0
+
+
+def _dump_stacks_on_sigusr1() -> None:
+    """``kill -USR1 PID`` prints every thread's stack to stderr (where a run is stuck).
+
+    faulthandler writes to a file descriptor: a ``sys.stderr`` without one (the demo's tee
+    of a sub-run's output) falls back to the process's own stderr, and to no hook at all.
+    """
+    if not hasattr(signal, "SIGUSR1"):
+        return
+    for stream in (sys.stderr, sys.__stderr__):
+        try:
+            faulthandler.register(signal.SIGUSR1, file=stream, all_threads=True)  # type: ignore[arg-type]
+            return
+        except (AttributeError, OSError, ValueError):  # no fileno(), or a closed or unsupported one
+            continue
 
 
 if __name__ == "__main__":  # pragma: no cover
