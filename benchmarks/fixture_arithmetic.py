@@ -1,5 +1,6 @@
-"""How far the fixture runs move with the BLAS kernel alone (why a fixture holds one record per
-arithmetic, ``tests/fixtures/make_trajectory_fixtures.py``).
+"""How far the fixture runs move with the BLAS kernel alone: why a fixture holds one record per
+arithmetic (``tests/fixtures/make_trajectory_fixtures.py``). With ``OPENBLAS_CORETYPE`` unset on an
+AVX-512 CPU the runs give the first records' bits; with Haswell, the second's.
 
 Runs each case of ``tests/fixtures/trajectories.json`` through the in-memory API twice, in
 fresh processes with one BLAS thread, side by side: with OpenBLAS's own choice of kernel for

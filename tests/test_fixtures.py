@@ -4,11 +4,11 @@
 of representative runs, made at commit ba1182f (the code before the API and the shared
 run driver) by ``tests/fixtures/make_trajectory_fixtures.py``.
 
-The bits of a run depend on the machine's arithmetic (BLAS kernels, numpy's SIMD paths,
-numba's target) as well as on the code, so each case holds one record per arithmetic it
-was made on, and a run must equal one of them in every array: bit-identical to the code
-before on the same arithmetic. A machine whose arithmetic has no record fails, naming
-itself and how to add its record.
+The bits of a run depend on the arithmetic (the BLAS kernel above all: OpenBLAS's own
+choice, or the one ``OPENBLAS_CORETYPE`` names) as well as on the code, so each case holds
+one record per arithmetic it was made on, and a run must equal one of them in every array:
+bit-identical to the code before on the same arithmetic. An arithmetic with no record
+fails, naming itself and how to add its record.
 """
 
 from __future__ import annotations
@@ -75,7 +75,7 @@ def _api_digest(name: str, tmp: Path) -> dict:
 def _records(name: str) -> list[tuple[str, dict]]:
     """``(machine, arrays)`` of each arithmetic the case was recorded on."""
     case = EXPECTED[name]
-    first = ("the machine of sessions 1-5 (not labelled)", case["arrays"])
+    first = ("OpenBLAS's own kernel choice, SkylakeX (OPENBLAS_CORETYPE unset), sessions 1-5", case["arrays"])
     return [first, *((o["machine"], o["arrays"]) for o in case.get("other_arithmetic", []))]
 
 
